@@ -1,0 +1,17 @@
+"""pkm-env: the kinematically redundant 3PRRR parallel robot as a model, planners and a Gymnasium env.
+
+>>> import pkm_env
+>>> robot = pkm_env.Robot()                 # the prototype (SPEC section 3)
+>>> theta, beta = robot.inverse_kinematics([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+"""
+
+from __future__ import annotations
+
+from .errors import ConvergenceError, InvalidInputError, SingularityError, UnreachableError
+from .params import RobotParams
+from .robot import Robot
+
+__version__ = "0.1.0"
+
+__all__ = ["Robot", "RobotParams", "UnreachableError", "InvalidInputError", "ConvergenceError",
+           "SingularityError", "__version__"]

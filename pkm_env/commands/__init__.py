@@ -1,0 +1,1 @@
+"""Sub-commands of the ``pkm`` console script (one module each: ``configure`` and ``run``)."""
