@@ -10,8 +10,9 @@ from __future__ import annotations
 from .errors import ConvergenceError, InvalidInputError, SingularityError, UnreachableError
 from .params import RobotParams
 from .robot import Robot
+from .tasks import TASK_IDS, make_task
 
 __version__ = "0.1.0"
 
 __all__ = ["Robot", "RobotParams", "UnreachableError", "InvalidInputError", "ConvergenceError",
-           "SingularityError", "__version__"]
+           "SingularityError", "__version__", "make_task", "TASK_IDS"]

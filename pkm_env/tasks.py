@@ -1,0 +1,284 @@
+"""Benchmark tasks: end-effector paths with a quintic rest-to-rest time law (SPEC section 5).
+
+A :class:`Task` is a path ``X(t)`` from ``X_start`` to ``X_end`` in ``duration`` seconds with the quintic
+``s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5`` (zero rate and acceleration at both ends), plus the branch-aware
+start configuration ``start_zeta``. Tasks hold no integration and no scores (see :mod:`pkm_env.scores`).
+
+>>> import pkm_env
+>>> task = pkm_env.tasks.make_task("rotate-singular")
+>>> X, Xdot, Xddot = task.pose(task.sample_times())
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InvalidInputError, UnreachableError
+from .params import RobotParams
+
+__all__ = ["TASK_IDS", "HELDOUT_SEEDS", "Task", "make_task", "quintic", "rigidity_grid", "branch_start"]
+
+TASK_IDS = ("rotate-singular", "line-singular", "random")
+#: seeds of the held-out ``random`` tasks; training never draws from this range
+HELDOUT_SEEDS = range(10000, 10100)
+
+_DEG = np.pi / 180.0
+#: grid of the start search: points per zeta axis over the stroke, and path samples
+_GRID_POINTS = 13
+_PATH_SAMPLES = 31
+#: the ``random`` generator: pose box and duration range (SPEC section 5), and its acceptance threshold
+_RANDOM_XY = 0.15
+_RANDOM_ALPHA = 60.0 * _DEG
+_RANDOM_DURATION = (1.0, 3.0)
+_RANDOM_MIN_BOUND = 0.05
+_RANDOM_MAX_DRAWS = 200
+
+
+def quintic(tau):
+    """Quintic rest-to-rest time law and its derivatives with respect to ``tau`` in [0, 1].
+
+    tau : (...) array_like, dimensionless (clipped to [0, 1]).
+    Returns ``s, ds/dtau, d2s/dtau2``, each (...).
+    """
+    tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+    ds = 30.0 * tau**2 * (1.0 - tau) ** 2
+    dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
+    return s, ds, dds
+
+
+@dataclass(frozen=True, eq=False)
+class Task:
+    """An end-effector path with a quintic time law and its start configuration.
+
+    Attributes
+    ----------
+    task_id : str
+        One of :data:`TASK_IDS`.
+    seed : int or None
+        The seed of a ``random`` task; None for the fixed benchmark tasks.
+    duration : float
+        [s] duration of the motion.
+    X_start, X_end : (3,) ndarray, [m, m, rad]
+        End poses of the path.
+    start_zeta : (3,) ndarray, [m]
+        Most rigid zeta at ``X_start`` within the stroke, on the branch (sign of ``det A_hat``) whose
+        path-wise bound is larger (SPEC section 5).
+    branch_sign : int
+        Sign (+1 or -1) of ``det A_hat`` at the start configuration.
+    branch_bound : float
+        Grid estimate of the best minimum kappa_inv reachable along the path on that branch.
+    other_branch_bound : float
+        The same bound for the other branch (0 where that branch cannot follow the path).
+
+    """
+
+    task_id: str
+    seed: int | None
+    duration: float
+    X_start: np.ndarray
+    X_end: np.ndarray
+    start_zeta: np.ndarray
+    branch_sign: int
+    branch_bound: float
+    other_branch_bound: float
+
+    def pose(self, t):
+        """End-effector pose and its two time derivatives at times ``t``.
+
+        t : (...) array_like, [s], clipped to [0, duration].
+        Returns ``X, Xdot, Xddot``, each (..., 3), in [m, m, rad], per s, per s^2.
+        """
+        t = np.asarray(t, dtype=float)
+        if not np.all(np.isfinite(t)):
+            raise InvalidInputError("t: every entry must be finite")
+        s, ds, dds = quintic(t / self.duration)
+        d = self.X_end - self.X_start
+        X = self.X_start + s[..., None] * d
+        Xdot = (ds / self.duration)[..., None] * d
+        Xddot = (dds / self.duration**2)[..., None] * d
+        return X, Xdot, Xddot
+
+    def sample_times(self, dt: float = 1e-3) -> np.ndarray:
+        """Uniform times (N,) [s] from 0 to ``duration`` inclusive with spacing at most ``dt`` [s]."""
+        if not (np.isfinite(dt) and dt > 0):
+            raise InvalidInputError(f"dt must be a finite number > 0 s, got {dt!r}")
+        n = int(np.ceil(self.duration / dt - 1e-9))
+        return np.linspace(0.0, self.duration, max(n, 1) + 1)
+
+    def as_dict(self) -> dict:
+        """JSON-friendly summary of the task."""
+        return {"task_id": self.task_id, "seed": self.seed, "duration": self.duration,
+                "X_start": self.X_start.tolist(), "X_end": self.X_end.tolist(),
+                "start_zeta": self.start_zeta.tolist(), "branch_sign": self.branch_sign,
+                "branch_bound": self.branch_bound, "other_branch_bound": self.other_branch_bound}
+
+
+def rigidity_grid(params: RobotParams, X, zeta):
+    """kappa_inv and the sign of det(A_hat) for every pair of poses and zeta, unreachable ones masked.
+
+    A fast kernel for grid searches: the chain angles by eq. (4) in atan2 form, then the singular values of
+    ``A_hat`` in closed form (eigenvalues of the symmetric 3x3 ``A_hat^T A_hat``, the smallest one from
+    ``det(A_hat)^2`` for accuracy near a singularity). Tested against :func:`kinematics.rigidity`.
+
+    X : (P, 3) array_like, [m, m, rad]; zeta : (G, 3) array_like, [m].
+    Returns ``kappa`` (P, G) (0 where unreachable or outside the stroke) and ``sign`` (P, G) in {-1, 0, +1}
+    (0 where unreachable).
+    """
+    p = params
+    X = np.asarray(X, dtype=float)[:, None, None, :]                         # (P, 1, 1, 3)
+    zeta = np.asarray(zeta, dtype=float)[None, :, :]                         # (1, G, 3)
+    g = p.gamma_array
+    ag = X[..., 2] + g                                                       # (P, 1, 3)
+    org, dirs = p.guide_origins, p.guide_directions
+    rx = X[..., 0] - p.h * np.sin(ag) - org[:, 0] - zeta * dirs[:, 0]       # (P, G, 3) C_i - A_i
+    ry = X[..., 1] + p.h * np.cos(ag) - org[:, 1] - zeta * dirs[:, 1]
+    d2 = rx * rx + ry * ry
+    e3 = d2 + p.l2**2 - p.l3**2
+    disc = 4.0 * p.l2**2 * d2 - e3 * e3
+    ok = np.all(disc >= 0.0, axis=-1) & np.all(np.abs(zeta) <= p.zeta_max + 1e-12, axis=-1)
+    theta = np.arctan2(ry, rx) + p.sigma_array * np.arctan2(np.sqrt(np.maximum(disc, 0.0)), e3)
+    beta = np.arctan2(ry - p.l2 * np.sin(theta), rx - p.l2 * np.cos(theta))
+    # rows of A_hat / l3: [cos b, sin b, -cos(b - gamma - alpha)]
+    c0, c1, c2 = np.cos(beta), np.sin(beta), -np.cos(beta - ag)
+    det = (c0[..., 0] * (c1[..., 1] * c2[..., 2] - c1[..., 2] * c2[..., 1])
+           - c1[..., 0] * (c0[..., 1] * c2[..., 2] - c0[..., 2] * c2[..., 1])
+           + c2[..., 0] * (c0[..., 1] * c1[..., 2] - c0[..., 2] * c1[..., 1]))
+    # M = A_hat^T A_hat (columns are c0, c1, c2 over the three rows)
+    m00, m11, m22 = np.sum(c0 * c0, -1), np.sum(c1 * c1, -1), np.sum(c2 * c2, -1)
+    m01, m02, m12 = np.sum(c0 * c1, -1), np.sum(c0 * c2, -1), np.sum(c1 * c2, -1)
+    q = (m00 + m11 + m22) / 3.0
+    p1 = m01**2 + m02**2 + m12**2
+    p2 = (m00 - q) ** 2 + (m11 - q) ** 2 + (m22 - q) ** 2 + 2.0 * p1
+    pp = np.sqrt(np.maximum(p2 / 6.0, 1e-300))
+    b00, b11, b22 = (m00 - q) / pp, (m11 - q) / pp, (m22 - q) / pp
+    b01, b02, b12 = m01 / pp, m02 / pp, m12 / pp
+    r = 0.5 * (b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02))
+    e_max = q + 2.0 * pp * np.cos(np.arccos(np.clip(r, -1.0, 1.0)) / 3.0)
+    s_rest = 3.0 * q - e_max                                                 # e_mid + e_min
+    prod = det * det / e_max                                                 # e_mid * e_min
+    e_mid = 0.5 * (s_rest + np.sqrt(np.maximum(s_rest * s_rest - 4.0 * prod, 0.0)))
+    e_min = prod / np.maximum(e_mid, 1e-300)
+    kappa = np.where(ok, np.sqrt(np.maximum(e_min, 0.0) / e_max), 0.0)
+    sign = np.where(ok, np.sign(det), 0).astype(int)
+    return kappa, sign
+
+
+def _grid(zeta_max: float, n: int, center=None, half: float | None = None) -> np.ndarray:
+    """(n^3, 3) grid of zeta [m], over the stroke or over a cube around ``center`` clipped to it."""
+    if center is None:
+        axes = [np.linspace(-zeta_max, zeta_max, n)] * 3
+    else:
+        axes = [np.clip(np.linspace(c - half, c + half, n), -zeta_max, zeta_max) for c in center]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+def branch_start(params: RobotParams, X_path, *, grid_points: int = _GRID_POINTS, refine: int = 4):
+    """Branch-aware most-rigid start (SPEC section 5) for a path sampled at poses ``X_path``.
+
+    X_path : (P, 3) array_like, [m, m, rad], ``X_path[0]`` the start pose.
+    Returns ``(start_zeta (3,) [m], sign, bound, other_bound)``; ``bound`` is the minimum over the path of
+    the best kappa_inv on the chosen branch (grid estimate). Raises :class:`UnreachableError` if no zeta
+    of the grid reaches some pose of the path.
+    """
+    Z = _grid(params.zeta_max, grid_points)
+    kappa, sign = rigidity_grid(params, X_path, Z)                           # (P, G)
+    if np.any(np.max(kappa, axis=1) <= 0.0):
+        p = int(np.argmin(np.max(kappa, axis=1)))
+        raise UnreachableError(f"pose {np.round(np.asarray(X_path)[p], 4).tolist()} of the path is unreachable "
+                               f"for every zeta within the stroke +-{params.zeta_max} m")
+    bounds = {s: float(np.min(np.max(np.where(sign == s, kappa, 0.0), axis=1))) for s in (1, -1)}
+    best = 1 if bounds[1] >= bounds[-1] else -1
+    # most rigid zeta at X(0) on that branch: grid argmax, then shrinking local grids
+    k0 = np.where(sign[0] == best, kappa[0], -1.0)
+    z = Z[int(np.argmax(k0))]
+    k_best = float(np.max(k0))
+    half = 2.0 * params.zeta_max / (grid_points - 1)
+    X0 = np.asarray(X_path[:1], dtype=float)
+    for _ in range(refine):
+        Zl = _grid(params.zeta_max, 7, center=z, half=half)
+        kl, sl = rigidity_grid(params, X0, Zl)
+        kl = np.where(sl[0] == best, kl[0], -1.0)
+        i = int(np.argmax(kl))
+        if kl[i] > k_best:
+            z, k_best = Zl[i], float(kl[i])
+        half /= 3.0
+    return np.array(z, dtype=float), best, bounds[best], bounds[-best]
+
+
+def _benchmark_poses(task_id: str):
+    if task_id == "rotate-singular":
+        return np.array([0.0, 0.0, -20.0 * _DEG]), np.array([0.0, 0.0, -60.0 * _DEG]), 1.5
+    return np.array([-0.15, 0.0, -40.0 * _DEG]), np.array([0.15, 0.0, -40.0 * _DEG]), 1.5
+
+
+def _path_samples(X_start, X_end, n=_PATH_SAMPLES):
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    return X_start + s * (X_end - X_start)
+
+
+@functools.lru_cache(maxsize=256)
+def _cached_task(task_id: str, seed: int | None, params: RobotParams) -> Task:
+    if task_id == "random":
+        rng = np.random.default_rng(seed)
+        for _ in range(_RANDOM_MAX_DRAWS):
+            lo = np.array([-_RANDOM_XY, -_RANDOM_XY, -_RANDOM_ALPHA])
+            X_start, X_end = rng.uniform(lo, -lo), rng.uniform(lo, -lo)
+            duration = float(np.round(rng.uniform(*_RANDOM_DURATION), 3))
+            try:
+                z, sign, bound, other = branch_start(params, _path_samples(X_start, X_end))
+            except UnreachableError:
+                continue
+            if bound >= _RANDOM_MIN_BOUND:
+                break
+        else:  # pragma: no cover - never seen with the presets
+            raise UnreachableError(f"no reachable random task found for seed {seed} in {_RANDOM_MAX_DRAWS} draws")
+    else:
+        X_start, X_end, duration = _benchmark_poses(task_id)
+        z, sign, bound, other = branch_start(params, _path_samples(X_start, X_end))
+    arrays = [np.array(a, dtype=float) for a in (X_start, X_end, z)]
+    for a in arrays:
+        a.setflags(write=False)
+    return Task(task_id, seed, duration, *arrays, int(sign), bound, other)
+
+
+def make_task(task_id: str, *, seed: int | None = None, robot=None) -> Task:
+    """The task called ``task_id`` (one of :data:`TASK_IDS`) for ``robot`` (default: the prototype).
+
+    Parameters
+    ----------
+    task_id : str
+        ``"rotate-singular"``, ``"line-singular"`` or ``"random"``.
+    seed : int, optional
+        Required for ``"random"`` (a seeded draw of reachable end poses and duration); ignored otherwise.
+    robot : Robot or RobotParams, optional
+        The robot whose stroke and geometry define ``start_zeta``.
+
+    Raises
+    ------
+    InvalidInputError
+        On an unknown id (the message lists the valid ones) or a missing/invalid seed.
+    UnreachableError
+        If a pose of the path is unreachable for every zeta within the stroke.
+
+    """
+    if task_id not in TASK_IDS:
+        raise InvalidInputError(f"unknown task id {task_id!r}; valid: {', '.join(TASK_IDS)}")
+    if task_id == "random":
+        if seed is None or isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise InvalidInputError(f"task 'random' needs seed= an integer >= 0, got {seed!r}")
+        seed = int(seed)
+    else:
+        seed = None
+    if robot is None:
+        params = RobotParams.prototype()
+    elif isinstance(robot, RobotParams):
+        params = robot
+    elif hasattr(robot, "params"):
+        params = robot.params
+    else:
+        raise InvalidInputError(f"robot must be a Robot or RobotParams, got {type(robot).__name__}")
+    return _cached_task(task_id, seed, params)
