@@ -25,6 +25,7 @@ def as_batch(name: str, value, tail_shape: tuple[int, ...]) -> np.ndarray:
     ------
     InvalidInputError
         If the trailing axes do not match or an entry is NaN or infinite.
+
     """
     try:
         arr = np.asarray(value, dtype=float)

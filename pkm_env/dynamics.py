@@ -223,6 +223,7 @@ def inverse_dynamics(params: RobotParams, X, Xdot, Xddot, zeta, zetadot, zetaddo
     ------
     UnreachableError, InvalidInputError
         On an unreachable pose or bad input (NaN, wrong shape).
+
     """
     p = params
     cm = chain_motion(p, X, Xdot, Xddot, zeta, zetadot, zetaddot)

@@ -19,6 +19,7 @@ class UnreachableError(ValueError):
     excess_m : float
         How far, in metres, the distance ``|C_i - A_i|`` lies outside ``[|l2 - l3|, l2 + l3]``
         for that chain (the worst sample of a batch).
+
     """
 
     def __init__(self, message: str, chain: int = -1, excess_m: float = float("nan")):

@@ -95,6 +95,7 @@ def inverse_kinematics(params: RobotParams, X, zeta, *, on_unreachable: str = "r
     Returns
     -------
     theta, beta : (..., 3) ndarray, [rad], wrapped to (-pi, pi].
+
     """
     if on_unreachable not in ("raise", "nan"):
         raise InvalidInputError(f"on_unreachable must be 'raise' or 'nan', got {on_unreachable!r}")
@@ -148,6 +149,7 @@ def forward_kinematics(params: RobotParams, theta, zeta, X0=None, *, tol: float 
     ConvergenceError
         If any sample has not converged in ``max_iter`` iterations, or converged to a pose whose
         working modes differ from ``params.sigma`` (so that inverse kinematics would not return ``theta``).
+
     """
     theta = as_batch("theta", theta, (3,))
     zeta = as_batch("zeta", zeta, (3,))

@@ -23,6 +23,7 @@ class Robot:
     ----------
     params : RobotParams or str, optional
         A parameters object or a preset name (``"prototype"``, ``"links_only"``, ``"with_friction"``).
+
     """
 
     def __init__(self, params: RobotParams | str | None = None):
@@ -46,11 +47,11 @@ class Robot:
 
     # ------------------------------------------------------------- kinematics
     def inverse_kinematics(self, X, zeta, *, on_unreachable: str = "raise"):
-        """``theta, beta`` (..., 3) [rad] for pose X (..., 3) and zeta (..., 3); see :func:`kinematics.inverse_kinematics`."""
+        """``theta, beta`` (..., 3) [rad] for pose X (..., 3) and zeta (..., 3); see kinematics."""
         return _kin.inverse_kinematics(self.params, X, zeta, on_unreachable=on_unreachable)
 
     def forward_kinematics(self, theta, zeta, X0=None, **kwargs):
-        """Pose X (..., 3) from theta, zeta (..., 3) by Newton from ``X0``; see :func:`kinematics.forward_kinematics`."""
+        """Pose X (..., 3) from theta, zeta (..., 3) by Newton from ``X0``."""
         return _kin.forward_kinematics(self.params, theta, zeta, X0, **kwargs)
 
     def reachability_margin(self, X, zeta):
