@@ -56,6 +56,13 @@ class RobotParams:
     # --- the paper's disturbance ---
     disturbance_moment: float = -0.3   #: [N m] moment on alpha in the disturbance study
     name: str = field(default="prototype", compare=False)
+    # --- tracking controller (SPEC section 4), Theta order; added last so positional construction holds ---
+    #: [N m/rad]x3, [N/m]x3 proportional gains; None: ``J_k (2 pi f)^2`` from the reflected inertias J_k
+    kp: tuple[float, ...] | None = None
+    #: [N m s/rad]x3, [N s/m]x3 derivative gains; None: ``2 damping J_k (2 pi f)``
+    kd: tuple[float, ...] | None = None
+    tracking_bandwidth_hz: float = 10.0  #: [Hz] closed-loop natural frequency f used when kp/kd are None
+    tracking_damping: float = 1.0        #: [-] damping ratio used when kd is None (1: critical)
 
     def __post_init__(self):
         """Validate every field; raise :class:`InvalidInputError` naming the field."""
@@ -80,6 +87,13 @@ class RobotParams:
         self._check_tuple("speed_limits", 6, lambda x: math.isfinite(x) and x > 0, "finite and > 0")
         self._check_tuple("friction_coulomb", 6, lambda x: math.isfinite(x) and x >= 0, "finite and >= 0")
         self._check_tuple("friction_viscous", 6, lambda x: math.isfinite(x) and x >= 0, "finite and >= 0")
+        for f in ["kp", "kd"]:
+            if getattr(self, f) is not None:
+                self._check_tuple(f, 6, lambda x: math.isfinite(x) and x >= 0, "finite and >= 0, or None")
+        for f in ["tracking_bandwidth_hz", "tracking_damping"]:
+            v = getattr(self, f)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise InvalidInputError(f"RobotParams.{f} must be a finite number > 0, got {v!r}")
 
     def _check_tuple(self, name, n, ok, what):
         value = getattr(self, name)
@@ -163,3 +177,28 @@ class RobotParams:
         """(3, 2) unit vectors ``u(gamma_i)`` along which zeta_i grows."""
         g = self.gamma_array
         return np.stack([np.cos(g), np.sin(g)], axis=-1)
+
+    @property
+    def reflected_inertia_array(self) -> np.ndarray:
+        """(6,) [kg m^2 x3, kg x3] inertia each actuator moves with the other joints held, Theta order.
+
+        theta_i: ``m2 s2^2 + I2 + m3 l2^2 + drive_inertia_theta`` (link 2 about A_i, link 3 as a point mass
+        at B_i, the rotor); zeta_i: ``m1 + m2 + m3 + drive_mass_zeta`` (the diagonal of M_i, eq. 10).
+        """
+        j_theta = self.m2 * self.s2**2 + self.I2 + self.m3 * self.l2**2 + self.drive_inertia_theta
+        j_zeta = self.m1 + self.m2 + self.m3 + self.drive_mass_zeta
+        return np.array([j_theta] * 3 + [j_zeta] * 3)
+
+    @property
+    def kp_array(self) -> np.ndarray:
+        """(6,) [N m/rad x3, N/m x3] tracking gains: ``kp`` or ``J (2 pi f)^2`` (f = tracking_bandwidth_hz)."""
+        if self.kp is not None:
+            return np.asarray(self.kp, dtype=float)
+        return self.reflected_inertia_array * (2.0 * math.pi * self.tracking_bandwidth_hz) ** 2
+
+    @property
+    def kd_array(self) -> np.ndarray:
+        """(6,) [N m s/rad x3, N s/m x3] tracking gains: ``kd`` or ``2 damping J (2 pi f)``."""
+        if self.kd is not None:
+            return np.asarray(self.kd, dtype=float)
+        return 2.0 * self.tracking_damping * self.reflected_inertia_array * (2.0 * math.pi * self.tracking_bandwidth_hz)

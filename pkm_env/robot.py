@@ -125,3 +125,19 @@ class Robot:
     def inverse_dynamics_q(self, q, qdot, qddot, wrench=None):
         """``(efforts, lambda)`` by eq. (18) in full coordinates."""
         return _dyn.inverse_dynamics_q(self.params, q, qdot, qddot, wrench)
+
+    # ------------------------------------------------------------ simulation
+    def consistent_state(self, X, zeta, Xdot=None, zetadot=None):
+        """``(q0, qdot0)`` (12,) each on g = 0, G qdot = 0; see :func:`simulation.consistent_state`."""
+        from . import simulation as _sim
+
+        return _sim.consistent_state(self.params, X, zeta, Xdot, zetadot)
+
+    def forward_dynamics(self, t, q0, qdot0, efforts, wrench=None, **kwargs):
+        """Simulate under ``efforts(t, q, qdot) -> (6,)``; a :class:`simulation.Trajectory`.
+
+        See :func:`simulation.forward_dynamics` (RK4 with projection, singularity events).
+        """
+        from . import simulation as _sim
+
+        return _sim.forward_dynamics(self.params, t, q0, qdot0, efforts, wrench, **kwargs)
