@@ -117,15 +117,16 @@ class Task:
                 "branch_bound": self.branch_bound, "other_branch_bound": self.other_branch_bound}
 
 
-def rigidity_grid(params: RobotParams, X, zeta):
+def rigidity_grid(params: RobotParams, X, zeta, *, mask_stroke: bool = True):
     """kappa_inv and the sign of det(A_hat) for every pair of poses and zeta, unreachable ones masked.
 
     A fast kernel for grid searches: the chain angles by eq. (4) in atan2 form, then the singular values of
     ``A_hat`` in closed form (eigenvalues of the symmetric 3x3 ``A_hat^T A_hat``, the smallest one from
     ``det(A_hat)^2`` for accuracy near a singularity). Tested against :func:`kinematics.rigidity`.
 
-    X : (P, 3) array_like, [m, m, rad]; zeta : (G, 3) array_like, [m].
-    Returns ``kappa`` (P, G) (0 where unreachable or outside the stroke) and ``sign`` (P, G) in {-1, 0, +1}
+    X : (P, 3) array_like, [m, m, rad]; zeta : (G, 3) array_like, [m]; ``mask_stroke=False`` evaluates
+    zeta outside the stroke too. Returns ``kappa`` (P, G) (0 where unreachable or outside the stroke)
+    and ``sign`` (P, G) in {-1, 0, +1}
     (0 where unreachable).
     """
     p = params
@@ -139,7 +140,9 @@ def rigidity_grid(params: RobotParams, X, zeta):
     d2 = rx * rx + ry * ry
     e3 = d2 + p.l2**2 - p.l3**2
     disc = 4.0 * p.l2**2 * d2 - e3 * e3
-    ok = np.all(disc >= 0.0, axis=-1) & np.all(np.abs(zeta) <= p.zeta_max + 1e-12, axis=-1)
+    ok = np.all(disc >= 0.0, axis=-1)
+    if mask_stroke:
+        ok = ok & np.all(np.abs(zeta) <= p.zeta_max + 1e-12, axis=-1)
     theta = np.arctan2(ry, rx) + p.sigma_array * np.arctan2(np.sqrt(np.maximum(disc, 0.0)), e3)
     beta = np.arctan2(ry - p.l2 * np.sin(theta), rx - p.l2 * np.cos(theta))
     # rows of A_hat / l3: [cos b, sin b, -cos(b - gamma - alpha)]
