@@ -1,0 +1,48 @@
+"""``pkm report``: the comparison report, the project's main job (see ``docs/report.md``)."""
+
+from __future__ import annotations
+
+import sys
+
+
+def configure(parser) -> None:
+    """Add the options of ``pkm report``."""
+    parser.add_argument("--out", default="report", help="output folder (default: ./report)")
+    parser.add_argument("--quick", action="store_true",
+                        help="benchmark tasks only (no held-out random suite): about a minute")
+    parser.add_argument("--force", action="store_true",
+                        help="write into an existing non-empty folder that pkm report did not create")
+    parser.add_argument("--heldout", type=int, default=None, metavar="N",
+                        help="only the first N held-out random tasks (default: all 100)")
+    parser.add_argument("--methods", default=None, metavar="A,B",
+                        help="comma-separated method names (planners, fixed, policy:<zoo folder>); default all")
+    parser.add_argument("--no-disturbance", action="store_true", help="skip the disturbed forward simulations")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args) -> int:
+    """Build the report and print where it is."""
+    from pkm_env.errors import InvalidInputError
+
+    try:
+        import matplotlib  # noqa: F401
+    except ImportError:  # pragma: no cover - matplotlib is in the report extra
+        print("pkm report: error: matplotlib is needed for the figures: pip install -e '.[report]'", file=sys.stderr)
+        return 2
+    from training.report import build_report
+
+    if args.heldout is not None and args.heldout < 0:
+        raise InvalidInputError(f"--heldout must be >= 0, got {args.heldout}")
+    seeds = None
+    if args.heldout is not None:
+        from pkm_env.tasks import HELDOUT_SEEDS
+
+        seeds = list(HELDOUT_SEEDS)[:args.heldout]
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
+    res = build_report(args.out, quick=args.quick, force=args.force, methods=methods, heldout_seeds=seeds,
+                       disturbance=False if args.no_disturbance else None, progress=not args.no_progress)
+    for f in res.findings:
+        print(f"- {f.title}: {f.verdict}")
+    print(f"report written to {res.folder}/report.md and report.html ({len(res.files)} files, "
+          f"{res.elapsed_s:.0f} s)")
+    return 0

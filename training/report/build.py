@@ -1,0 +1,239 @@
+"""Run every method on every task, score with the one score function, and write the report folder.
+
+``build_report`` is what ``pkm report`` calls. The output folder gets a marker file (:data:`MARKER`)
+listing what it wrote; a folder that exists, is not empty and has no marker is never written into
+unless ``force=True``. Everything is deterministic except the wall-time columns.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pkm_env.errors import InvalidInputError
+
+__all__ = ["MARKER", "BENCHMARK_TASKS", "ReportOutputError", "Entry", "ReportResult", "prepare_folder",
+           "run_entries", "record_of", "build_report"]
+
+#: name of the marker file that says "this folder was written by pkm report"
+MARKER = ".pkm-report"
+BENCHMARK_TASKS = ("rotate-singular", "line-singular")
+#: extra per-motion numbers next to SCORE_KEYS (from the same Scores object)
+EXTRA_KEYS = ("peak_theta_torque_ratio", "peak_zeta_force_ratio", "peak_zeta_force_N")
+TIME_KEYS = ("compute_time_s", "wall_time_s")
+
+
+class ReportOutputError(InvalidInputError):
+    """The output folder exists, is not empty and was not created by ``pkm report`` (pass ``force``)."""
+
+
+@dataclass(eq=False)
+class Entry:
+    """One method on one task: the motion, its scores (per-sample arrays kept for benchmark tasks only)."""
+
+    method: object
+    task: object
+    record: dict
+    motion: object = None
+    scores: object = None
+    error: str = ""
+
+
+@dataclass(eq=False)
+class ReportResult:
+    """What :func:`build_report` wrote: the folder, the files, the entries and the wall time."""
+
+    folder: Path
+    files: list
+    entries: list
+    unavailable: list
+    elapsed_s: float
+    findings: list = field(default_factory=list)
+
+
+def prepare_folder(out, *, force: bool = False) -> Path:
+    """Create or reuse the output folder ``out`` (see the module docstring); returns its path.
+
+    A folder with the marker has the files the marker lists removed first (a previous report).
+    """
+    p = Path(out)
+    if p.exists() and not p.is_dir():
+        raise ReportOutputError(f"--out {str(p)!r} is a file, not a folder")
+    if p.is_dir():
+        marker = p / MARKER
+        if marker.is_file():
+            try:
+                old = json.loads(marker.read_text()).get("files", [])
+            except (OSError, ValueError):
+                old = []
+            for name in old:
+                f = p / name
+                if f.is_file() and f.parent.resolve() == p.resolve():
+                    f.unlink()
+        elif any(p.iterdir()) and not force:
+            raise ReportOutputError(f"--out {str(p)!r} exists, is not empty and was not written by pkm report "
+                                    f"(no {MARKER} file); choose another folder or pass --force to write into it")
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def _write_marker(folder: Path, files) -> None:
+    (folder / MARKER).write_text(json.dumps({"created_by": "pkm report", "files": sorted(files)}, indent=1) + "\n")
+
+
+def record_of(method, task, motion, scores) -> dict:
+    """The row of one (method, task): score keys, extra effort ratios, times, and what the method said."""
+    rec = {"method": method.name, "label": method.label, "kind": method.kind, "task_id": task.task_id,
+           "seed": task.seed}
+    rec.update(scores.as_dict())
+    ratio = np.asarray(scores.effort_ratio)
+    rec["peak_theta_torque_ratio"] = float(np.max(ratio[:, :3]))
+    rec["peak_zeta_force_ratio"] = float(np.max(ratio[:, 3:]))
+    rec["peak_zeta_force_N"] = float(np.max(np.abs(np.asarray(scores.efforts)[:, 3:])))
+    rec.update({"compute_time_s": motion.compute_time_s, "compute_kind": motion.compute_kind,
+                "success": motion.success, "message": motion.message, "nit": motion.nit})
+    return rec
+
+
+def _failed_record(method, task, error: str) -> dict:
+    from pkm_env.scores import SCORE_KEYS
+
+    rec = {"method": method.name, "label": method.label, "kind": method.kind, "task_id": task.task_id,
+           "seed": task.seed}
+    rec.update({k: math.nan for k in SCORE_KEYS + EXTRA_KEYS})
+    rec.update({"feasible": False, "compute_time_s": math.nan, "compute_kind": "", "success": False,
+                "message": error, "nit": 0})
+    return rec
+
+
+def run_entries(robot, methods, tasks, *, disturbance: bool = True, keep_samples=BENCHMARK_TASKS,
+                progress: bool = True) -> list[Entry]:
+    """Run and score every method on every task (in order), with a tqdm progress bar on stderr.
+
+    A method that raises on a task gives a row with NaN scores and the error message (the report lists it).
+    The Motion and Scores objects are kept only for tasks whose id is in ``keep_samples``.
+    """
+    from tqdm import tqdm
+
+    from pkm_env.scores import score_motion
+
+    entries = []
+    jobs = [(m, t) for t in tasks for m in methods]
+    bar = tqdm(jobs, desc="pkm report", unit="plan", file=sys.stderr, disable=not progress, dynamic_ncols=True)
+    for method, task in bar:
+        bar.set_postfix_str(f"{method.name} on {task.task_id}" + (f" #{task.seed}" if task.seed is not None else ""))
+        t0 = time.perf_counter()
+        try:
+            motion = method.run(robot, task)
+            scores = score_motion(robot, task, motion.t, motion.zeta, motion.zetadot, motion.zetaddot,
+                                  disturbance=disturbance)
+        except Exception as exc:  # noqa: BLE001 - one failing method must not sink the report; it is listed
+            entries.append(Entry(method, task, _failed_record(method, task, f"{type(exc).__name__}: {exc}"),
+                                 error=f"{type(exc).__name__}: {exc}"))
+            continue
+        rec = record_of(method, task, motion, scores)
+        rec["wall_time_s"] = time.perf_counter() - t0
+        keep = task.task_id in keep_samples
+        entries.append(Entry(method, task, rec, motion if keep else None, scores if keep else None))
+    bar.close()
+    return entries
+
+
+def _json_value(v):
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    return v
+
+
+def _write_tables(folder: Path, entries) -> list[str]:
+    """``scores.json`` (every record; NaN/Infinity as Python's json writes them) and ``scores.csv``."""
+    records = [{k: _json_value(v) for k, v in e.record.items()} for e in entries]
+    (folder / "scores.json").write_text(json.dumps(records, indent=1) + "\n")
+    keys = list(records[0]) if records else []
+    with open(folder / "scores.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys)
+        w.writeheader()
+        for r in records:
+            w.writerow(r)
+    return ["scores.json", "scores.csv"]
+
+
+def build_report(out="report", *, quick: bool = False, force: bool = False, methods=None, task_ids=None,
+                 heldout_seeds=None, disturbance: bool | None = None, progress: bool = True, zoo_dir=None,
+                 robot=None, include_fixed: bool = True) -> ReportResult:
+    """Build the comparison report into the folder ``out``.
+
+    Parameters
+    ----------
+    out : path
+        Output folder (created; see :func:`prepare_folder` for the overwrite rule).
+    quick : bool
+        Benchmark tasks only (no held-out random suite).
+    force : bool
+        Write into an existing non-empty folder that has no report marker.
+    methods : sequence of str, optional
+        Method names to run (default: every planner, every shipped policy, and ``fixed``).
+    task_ids : sequence of str, optional
+        Benchmark task ids (default both).
+    heldout_seeds : iterable of int, optional
+        Seeds of the held-out ``random`` tasks (default :data:`pkm_env.tasks.HELDOUT_SEEDS`; none if quick).
+    disturbance : bool, optional
+        Run the disturbed forward simulation (default: when :mod:`pkm_env.disturbance` imports).
+    progress : bool
+        Show a tqdm progress bar on stderr.
+    zoo_dir : path, optional
+        Folder of shipped policies (default ``training/zoo``).
+    robot : Robot, optional
+        Default the prototype.
+    include_fixed : bool
+        Add the constant-zeta reference.
+
+    Returns
+    -------
+    ReportResult
+
+    """
+    import pkm_env
+    from pkm_env.tasks import HELDOUT_SEEDS, make_task
+
+    from .compose import write_documents
+    from .methods import available_methods
+
+    t_start = time.perf_counter()
+    folder = prepare_folder(out, force=force)
+    robot = robot if robot is not None else pkm_env.Robot()
+    unavailable = []
+    if disturbance is None:
+        try:
+            import pkm_env.disturbance  # noqa: F401
+            disturbance = True
+        except ImportError as exc:
+            disturbance = False
+            unavailable.append(("disturbed simulation", f"{type(exc).__name__}: {exc}"))
+    task_ids = tuple(task_ids) if task_ids is not None else BENCHMARK_TASKS
+    for tid in task_ids:
+        if tid not in BENCHMARK_TASKS:
+            raise InvalidInputError(f"task_ids: {tid!r} is not a benchmark task; valid: {', '.join(BENCHMARK_TASKS)}")
+    seeds = [] if quick else list(heldout_seeds if heldout_seeds is not None else HELDOUT_SEEDS)
+    tasks = [make_task(tid, robot=robot) for tid in task_ids] + [make_task("random", seed=int(s), robot=robot)
+                                                                 for s in seeds]
+    meths, unavail = available_methods(methods, zoo_dir=zoo_dir, include_fixed=include_fixed)
+    unavailable += unavail
+    if not meths:
+        raise InvalidInputError(f"no method to run; unavailable: {unavailable}")
+    entries = run_entries(robot, meths, tasks, disturbance=disturbance, progress=progress)
+    files = _write_tables(folder, entries)
+    findings, doc_files = write_documents(folder, robot, meths, tasks, entries, unavailable,
+                                          disturbance=disturbance, quick=quick, progress=progress,
+                                          t_start=t_start)
+    files += doc_files
+    elapsed = time.perf_counter() - t_start
+    _write_marker(folder, files)
+    return ReportResult(folder, files, entries, unavailable, elapsed, findings)

@@ -1,0 +1,203 @@
+"""Figures and text of the report: turns the scored entries into PNGs, ``report.md`` and ``report.html``."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from . import figures as F
+from .document import Bullets, Figure, Heading, Paragraph, Table, fmt, to_html, to_markdown
+from .findings import PRECISE_DEG, PRECISE_MM, RIGID_MIN, judge_findings
+
+__all__ = ["write_documents", "SUMMARY_COLUMNS", "summary_rows"]
+
+#: (record key, column title) of the summary table, one row per method and benchmark task
+SUMMARY_COLUMNS = (("feasible", "feasible"), ("peak_effort_ratio", "peak effort / limit"),
+                   ("peak_zeta_force_N", "peak zeta force [N]"), ("min_rigidity", "min rigidity"),
+                   ("mean_rigidity", "mean rigidity"), ("disturbed_final_error_mm", "disturbed final error [mm]"),
+                   ("disturbed_final_error_deg", "disturbed final error [deg]"), ("compute_time_s", "time [s]"))
+_HELDOUT_MEDIANS = ("peak_effort_ratio", "min_rigidity", "disturbed_final_error_mm", "disturbed_final_error_deg")
+
+
+def summary_rows(entries, task_ids) -> tuple:
+    """Rows ``(task, method label, formatted cells...)`` of the summary table."""
+    rows = []
+    for tid in task_ids:
+        for e in entries:
+            if e.task.task_id == tid:
+                rows.append((tid, e.method.label) + tuple(fmt(e.record[k]) for k, _ in SUMMARY_COLUMNS))
+    return tuple(rows)
+
+
+def _full_table(entries, tid) -> Table:
+    from pkm_env.scores import SCORE_KEYS
+
+    from .build import EXTRA_KEYS
+
+    es = [e for e in entries if e.task.task_id == tid]
+    keys = SCORE_KEYS + EXTRA_KEYS + ("compute_time_s", "nit", "success", "message")
+    rows = tuple((k,) + tuple(fmt(e.record[k]) if k != "message" else str(e.record[k])[:60] for e in es)
+                 for k in keys)
+    return Table(("score",) + tuple(e.method.label for e in es), rows,
+                 caption=f"Every score on `{tid}` (`pkm_env.scores.score_motion`; time = planning wall time, "
+                         "or inference time per step for a policy).")
+
+
+def _heldout_table(entries, methods) -> Table:
+    rows = []
+    for m in methods:
+        recs = [e.record for e in entries if e.method is m and e.task.task_id == "random"]
+        if not recs:
+            continue
+        n = len(recs)
+        errors = sum(1 for e in entries if e.method is m and e.task.task_id == "random" and e.error)
+        feas = sum(1 for r in recs if r["feasible"] is True)
+        lost = sum(1 for r in recs if math.isinf(r["disturbed_final_error_mm"]))
+        med = [fmt(float(np.nanmedian([r[k] for r in recs]))) if any(not math.isnan(r[k]) for r in recs)
+               else "n/a" for k in _HELDOUT_MEDIANS]
+        times = [r["compute_time_s"] for r in recs if not math.isnan(r["compute_time_s"])]
+        rows.append((m.label, str(n), str(errors), f"{feas}/{n}", *med, str(lost),
+                     fmt(float(np.mean(times))) if times else "n/a"))
+    return Table(("method", "tasks", "errors", "feasible", "median peak effort / limit", "median min rigidity",
+                  "median disturbed final error [mm]", "median disturbed final error [deg]",
+                  "lost under disturbance", "mean time [s]"), tuple(rows),
+                 caption="Held-out random tasks (SPEC section 5): counts and medians over the suite; "
+                         "every per-task number is in `scores.csv` / `scores.json`.")
+
+
+def _task_figures(folder, robot, tid, entries, disturbance: bool):
+    """The five figures of one benchmark task; returns ``[(filename, caption), ...]``."""
+    es = [e for e in entries if e.task.task_id == tid and e.scores is not None]
+    task = next(e.task for e in entries if e.task.task_id == tid)
+    by = {e.method.name: e for e in es}
+    out = []
+    t = task.sample_times()
+    X_path = task.pose(t)[0]
+    shown = by.get("ddp") or (es[0] if es else None)
+    if shown is not None:
+        poses = [(f"start ({shown.method.label})", X_path[0], shown.motion.zeta[0]),
+                 (f"end ({shown.method.label})", X_path[-1], shown.motion.zeta[-1])]
+    else:
+        poses = [("start (start_zeta)", X_path[0], task.start_zeta)]
+    name = f"workspace_{tid}.png"
+    F.workspace_figure(folder / name, robot, task, X_path, poses, title=f"Workspace and path: {tid}")
+    out.append((name, f"{tid}: guides, the 3RRR's (zeta = 0) singularity locus det(A_hat) = 0 at the path's "
+                      "mid orientation, the end-effector path and the robot at its start and end (paper Fig. 3a)."))
+    name = f"efforts_{tid}.png"
+    F.efforts_figure(folder / name, [(e.method.name, e.method.label, e.scores.t, e.scores.efforts) for e in es],
+                     robot.params.effort_limit_array, title=f"Actuator efforts against their limits: {tid}")
+    out.append((name, f"{tid}: the six actuator efforts of every method against their limits (dashed), "
+                      "paper Fig. 4."))
+    if "ddp" in by:
+        d = by["ddp"]
+        if d.motion.reference is not None:
+            t_ref, z_ref = d.motion.reference
+            ref_note = "the reference stored by the DDP planner"
+        elif "ikr" in by:
+            t_ref, z_ref = by["ikr"].motion.t, by["ikr"].motion.zeta
+            ref_note = "the reference re-planned with the high-gain IKR (`ikr`)"
+        else:
+            t_ref, z_ref, ref_note = None, None, "no reference available"
+        others = [(n, by[n].method.label, by[n].motion.t, by[n].motion.zeta) for n in ("ddp-effort",) if n in by]
+        name = f"zeta_{tid}.png"
+        F.zeta_figure(folder / name, d.motion.t, d.motion.zeta, t_ref, z_ref, others=others,
+                      zeta_max=robot.params.zeta_max, title=f"zeta(t) of the global optimisation and its "
+                                                            f"reference: {tid}")
+        out.append((name, f"{tid}: zeta(t) of the DDP against {ref_note} (paper Fig. 5)."))
+    name = f"rigidity_{tid}.png"
+    F.rigidity_figure(folder / name, [(e.method.name, e.method.label, e.scores.t, e.scores.rigidity) for e in es],
+                      title=f"Rigidity over time: {tid}")
+    out.append((name, f"{tid}: rigidity index kappa_inv along each method's motion (0 at a type II singularity)."))
+    if disturbance:
+        curves, missing = [], []
+        for e in es:
+            r = e.scores.disturbance_result
+            if r is not None:
+                curves.append((e.method.name, e.method.label, np.asarray(r.t), np.asarray(r.error_mm),
+                               np.asarray(r.error_deg)))
+            else:
+                missing.append((e.method.label, "plan leaves the reachable set" if not e.scores.reachable
+                                else "no simulation"))
+        name = f"disturbance_{tid}.png"
+        F.disturbance_figure(folder / name, curves, moment=robot.params.disturbance_moment, missing=missing,
+                             title=f"End-effector error under {robot.params.disturbance_moment:+.1f} N m: {tid}")
+        out.append((name, f"{tid}: position and orientation error of the tracking-controlled forward simulation "
+                          "under the paper's disturbance (a curve that stops early reached a singularity)."))
+    return out
+
+
+def write_documents(folder, robot, methods, tasks, entries, unavailable, *, disturbance: bool, quick: bool,
+                    progress: bool = True, t_start: float | None = None):
+    """Draw the figures and write ``report.md`` and ``report.html``; returns ``(findings, files)``."""
+    from .build import BENCHMARK_TASKS
+
+    task_ids = [t.task_id for t in tasks if t.task_id in BENCHMARK_TASKS]
+    files, figs = [], {}
+    for tid in task_ids:
+        figs[tid] = _task_figures(folder, robot, tid, entries, disturbance)
+        files += [f for f, _ in figs[tid]]
+    heldout = [e for e in entries if e.task.task_id == "random"]
+    if heldout:
+        vals = {m.name: {k: np.array([e.record[k] for e in heldout if e.method is m], float)
+                         for k in ("peak_effort_ratio", "min_rigidity", "disturbed_final_error_mm")} for m in methods}
+        F.heldout_figure(folder / "heldout.png", [(m.name, m.label) for m in methods], vals,
+                         title=f"Held-out random tasks ({len({e.task.seed for e in heldout})} seeds)")
+        files.append("heldout.png")
+    results = {(e.method.name, e.task.task_id): e.record for e in entries
+               if e.task.task_id in BENCHMARK_TASKS and not e.error}
+    findings = judge_findings(results)
+
+    blocks = [Heading("pkm-env comparison report: redundancy resolution of the 3PRRR", 1)]
+    seeds = sorted({e.task.seed for e in heldout})
+    scope = (f"the benchmark tasks {', '.join(f'`{t}`' for t in task_ids)}"
+             + (f" and {len(seeds)} held-out random tasks (seeds {seeds[0]}..{seeds[-1]})" if seeds else
+                " only (`--quick`: no held-out random suite)"))
+    blocks.append(Paragraph(
+        f"Methods: {', '.join(f'**{m.label}** (`{m.name}`)' for m in methods)}, on {scope}. Every number comes "
+        "from `pkm_env.scores.score_motion` (SPEC section 6) on the motion each method produced, sampled at 1 ms; "
+        f"the disturbed errors come from the forward simulation under the paper's "
+        f"{robot.params.disturbance_moment:+.1f} N m moment on alpha with the saturated tracking controller"
+        + ("" if disturbance else " (**not run**: the disturbed simulation is unavailable, so those columns are n/a)")
+        + ". The robot is the prototype of SPEC section 3 (effort limits 0.9 N m and 500 N, zeta stroke "
+        f"+-{1e3 * robot.params.zeta_max:.0f} mm)."))
+    if unavailable:
+        blocks.append(Paragraph("Not run (unavailable): " + "; ".join(f"`{n}`: {why}" for n, why in unavailable)
+                                + "."))
+    failed = [e for e in entries if e.error]
+    if failed:
+        blocks.append(Paragraph(f"{len(failed)} run(s) raised an error and score n/a: " + "; ".join(
+            f"`{e.method.name}` on `{e.task.task_id}`{'' if e.task.seed is None else f' #{e.task.seed}'}: "
+            f"{e.error[:120]}" for e in failed[:8]) + ("; ..." if len(failed) > 8 else "") + "."))
+    blocks.append(Heading("The paper's findings"))
+    blocks.append(Paragraph(
+        f"Thresholds, fixed in `training/report/findings.py`: a plan keeps rigidity when its minimum kappa_inv "
+        f">= {RIGID_MIN}; it succeeds under the disturbance when its final error is <= {PRECISE_MM} mm and "
+        f"<= {PRECISE_DEG} deg; efforts are feasible when every |effort| <= its limit. Judged on the benchmark "
+        "tasks."))
+    blocks.append(Bullets(tuple(f.sentence() for f in findings)))
+    blocks.append(Heading("Summary table"))
+    blocks.append(Table(("task", "method") + tuple(c for _, c in SUMMARY_COLUMNS), summary_rows(entries, task_ids),
+                        caption="One row per method and benchmark task. time = planning wall time [s] (or "
+                                "inference time per control step for a policy): the only column that varies "
+                                "between runs."))
+    for tid in task_ids:
+        blocks.append(Heading(f"Task `{tid}`"))
+        for fname, cap in figs[tid]:
+            blocks.append(Figure(fname, cap))
+        blocks.append(_full_table(entries, tid))
+    if heldout:
+        blocks.append(Heading("Held-out random tasks"))
+        blocks.append(_heldout_table(entries, methods))
+        blocks.append(Figure("heldout.png", "Distributions over the held-out suite (boxes: quartiles; "
+                                            "infinite values left out of the boxes, counted in the table)."))
+    blocks.append(Heading("Reproduce"))
+    elapsed = time.perf_counter() - t_start if t_start is not None else math.nan
+    blocks.append(Paragraph(f"`pkm report{' --quick' if quick else ''}` wrote this folder in {elapsed:.0f} s "
+                            "(figures included). Files: `report.md`, `report.html` (figures embedded), the PNGs, "
+                            "`scores.json` and `scores.csv` (every record, per task and seed). See "
+                            "`docs/report.md`."))
+    (folder / "report.md").write_text(to_markdown(blocks))
+    (folder / "report.html").write_text(to_html(blocks, folder, title="pkm-env comparison report"))
+    return findings, files + ["report.md", "report.html"]

@@ -1,0 +1,306 @@
+"""PNG figures of the comparison report (matplotlib, Agg backend, fixed pixel sizes).
+
+Each function draws one figure from arrays already computed (no planning, no scoring here) and saves it
+to a PNG of exactly the size in :data:`FIGURE_SIZES_PX`. The figures follow the paper: the workspace with
+the plain 3RRR's singularity locus (Fig. 3a), the actuator efforts against their limits (Fig. 4), zeta(t)
+of the global optimisation against its IKR reference (Fig. 5), plus rigidity over time and the pose
+error under the -0.3 N m disturbance.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["FIGURE_SIZES_PX", "DPI", "method_style", "workspace_figure", "efforts_figure", "zeta_figure",
+           "rigidity_figure", "disturbance_figure", "heldout_figure"]
+
+#: [px] (width, height) of every figure kind
+FIGURE_SIZES_PX = {
+    "workspace": (800, 800),
+    "efforts": (1200, 700),
+    "zeta": (1200, 450),
+    "rigidity": (900, 500),
+    "disturbance": (1200, 500),
+    "heldout": (1200, 450),
+}
+DPI = 100
+_COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#7f7f7f"]
+_FIXED_STYLES = {"truncated": 0, "ikr": 1, "ddp": 2, "ddp-effort": 3, "fixed": 8}
+#: efforts beyond this multiple of the limit are clipped in the plot (a singular motion reaches 1e6 N)
+_EFFORT_CLIP = 4.0
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def method_style(name: str, index: int = 0) -> dict:
+    """Line colour of a method: fixed for the planners, from the palette in order for the others."""
+    i = _FIXED_STYLES.get(name, 4 + index % 4)
+    return {"color": _COLORS[i]}
+
+
+def _figure(kind: str, nrows: int = 1, ncols: int = 1, **kwargs):
+    plt = _pyplot()
+    w, h = FIGURE_SIZES_PX[kind]
+    fig, axes = plt.subplots(nrows, ncols, figsize=(w / DPI, h / DPI), dpi=DPI, layout="constrained",
+                             squeeze=False, **kwargs)
+    return fig, axes
+
+
+def _save(fig, path) -> None:
+    fig.savefig(path, dpi=DPI, metadata={"Software": None})
+    _pyplot().close(fig)
+
+
+def zeta0_det_grid(robot, alpha: float, half_width: float = 0.35, n: int = 281):
+    """``det(A_hat)`` of the plain 3RRR (zeta = 0) over an x, y grid at orientation ``alpha``.
+
+    alpha : float [rad]; half_width : float [m], the grid spans +-half_width in x and y.
+    Returns ``x`` (n,), ``y`` (n,) [m] and ``det`` (n, n) [m^5] indexed ``[iy, ix]`` (NaN where a chain
+    cannot close), plus ``kappa`` (n, n), kappa_inv (NaN where unreachable).
+    """
+    from pkm_env import kinematics as kin
+
+    p = robot.params
+    x = np.linspace(-half_width, half_width, n)
+    y = np.linspace(-half_width, half_width, n)
+    xx, yy = np.meshgrid(x, y)
+    X = np.stack([xx, yy, np.full_like(xx, alpha)], axis=-1)
+    zeta = np.zeros(3)
+    theta, beta = kin.inverse_kinematics(p, X, zeta, on_unreachable="nan")
+    ok = np.all(np.isfinite(theta), axis=-1)
+    A, _ = kin.velocity_matrices(p, X, zeta, theta=np.where(ok[..., None], theta, 0.0),
+                                 beta=np.where(ok[..., None], beta, 0.0))
+    det = np.where(ok, np.linalg.det(A) / p.h, np.nan)
+    A_hat = A * np.array([1.0, 1.0, 1.0 / p.h])
+    s = np.linalg.svd(A_hat, compute_uv=False)
+    kappa = np.where(ok, s[..., -1] / s[..., 0], np.nan)
+    return x, y, det, kappa
+
+
+def _draw_robot(ax, robot, X, zeta, color, label, linestyle="-"):
+    """Chains A-B-C and the end-effector triangle at pose X (3,) with redundant joints zeta (3,)."""
+    from pkm_env import kinematics as kin
+
+    p = robot.params
+    theta, _ = kin.inverse_kinematics(p, X, zeta, on_unreachable="nan")
+    if not np.all(np.isfinite(theta)):
+        return
+    A, B, C = kin.chain_points(p, X, zeta, theta)
+    for i in range(3):
+        pts = np.array([A[i], B[i], C[i]])
+        ax.plot(pts[:, 0], pts[:, 1], color=color, lw=1.6, ls=linestyle, marker="o", ms=3,
+                label=label if i == 0 else None)
+    tri = np.vstack([C, C[:1]])
+    ax.fill(tri[:, 0], tri[:, 1], color=color, alpha=0.35)
+    ax.plot(tri[:, 0], tri[:, 1], color=color, lw=1.2)
+    ax.plot(A[:, 0], A[:, 1], "s", color=color, ms=6)
+
+
+def workspace_figure(path, robot, task, X_path, poses, *, title: str = "") -> None:
+    """The workspace like the paper's Fig. 3a.
+
+    Draws the guides (their 600 mm strokes on the 900 mm triangle), the plain 3RRR's reachable set and
+    its type II singularity locus ``det(A_hat) = 0`` at zeta = 0 (a contour over x, y at the path's
+    mid-time orientation), the end-effector path, and the robot at the given poses.
+
+    path : output PNG; X_path : (N, 3) [m, m, rad] the task path;
+    poses : list of ``(label, X (3,), zeta (3,))``, drawn in order (start first).
+    """
+    p = robot.params
+    fig, axes = _figure("workspace")
+    ax = axes[0, 0]
+    alpha_mid = float(X_path[len(X_path) // 2, 2])
+    x, y, det, kappa = zeta0_det_grid(robot, alpha_mid)
+    im = ax.pcolormesh(x, y, kappa, cmap="Greens", vmin=0.0, vmax=float(np.nanmax(kappa)), shading="auto",
+                       alpha=0.6, rasterized=True)
+    fig.colorbar(im, ax=ax, shrink=0.7, label=rf"$\kappa^{{-1}}$ of the 3RRR ($\zeta = 0$, $\alpha$ = "
+                                             rf"{np.rad2deg(alpha_mid):.0f}°)")
+    if np.nanmin(det) < 0 < np.nanmax(det):
+        ax.contour(x, y, np.ma.masked_invalid(det), levels=[0.0], colors="black", linewidths=1.5,
+                   linestyles="--")
+        ax.plot([], [], "k--", lw=1.5, label=rf"3RRR singularity locus, $\alpha$ = {np.rad2deg(alpha_mid):.0f}°")
+    # where the path itself is singular for the 3RRR: a sign change of det(A_hat) along it at zeta = 0
+    from pkm_env import kinematics as kin
+
+    theta0, _ = kin.inverse_kinematics(p, X_path, np.zeros(3), on_unreachable="nan")
+    d0 = np.full(len(X_path), np.nan)
+    okp = np.all(np.isfinite(theta0), axis=-1)
+    if np.any(okp):
+        d0[okp] = robot.det_A_hat(X_path[okp], np.zeros(3))
+    cross = np.where(np.sign(d0[1:]) * np.sign(d0[:-1]) < 0)[0]
+    if cross.size:
+        Xc = X_path[cross]
+        ax.plot(Xc[:, 0], Xc[:, 1], "X", color="black", ms=11, zorder=7,
+                label="3RRR singular on the path (" + ", ".join(
+                    rf"$\alpha$ = {a:.0f}°" for a in np.unique(np.round(np.rad2deg(Xc[:, 2])))[:3]) + ")")
+    # guides: the triangle tangent to the circle of radius a, and the strokes on it
+    org, dirs = p.guide_origins, p.guide_directions
+    half_side = p.a * np.sqrt(3.0)
+    for i in range(3):
+        ends = org[i] + np.array([-half_side, half_side])[:, None] * dirs[i]
+        ax.plot(ends[:, 0], ends[:, 1], color="0.6", lw=1.0)
+        stroke = org[i] + np.array([-p.zeta_max, p.zeta_max])[:, None] * dirs[i]
+        ax.plot(stroke[:, 0], stroke[:, 1], color="0.25", lw=4.0, solid_capstyle="butt",
+                label="guides (stroke)" if i == 0 else None)
+    styles = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"]
+    for k, (label, X, zeta) in enumerate(poses):
+        _draw_robot(ax, robot, np.asarray(X, float), np.asarray(zeta, float), styles[k % len(styles)], label)
+    ax.plot(X_path[:, 0], X_path[:, 1], color="#ff7f0e", lw=2.5, label="end-effector path", zorder=5)
+    ax.plot(X_path[[0, -1], 0], X_path[[0, -1], 1], "o", color="#ff7f0e", ms=5, zorder=6)
+    lim = 0.58
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title or f"Workspace: {task.task_id}")
+    ax.legend(loc="lower left", fontsize=8, framealpha=0.9)
+    _save(fig, path)
+
+
+def efforts_figure(path, motions, limits, *, title: str = "") -> None:
+    """Actuator efforts over time against their limits (paper Fig. 4), one line per method.
+
+    motions : list of ``(name, label, t (N,) [s], efforts (N, 6) Theta order [N m x3, N x3])``;
+    limits : (6,) effort limits. Values beyond 4 x the limit are clipped (noted in the panel).
+    """
+    fig, axes = _figure("efforts", 2, 3, sharex=True)
+    names = [r"$\tau_1$ [N m]", r"$\tau_2$ [N m]", r"$\tau_3$ [N m]", r"$F_1$ [N]", r"$F_2$ [N]", r"$F_3$ [N]"]
+    for k in range(6):
+        ax = axes[k // 3, k % 3]
+        lim = float(limits[k])
+        clipped = False
+        peak = 0.0
+        for j, (name, label, t, eff) in enumerate(motions):
+            e = np.asarray(eff[:, k], float)
+            cap = _EFFORT_CLIP * lim
+            clipped |= bool(np.any(~np.isfinite(e)) or np.any(np.abs(e) > cap))
+            e = np.clip(np.nan_to_num(e, nan=cap, posinf=cap, neginf=-cap), -cap, cap)
+            peak = max(peak, float(np.max(np.abs(e))))
+            ax.plot(t, e, lw=1.3, label=label, **method_style(name, j))
+        for s in (-1, 1):
+            ax.axhline(s * lim, color="k", ls="--", lw=1.0, label="limit" if (s == 1 and k == 0) else None)
+        top = max(1.15 * lim, 1.05 * peak)
+        ax.set_ylim(-top, top)
+        ax.set_ylabel(names[k])
+        if clipped:
+            ax.text(0.02, 0.96, f"clipped at {_EFFORT_CLIP:g}x limit", transform=ax.transAxes, fontsize=7,
+                    va="top", color="0.3")
+        if k >= 3:
+            ax.set_xlabel("t [s]")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7, loc="lower left")
+    fig.suptitle(title or "Actuator efforts against their limits")
+    _save(fig, path)
+
+
+def zeta_figure(path, t, zeta, t_ref, zeta_ref, *, others=(), zeta_max=None, title: str = "") -> None:
+    """zeta(t) of the global optimisation against its IKR reference (paper Fig. 5), one panel per axis.
+
+    t (N,), t_ref (M,) [s]; zeta (N, 3), zeta_ref (M, 3) [m] (plotted in mm);
+    others : list of ``(name, label, t, zeta)`` drawn thin; zeta_max : [m] stroke limit lines.
+    """
+    fig, axes = _figure("zeta", 1, 3, sharex=True)
+    for i in range(3):
+        ax = axes[0, i]
+        if zeta_ref is not None:
+            ax.plot(t_ref, 1e3 * np.asarray(zeta_ref)[:, i], "k--", lw=1.4, label="reference (high-gain IKR)")
+        ax.plot(t, 1e3 * np.asarray(zeta)[:, i], lw=2.0, label="global optimisation (ddp)", **method_style("ddp"))
+        for j, (name, label, tt, zz) in enumerate(others):
+            ax.plot(tt, 1e3 * np.asarray(zz)[:, i], lw=1.0, alpha=0.8, label=label, **method_style(name, j))
+        if zeta_max is not None:
+            for s in (-1, 1):
+                ax.axhline(s * 1e3 * zeta_max, color="0.5", ls=":", lw=1.0)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(rf"$\zeta_{i + 1}$ [mm]")
+        ax.set_title(f"({'ABC'[i]}) " + rf"$\zeta_{i + 1}$")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(title or "Reference and final zeta of the global optimisation")
+    _save(fig, path)
+
+
+def rigidity_figure(path, curves, *, title: str = "") -> None:
+    """Rigidity index kappa_inv over time, one line per method; curves: ``(name, label, t, kappa)``."""
+    fig, axes = _figure("rigidity")
+    ax = axes[0, 0]
+    for j, (name, label, t, kappa) in enumerate(curves):
+        ax.plot(t, kappa, lw=1.5, label=label, **method_style(name, j))
+    ax.set_ylim(0.0, 1.0)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(r"rigidity $\kappa^{-1} = \sigma_{min}/\sigma_{max}$ of $\hat{A}$")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title or "Rigidity over time")
+    _save(fig, path)
+
+
+def disturbance_figure(path, curves, *, moment: float, missing=(), title: str = "") -> None:
+    """End-effector error under the disturbance moment, position [mm] and orientation [deg], log scale.
+
+    curves : list of ``(name, label, t (K,) [s], error_mm (K,), error_deg (K,))``; moment : [N m];
+    missing : list of ``(label, reason)`` of methods without a curve (named in the panel).
+    """
+    fig, axes = _figure("disturbance", 1, 2, sharex=True)
+    floor = (1e-4, 1e-5)
+    for j, (name, label, t, e_mm, e_deg) in enumerate(curves):
+        for k, e in enumerate((e_mm, e_deg)):
+            e = np.asarray(e, float)
+            axes[0, k].semilogy(t, np.maximum(np.nan_to_num(e, nan=np.inf), floor[k]), lw=1.4, label=label,
+                                **method_style(name, j))
+    for k, what in enumerate(("position error [mm]", "orientation error [deg]")):
+        axes[0, k].set_xlabel("t [s]")
+        axes[0, k].set_ylabel(what)
+        axes[0, k].grid(alpha=0.3, which="both")
+    if curves:
+        axes[0, 0].legend(fontsize=8)
+    else:
+        for k in range(2):
+            axes[0, k].text(0.5, 0.5, "no disturbed simulation available", ha="center", transform=axes[0, k].transAxes)
+    if missing:
+        axes[0, 1].text(0.02, 0.02, "not simulated: " + "; ".join(f"{lab} ({why})" for lab, why in missing),
+                        transform=axes[0, 1].transAxes, fontsize=8, va="bottom", color="0.3", wrap=True)
+    fig.suptitle(title or f"End-effector error under a {moment:+.1f} N m disturbance on alpha")
+    _save(fig, path)
+
+
+def heldout_figure(path, methods, values, *, title: str = "") -> None:
+    """Distributions over the held-out suite: peak effort ratio, min rigidity, final disturbed error.
+
+    methods : list of ``(name, label)``; values : dict name -> dict with arrays ``peak_effort_ratio``,
+    ``min_rigidity``, ``disturbed_final_error_mm`` (one entry per task; NaN or inf allowed).
+    """
+    fig, axes = _figure("heldout", 1, 3)
+    keys = [("peak_effort_ratio", "peak effort / limit", True), ("min_rigidity", r"min $\kappa^{-1}$", False),
+            ("disturbed_final_error_mm", "final error under disturbance [mm]", True)]
+    for k, (key, label, log) in enumerate(keys):
+        ax = axes[0, k]
+        data, labels, colors = [], [], []
+        for j, (name, mlabel) in enumerate(methods):
+            v = np.asarray(values[name][key], float)
+            v = v[np.isfinite(v)]
+            if log:
+                v = np.maximum(v, 1e-4)
+            data.append(v if v.size else np.array([np.nan]))
+            labels.append(mlabel)
+            colors.append(method_style(name, j)["color"])
+        bp = ax.boxplot(data, tick_labels=labels, patch_artist=True, widths=0.6)
+        for patch, c in zip(bp["boxes"], colors):
+            patch.set_facecolor(c)
+            patch.set_alpha(0.5)
+        if log:
+            ax.set_yscale("log")
+        if key == "peak_effort_ratio":
+            ax.axhline(1.0, color="k", ls="--", lw=1.0)
+        ax.set_ylabel(label)
+        ax.tick_params(axis="x", labelrotation=30, labelsize=8)
+        ax.grid(alpha=0.3, axis="y")
+    fig.suptitle(title or "Held-out random tasks")
+    _save(fig, path)

@@ -1,0 +1,226 @@
+"""The methods the report compares, behind one interface: ``method.run(robot, task) -> Motion``.
+
+Three kinds:
+
+- ``planner``: every name in :data:`planners.PLANNERS` (``truncated``, ``ikr``, ``ddp``, ``ddp-effort``),
+  run through :func:`planners.plan`; its compute cost is the planning wall time.
+- ``policy``: every shipped learned policy, i.e. every folder ``training/zoo/<name>/`` holding a
+  ``meta.json`` (and the ``policy.zip`` it describes), loaded with :func:`baselines.policies.load_policy`
+  and rolled out in the environment; its compute cost is the inference time per control step.
+- ``reference``: ``fixed`` holds zeta at the task's ``start_zeta`` (no redundancy resolution at all).
+
+Planners or policies that cannot be imported or loaded are reported as unavailable, never silently
+dropped (see :func:`available_methods`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Motion", "Method", "PlannerMethod", "PolicyMethod", "FixedMethod", "available_methods",
+           "ZOO_DIR", "zoo_folders", "PLANNER_LABELS"]
+
+#: the folder of shipped policies (one sub-folder per policy)
+ZOO_DIR = Path(__file__).resolve().parents[1] / "zoo"
+#: display names of the planners (the paper's names)
+PLANNER_LABELS = {"truncated": "truncated (SQP)", "ikr": "IKR (high gain)", "ddp": "global (DDP)",
+                  "ddp-effort": "global (DDP + effort limits)"}
+
+
+@dataclass(frozen=True, eq=False)
+class Motion:
+    """A motion of the redundant joints along a task, and what it cost to compute.
+
+    t : (N,) [s] from 0 to the task's duration at <= 1 ms; zeta, zetadot, zetaddot : (N, 3) [m, m/s, m/s^2].
+    compute_time_s : [s] planning wall time (planners) or mean inference time per step (policies).
+    reference : ``(t (M,), zeta (M, 3))`` of the IKR reference a global optimisation tracked, or None.
+    """
+
+    method: str
+    t: np.ndarray
+    zeta: np.ndarray
+    zetadot: np.ndarray
+    zetaddot: np.ndarray
+    compute_time_s: float
+    compute_kind: str
+    success: bool = True
+    message: str = ""
+    nit: int = 0
+    diagnostics: dict = field(default_factory=dict)
+    reference: tuple | None = None
+
+
+class Method:
+    """Base class: ``name`` (key), ``label`` (display), ``kind`` (planner, policy or reference)."""
+
+    name: str = ""
+    label: str = ""
+    kind: str = ""
+
+    def run(self, robot, task) -> Motion:  # pragma: no cover - interface
+        """Plan or roll out the motion of the redundant joints along ``task``."""
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.name!r})"
+
+
+def _find_reference(diagnostics: dict, t):
+    """The IKR reference zeta (M, 3) in a planner's diagnostics, under any of the usual names."""
+    for key in ("reference_zeta", "zeta_reference", "zeta_ref", "reference", "ref_zeta"):
+        ref = diagnostics.get(key)
+        if ref is None:
+            continue
+        ref = np.asarray(ref, dtype=float)
+        if ref.ndim == 2 and ref.shape[1] == 3:
+            t_ref = diagnostics.get("reference_t", diagnostics.get("t_reference"))
+            t_ref = np.asarray(t_ref, float) if t_ref is not None else np.linspace(t[0], t[-1], len(ref))
+            return t_ref, ref
+    return None
+
+
+class PlannerMethod(Method):
+    """A planner of :data:`planners.PLANNERS`, with optional keyword options."""
+
+    kind = "planner"
+
+    def __init__(self, name: str, **options):
+        self.name = name
+        self.label = PLANNER_LABELS.get(name, name)
+        self.options = options
+
+    def run(self, robot, task) -> Motion:
+        """Plan with :func:`planners.plan`; the compute cost is its ``planning_time_s``."""
+        import planners
+
+        res = planners.plan(self.name, robot, task, **self.options)
+        return Motion(self.name, np.asarray(res.t), np.asarray(res.zeta), np.asarray(res.zetadot),
+                      np.asarray(res.zetaddot), float(res.planning_time_s), "planning", bool(res.success),
+                      str(res.message), int(res.nit), dict(res.diagnostics), _find_reference(res.diagnostics, res.t))
+
+
+class FixedMethod(Method):
+    """Reference: zeta held at ``task.start_zeta`` for the whole task (a 3RRR with the guides locked)."""
+
+    name = "fixed"
+    label = "fixed zeta (reference)"
+    kind = "reference"
+
+    def run(self, robot, task) -> Motion:
+        """The constant motion; no compute cost."""
+        t = task.sample_times()
+        zeta = np.repeat(np.asarray(task.start_zeta, float)[None], t.size, axis=0)
+        zero = np.zeros_like(zeta)
+        return Motion(self.name, t, zeta, zero, zero.copy(), 0.0, "planning", True, "constant", 0)
+
+
+class PolicyMethod(Method):
+    """A shipped learned policy, rolled out deterministically in the environment.
+
+    The rollout uses :func:`training.report.rollout.rollout_policy` (which reads the motion the env
+    recorded at 1 ms); the compute cost is the mean wall time of ``policy.predict`` per control step.
+    """
+
+    kind = "policy"
+
+    def __init__(self, folder):
+        self.folder = Path(folder)
+        self.name = f"policy:{self.folder.name}"
+        self.label = f"learned: {self.folder.name}"
+        self._policy = None
+
+    def load(self):
+        """Load (once) and return the policy; raises the loader's error if the folder is broken."""
+        if self._policy is None:
+            from baselines.policies import load_policy
+
+            self._policy = load_policy(self.folder)
+            meta = getattr(self._policy, "meta", {}) or {}
+            algo = meta.get("algo")
+            if algo:
+                self.label = f"learned: {self.folder.name} ({algo})"
+        return self._policy
+
+    def run(self, robot, task) -> Motion:
+        """Roll the policy out on ``task``; see :mod:`training.report.rollout`."""
+        from .rollout import rollout_policy
+
+        policy = self.load()
+        meta = getattr(policy, "meta", {}) or {}
+        t, zeta, zetadot, zetaddot, per_step, steps = rollout_policy(policy, robot, task, meta)
+        return Motion(self.name, t, zeta, zetadot, zetaddot, per_step, "inference per step", True,
+                      f"{steps} control steps", steps)
+
+
+def zoo_folders(zoo_dir=None) -> list[Path]:
+    """Sorted policy folders under ``zoo_dir`` (default :data:`ZOO_DIR`): those with a ``meta.json``."""
+    root = Path(zoo_dir) if zoo_dir is not None else ZOO_DIR
+    if not root.is_dir():
+        return []
+    return sorted(p for p in root.iterdir() if p.is_dir() and (p / "meta.json").is_file())
+
+
+def available_methods(names=None, *, zoo_dir=None, include_fixed: bool = True):
+    """The methods to compare, and the ones that are unavailable with the reason.
+
+    Parameters
+    ----------
+    names : sequence of str, optional
+        Restrict to these method names (planner names, ``fixed``, ``policy:<folder>``); default all.
+    zoo_dir : path, optional
+        Folder of shipped policies (default ``training/zoo``).
+    include_fixed : bool
+        Add the ``fixed`` reference.
+
+    Returns
+    -------
+    methods : list of Method
+    unavailable : list of (name, reason)
+
+    """
+    methods, unavailable = [], []
+    try:
+        import planners
+
+        planner_names = list(planners.PLANNERS)
+    except ImportError as exc:
+        planner_names = []
+        unavailable.append(("planners", f"{type(exc).__name__}: {exc}"))
+    for name in planner_names:
+        if names is not None and name not in names:
+            continue
+        try:
+            planners.get_planner(name)
+        except (ImportError, AttributeError) as exc:
+            unavailable.append((name, f"{type(exc).__name__}: {exc}"))
+            continue
+        methods.append(PlannerMethod(name))
+    for folder in zoo_folders(zoo_dir):
+        m = PolicyMethod(folder)
+        if names is not None and m.name not in names:
+            continue
+        try:
+            m.load()
+        except (ImportError, ValueError, OSError) as exc:
+            unavailable.append((m.name, f"{type(exc).__name__}: {exc}"))
+            continue
+        methods.append(m)
+    if include_fixed and (names is None or "fixed" in names):
+        methods.append(FixedMethod())
+    if names is not None:
+        known = {m.name for m in methods} | {u[0] for u in unavailable}
+        for n in names:
+            if n not in known:
+                unavailable.append((n, "no such method"))
+    return methods, unavailable
+
+
+def timed(fn, *args, **kwargs):
+    """``(result, wall seconds)`` of one call."""
+    t0 = time.perf_counter()
+    out = fn(*args, **kwargs)
+    return out, time.perf_counter() - t0
