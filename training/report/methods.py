@@ -169,8 +169,9 @@ def available_methods(names=None, *, zoo_dir=None, include_fixed: bool = True):
 
     Parameters
     ----------
-    names : sequence of str, optional
+    names : sequence of str or Method, optional
         Restrict to these method names (planner names, ``fixed``, ``policy:<folder>``); default all.
+        :class:`Method` instances are used as they are.
     zoo_dir : path, optional
         Folder of shipped policies (default ``training/zoo``).
     include_fixed : bool
@@ -183,6 +184,12 @@ def available_methods(names=None, *, zoo_dir=None, include_fixed: bool = True):
 
     """
     methods, unavailable = [], []
+    if names is not None:
+        given = [n for n in names if isinstance(n, Method)]
+        names = [n for n in names if not isinstance(n, Method)]
+        methods += given
+        if not names:
+            return methods, unavailable
     try:
         import planners
 
