@@ -128,12 +128,17 @@ def run_all(presets=("prototype", "links_only"), *, mujoco: bool = True) -> list
         rows.append(_row("analytic forward dynamics 0.5 s", preset, "loop residual |g|", ana["residual_m"], 1e-9, "m"))
         if mujoco:
             try:
-                from .mujoco_model import mujoco_efforts_check
+                from .mujoco_model import mujoco_efforts_check, mujoco_forward_check
             except ImportError:
                 continue
             res = mujoco_efforts_check(robot, n_states=50, seed=0)
             rows.append(_row("mujoco exact efforts, 50 states", preset, "max relative error",
                              res["max_rel_error"], 1e-9, "-"))
+            res = mujoco_forward_check(robot, REFERENCE_MOTION)
+            rows.append(_row("mujoco RK4 forward 0.5 s (dt 1e-4)", preset, "end-effector position error",
+                             res["position_error_um"], 0.05, "um"))
+            rows.append(_row("mujoco RK4 forward 0.5 s (dt 1e-4)", preset, "end-effector angle error",
+                             res["angle_error_urad"], 0.5, "urad"))
     return rows
 
 
