@@ -16,3 +16,7 @@ __version__ = "0.1.0"
 
 __all__ = ["Robot", "RobotParams", "UnreachableError", "InvalidInputError", "ConvergenceError",
            "SingularityError", "__version__", "make_task", "TASK_IDS"]
+
+from .envs import register_envs as _register_envs  # noqa: E402
+
+_register_envs()  # pkm_env/Redundant3PRRR-v0 (idempotent)

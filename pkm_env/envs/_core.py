@@ -1,0 +1,324 @@
+"""Batched state and step of the 3PRRR environment, shared by the single env and the vector env.
+
+One :class:`Core` holds ``n`` environments as arrays over a leading axis; :class:`Redundant3PRRR` uses
+``n = 1`` and :class:`Redundant3PRRRVectorEnv` ``n = num_envs``, so both compute with the same code and
+agree step for step. The order of a step follows Gymnasium's MuJoCo v5 envs:
+``_apply_action -> _integrate -> observation -> reward``.
+
+Zeta motion within a control step of ``dt`` (SPEC section 3: 430 kg of reflected drive mass per axis, so
+a velocity jump would need an infinite force): the commanded velocity ``v1`` is reached linearly from the
+previous one ``v0``, i.e. a constant ``zetaddot = (v1 - v0) / dt``, and the robot is evaluated at the
+``K = dt / 1 ms`` sub-samples ``t_k + j dt / K``, ``j = 1..K``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import InvalidInputError
+from . import _kernel
+
+__all__ = ["Core", "DEFAULT_REWARD_WEIGHTS", "OBS_SIZE", "PREVIEW_TIMES", "EFFORT_RATIO_CAP"]
+
+#: [s] sub-sample spacing: the SPEC section 6 sampling of the scores
+SUB_DT = 1e-3
+#: [s] horizons of the path preview in the observation
+PREVIEW_TIMES = (0.05, 0.1, 0.2, 0.4)
+#: effort ratios are capped here in the observation, reward and cost (they are inf at a singularity)
+EFFORT_RATIO_CAP = 10.0
+#: weights of the reward terms (see the env's docstring)
+DEFAULT_REWARD_WEIGHTS = {"rigidity": 1.0, "low_rigidity": 1.0, "effort": 1.0, "effort_shaping": 0.1,
+                          "stroke": 1.0, "speed": 0.5, "smoothness": 0.1, "termination": 20.0}
+#: scales of the observation (documented in the env's table)
+POSE_SCALE = np.array([0.15, 0.15, math.pi / 3])
+PREVIEW_SCALE = np.array([0.1, 0.1, 0.5])
+MARGIN_SCALE = 0.1
+OBS_SIZE = 3 + 3 + 3 + 3 * len(PREVIEW_TIMES) + 1 + 1 + 3 + 6
+_T_EPS = 1e-9
+
+
+def observation_bounds():
+    """``low, high`` (OBS_SIZE,) float32 of the observation space."""
+    lo = np.concatenate([[-1.1] * 3, [-1.0] * 3, [-1.5] * 3, [-5.0] * (3 * len(PREVIEW_TIMES)), [0.0], [0.0],
+                         [-1.0] * 3, [0.0] * 6]).astype(np.float32)
+    hi = np.concatenate([[1.1] * 3, [1.0] * 3, [1.5] * 3, [5.0] * (3 * len(PREVIEW_TIMES)), [1.0], [1.0],
+                         [2.0] * 3, [EFFORT_RATIO_CAP] * 6]).astype(np.float32)
+    return lo, hi
+
+
+def check_dt(dt) -> tuple[float, int]:
+    """Validate the control period: a multiple of 1 ms in [1 ms, 0.1 s]. Returns ``(dt, K)``."""
+    try:
+        dt = float(dt)
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"dt must be a number of seconds, got {dt!r}") from None
+    K = int(round(dt / SUB_DT)) if math.isfinite(dt) else 0
+    if not (1 <= K <= 100 and abs(K * SUB_DT - dt) <= 1e-12):
+        raise InvalidInputError(f"dt must be a multiple of 0.001 s in [0.001, 0.1] s, got {dt!r}")
+    return dt, K
+
+
+def check_weights(reward_weights) -> dict:
+    """Merge user weights into :data:`DEFAULT_REWARD_WEIGHTS`; unknown keys or bad values raise."""
+    w = dict(DEFAULT_REWARD_WEIGHTS)
+    for key, v in (reward_weights or {}).items():
+        if key not in w:
+            raise InvalidInputError(f"reward_weights: unknown term {key!r}; valid: {', '.join(w)}")
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            raise InvalidInputError(f"reward_weights[{key!r}] must be a finite number >= 0, got {v!r}")
+        w[key] = float(v)
+    return w
+
+
+class Core:
+    """``n`` environments as arrays (see the module docstring). Not a public class."""
+
+    def __init__(self, params, n: int, dt: float, rigidity_threshold: float, reward_weights: dict,
+                 record: bool):
+        self.params = params
+        self.k = _kernel.KernelConstants(params)
+        self.n = n
+        self.dt, self.K = check_dt(dt)
+        self.offsets = np.arange(1, self.K + 1) * SUB_DT
+        self.offsets[-1] = self.dt
+        self.offsets2 = self.offsets[:, None] ** 2 * 0.5
+        self.offsets_c = self.offsets[:, None]
+        self.vmax = params.zeta_speed_limit
+        self.rigidity_threshold = float(rigidity_threshold)
+        self.w = reward_weights
+        self.record = record
+        self.preview = np.concatenate([[0.0], PREVIEW_TIMES])
+        z3 = np.zeros((n, 3))
+        self.zeta, self.zd = z3.copy(), z3.copy()
+        self.step_idx = np.zeros(n, dtype=np.int64)
+        self.X0, self.dX, self.T = z3.copy(), z3.copy(), np.ones(n)
+        self.tasks = [None] * n
+        self.kappa = np.zeros(n)
+        self.det = np.zeros(n)
+        self.margin = np.zeros((n, 3))
+        self.ratio = np.zeros((n, 6))
+        self.L0 = np.zeros((n, 6, 3))               # efforts at t = 0 per unit zetaddot (rest, no velocity)
+        self.clipped_total = np.zeros(n, dtype=np.int64)
+        # running scores over the 1 ms samples with t <= duration (SPEC section 6)
+        self.s_peak, self.s_kmin, self.s_ksum = np.zeros(n), np.zeros(n), np.zeros(n)
+        self.s_count = np.zeros(n, dtype=np.int64)
+        self.s_stroke, self.s_speed = np.ones(n, bool), np.ones(n, bool)
+        self.s_cross, self.s_reach = np.zeros(n, bool), np.ones(n, bool)
+        self.zeta_hist = self.v_hist = None
+        if record:
+            self._grow_history(1)
+
+    # ----------------------------------------------------------------- reset
+    def _grow_history(self, steps: int):
+        size = steps + 2
+        if self.zeta_hist is None or self.zeta_hist.shape[1] < size:
+            self.zeta_hist = np.zeros((self.n, size, 3))
+            self.v_hist = np.zeros((self.n, size, 3))
+
+    def reset(self, idx: np.ndarray, tasks: list):
+        """Put the envs ``idx`` (int array) at the start of ``tasks`` (one per index), at rest."""
+        self.X0[idx] = np.array([t.X_start for t in tasks])
+        self.dX[idx] = np.array([t.X_end - t.X_start for t in tasks])
+        self.T[idx] = np.array([t.duration for t in tasks])
+        z0 = np.array([t.start_zeta for t in tasks])
+        for i, t in zip(idx, tasks):
+            self.tasks[i] = t
+        self.zeta[idx] = z0
+        self.zd[idx] = 0.0
+        self.step_idx[idx] = 0
+        self.ratio[idx] = 0.0
+        self.clipped_total[idx] = 0
+        # t = 0: at rest, efforts are linear in zetaddot; evaluate for the three unit accelerations
+        m = len(idx)
+        X = np.repeat(self.X0[idx][:, None, :], 3, axis=1)
+        zero = np.zeros((m, 3, 3))
+        zeta = np.repeat(z0[:, None, :], 3, axis=1)
+        ev = _kernel.evaluate(self.k, X, zero, zero, zeta, zero, np.broadcast_to(np.eye(3), (m, 3, 3)))
+        reach = ev.reachable[:, 0]
+        self.L0[idx] = np.swapaxes(ev.efforts, 1, 2)
+        self.kappa[idx] = np.where(reach, ev.kappa[:, 0], 0.0)
+        self.det[idx] = ev.det[:, 0]
+        self.margin[idx] = self._margin(ev.d2[:, 0])
+        self.s_peak[idx] = 0.0
+        self.s_kmin[idx] = self.kappa[idx]
+        self.s_ksum[idx] = self.kappa[idx]
+        self.s_count[idx] = 1
+        self.s_stroke[idx] = np.all(np.abs(z0) <= self.params.zeta_max * (1 + 1e-9), axis=-1)
+        self.s_speed[idx] = True
+        self.s_cross[idx] = self.det[idx] == 0.0
+        self.s_reach[idx] = reach
+        if self.record:
+            self._grow_history(int(np.max([math.ceil(t.duration / self.dt - _T_EPS) for t in tasks])))
+            self.zeta_hist[idx, 0] = z0
+            self.v_hist[idx, 0] = 0.0
+
+    def _margin(self, d2):
+        d = np.sqrt(d2)
+        p = self.params
+        return np.minimum(d - abs(p.l2 - p.l3), p.l2 + p.l3 - d)
+
+    # ------------------------------------------------------------------ step
+    def step(self, action: np.ndarray) -> dict:
+        """Advance every env by one control step with ``action`` (n, 3) (finite; clipped here).
+
+        Returns a dict of (n,) arrays: ``reward``, ``terminated``, ``truncated``, the reward terms, the
+        cost terms and diagnostics (see the env's docstring).
+        """
+        k, n = self.k, self.n
+        a = np.clip(action, -1.0, 1.0)
+        clipped = np.count_nonzero(a != action, axis=-1)
+        self.clipped_total += clipped
+        # _apply_action: the command, reached linearly over the step (constant zetaddot)
+        v0 = self.zd
+        v1 = a * self.vmax
+        acc = (v1 - v0) / self.dt
+        # _integrate: the zeta motion and the robot at the K sub-samples
+        z = self.zeta[:, None, :] + v0[:, None, :] * self.offsets_c + acc[:, None, :] * self.offsets2
+        zdv = v0[:, None, :] + acc[:, None, :] * self.offsets_c
+        zdd = np.broadcast_to(acc[:, None, :], z.shape)
+        t = (self.step_idx * self.dt)[:, None] + self.offsets                     # (n, K)
+        X, Xd, Xdd = _kernel.quintic_path(self.X0, self.dX, self.T, t)
+        ev = _kernel.evaluate(k, X, Xd, Xdd, z, zdv, zdd)
+        reach = ev.reachable                                                       # (n, K)
+        ratio = np.abs(ev.efforts) * k.inv_effort_limits                           # (n, K, 6)
+        ratio = np.where(reach[..., None], ratio, np.inf)
+        first = self.step_idx == 0
+        if first.any():     # the t = 0 sample, evaluated with this step's zetaddot
+            r0 = np.abs(np.einsum("nij,nj->ni", self.L0, acc)) * k.inv_effort_limits
+            r0 = np.where(first[:, None], r0, 0.0)
+        else:
+            r0 = 0.0
+        ratio_act = np.maximum(ratio.max(axis=1), r0)                              # (n, 6)
+        kappa = np.where(reach, ev.kappa, 0.0)
+        signs = np.sign(np.concatenate([self.det[:, None], ev.det], axis=1))
+        stroke_exit = (np.abs(z) > self.params.zeta_max).any(axis=(1, 2))
+        unreachable = ~reach.all(-1)
+        # running scores over the samples with t <= duration
+        valid = t <= self.T[:, None] + _T_EPS
+        if valid.all():
+            self.s_peak = np.maximum(self.s_peak, ratio_act.max(-1))
+        else:
+            vpeak = np.where(valid[..., None], ratio, 0.0).max(axis=(1, 2))
+            self.s_peak = np.maximum(self.s_peak, np.maximum(vpeak, np.max(r0, axis=-1) if first.any() else 0.0))
+        self.s_kmin = np.minimum(self.s_kmin, np.where(valid, kappa, np.inf).min(-1))
+        self.s_ksum += np.where(valid, kappa, 0.0).sum(-1)
+        self.s_count += valid.sum(-1)
+        self.s_stroke &= ~(valid[..., None] & (np.abs(z) > self.params.zeta_max * (1 + 1e-9))).any(axis=(1, 2))
+        sp_ok = (np.abs(ev.theta_dot) * k.inv_theta_speed_limits <= 1 + 1e-9).all(-1)
+        sp_ok &= (np.abs(zdv) <= self.vmax * (1 + 1e-9)).all(-1)
+        self.s_speed &= ~(valid & ~sp_ok).any(-1)
+        cross = (signs[:, 1:] == 0) | (signs[:, 1:] * signs[:, :-1] < 0)           # (n, K)
+        crossing = cross.any(-1)
+        self.s_cross |= (valid & cross).any(-1)
+        self.s_reach &= ~(valid & ~reach).any(-1)
+        # new state
+        self.det = ev.det[:, -1]
+        self.zeta = z[:, -1].copy()
+        self.zd = v1
+        self.kappa = kappa[:, -1]
+        self.margin = self._margin(ev.d2[:, -1])
+        self.ratio = np.minimum(ratio_act, EFFORT_RATIO_CAP)
+        self.step_idx = self.step_idx + 1
+        if self.record:
+            j = np.minimum(self.step_idx, self.zeta_hist.shape[1] - 1)
+            self.zeta_hist[np.arange(n), j] = self.zeta
+            self.v_hist[np.arange(n), j] = v1
+        terminated = stroke_exit | unreachable
+        truncated = ~terminated & (self.step_idx * self.dt >= self.T - _T_EPS)
+        # reward and cost
+        w = self.w
+        peak = np.minimum(ratio_act.max(-1), EFFORT_RATIO_CAP)
+        kmin = np.where(crossing, 0.0, kappa.min(-1))
+        low = np.maximum(0.0, 1.0 - kmin / self.rigidity_threshold)
+        excess = np.maximum(0.0, peak - 1.0)
+        stroke_use = np.abs(z).max(axis=(1, 2)) / self.params.zeta_max
+        speed_use = np.maximum(np.abs(zdv).max(axis=(1, 2)) / self.vmax,
+                               np.nan_to_num(np.abs(ev.theta_dot) * k.inv_theta_speed_limits, nan=1.0).max(axis=(1, 2)))
+        dv = (v1 - v0) / self.vmax
+        terms = {
+            "reward_rigidity": w["rigidity"] * kmin,
+            "reward_low_rigidity": -w["low_rigidity"] * low,
+            "reward_effort": -w["effort"] * excess,
+            "reward_effort_shaping": -w["effort_shaping"] * peak * peak,
+            "reward_stroke": -w["stroke"] * np.clip((stroke_use - 0.9) / 0.1, 0.0, 2.0),
+            "reward_speed": -w["speed"] * np.clip((speed_use - 0.9) / 0.1, 0.0, 2.0),
+            "reward_smoothness": -w["smoothness"] * (dv * dv).mean(-1),
+            "reward_termination": -w["termination"] * terminated,
+        }
+        reward = sum(terms.values())
+        out = {"reward": reward, "terminated": terminated, "truncated": truncated,
+               "stroke_exit": stroke_exit, "unreachable": unreachable}
+        out.update(terms)
+        out.update({"cost": excess + low, "cost_effort": excess, "cost_rigidity": low,
+                    "peak_effort_ratio": peak, "min_rigidity": kmin, "singularity_crossed": crossing,
+                    "action_clipped": clipped, "action_clipped_total": self.clipped_total.copy(),
+                    "t": self.step_idx * self.dt})
+        return out
+
+    # ----------------------------------------------------------- observation
+    def observation(self) -> np.ndarray:
+        """(n, OBS_SIZE) float32, the table of the env's docstring."""
+        t = self.step_idx * self.dt
+        X, _, _ = _kernel.quintic_path(self.X0, self.dX, self.T, t[:, None] + self.preview)   # (n, 5, 3)
+        obs = np.concatenate([
+            self.zeta / self.params.zeta_max, self.zd / self.vmax, X[:, 0] / POSE_SCALE,
+            ((X[:, 1:] - X[:, :1]) / PREVIEW_SCALE).reshape(self.n, -1),
+            np.minimum(t / self.T, 1.0)[:, None], self.kappa[:, None], self.margin / MARGIN_SCALE, self.ratio,
+        ], axis=1)
+        lo, hi = observation_bounds()
+        return np.clip(np.nan_to_num(obs, nan=0.0), lo, hi).astype(np.float32)
+
+    # ----------------------------------------------------------------- state
+    _STATE = ("zeta", "zd", "step_idx", "X0", "dX", "T", "kappa", "det", "margin", "ratio", "L0",
+              "clipped_total", "s_peak", "s_kmin", "s_ksum", "s_count", "s_stroke", "s_speed", "s_cross",
+              "s_reach", "zeta_hist", "v_hist")
+
+    def get_state(self, i: int) -> dict:
+        """Copies of env ``i``'s state arrays and its task."""
+        state = {name: np.array(getattr(self, name)[i]) for name in self._STATE if getattr(self, name) is not None}
+        state["task"] = self.tasks[i]
+        return state
+
+    def set_state(self, i: int, state: dict) -> None:
+        """Restore env ``i`` from :meth:`get_state`."""
+        missing = [k for k in self._STATE if getattr(self, k) is not None and k not in state]
+        if missing or "task" not in state:
+            raise InvalidInputError(f"state: missing entries {missing + ([] if 'task' in state else ['task'])}")
+        if self.record:
+            self._grow_history(state["zeta_hist"].shape[0] - 2)
+        for name in self._STATE:
+            arr = getattr(self, name)
+            if arr is None:
+                continue
+            if name in ("zeta_hist", "v_hist"):
+                arr[i] = 0.0
+                arr[i, : state[name].shape[0]] = state[name]
+            else:
+                arr[i] = state[name]
+        self.tasks[i] = state["task"]
+
+    # ---------------------------------------------------------------- scores
+    def fast_scores(self, i: int) -> dict:
+        """SPEC section 6 scores of env ``i``'s completed episode from the running accumulators."""
+        peak = float(self.s_peak[i])
+        feasible = bool(peak <= 1.0 and self.s_stroke[i] and self.s_speed[i] and not self.s_cross[i]
+                        and self.s_reach[i])
+        return {"peak_effort_ratio": peak, "feasible": feasible, "min_rigidity": float(self.s_kmin[i]),
+                "mean_rigidity": float(self.s_ksum[i] / self.s_count[i]), "stroke_ok": bool(self.s_stroke[i]),
+                "speed_ok": bool(self.s_speed[i]), "singularity_crossing": bool(self.s_cross[i]),
+                "disturbed_final_error_mm": math.nan, "disturbed_final_error_deg": math.nan,
+                "disturbed_max_error_mm": math.nan, "disturbed_max_error_deg": math.nan}
+
+    def motion(self, i: int):
+        """The 1 ms record ``t, zeta, zetadot, zetaddot`` of env ``i``'s motion on ``task.sample_times()``."""
+        task = self.tasks[i]
+        t = task.sample_times(SUB_DT)
+        S = int(self.step_idx[i])
+        kk = np.clip(np.ceil(t / self.dt - _T_EPS).astype(int) - 1, 0, S - 1)
+        zh, vh = self.zeta_hist[i], self.v_hist[i]
+        acc = (vh[kk + 1] - vh[kk]) / self.dt
+        tau = (t - kk * self.dt)[:, None]
+        zeta = zh[kk] + vh[kk] * tau + 0.5 * acc * tau * tau
+        return t, zeta, vh[kk] + acc * tau, acc

@@ -1,0 +1,301 @@
+"""``pkm_env/Redundant3PRRR-v0``: choose the redundant joints of a 3PRRR while its end-effector follows a task."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ..errors import InvalidInputError
+from ..robot import Robot
+from ..tasks import HELDOUT_SEEDS, TASK_IDS, Task, make_task
+from . import _core
+
+__all__ = ["Redundant3PRRR", "draw_training_seed", "select_task"]
+
+EPISODE_SCORE_MODES = ("exact", "fast", None)
+CROSSCHECK_MODES = (None, "pymunk")
+
+
+def draw_training_seed(rng: np.random.Generator) -> int:
+    """A ``random``-task seed from ``rng``, never in :data:`pkm_env.tasks.HELDOUT_SEEDS`."""
+    s = int(rng.integers(0, 2**31 - 1 - len(HELDOUT_SEEDS)))
+    return s + len(HELDOUT_SEEDS) if s >= HELDOUT_SEEDS.start else s
+
+
+def select_task(spec, options, rng: np.random.Generator, robot: Robot) -> Task:
+    """The task of an episode from the constructor's ``task`` and ``reset(options=...)``."""
+    options = {} if options is None else dict(options)
+    unknown = set(options) - {"task", "task_seed"}
+    if unknown:
+        raise InvalidInputError(f"reset options: unknown key(s) {sorted(unknown)}; valid: 'task', 'task_seed'")
+    spec = options.get("task", spec)
+    if isinstance(spec, Task):
+        return spec
+    if spec not in TASK_IDS:
+        raise InvalidInputError(f"task: unknown task id {spec!r}; valid: {', '.join(TASK_IDS)} or a Task")
+    if spec == "random":
+        seed = options.get("task_seed")
+        return make_task("random", seed=draw_training_seed(rng) if seed is None else seed, robot=robot)
+    return make_task(spec, robot=robot)
+
+
+def check_common(task, episode_scores, crosscheck, rigidity_threshold, render_mode, metadata):
+    """Validate the constructor arguments shared by the single and the vector env."""
+    if not isinstance(task, Task) and task not in TASK_IDS:
+        raise InvalidInputError(f"task: unknown task id {task!r}; valid: {', '.join(TASK_IDS)} or a Task")
+    if episode_scores not in EPISODE_SCORE_MODES:
+        raise InvalidInputError(f"episode_scores must be 'exact', 'fast' or None, got {episode_scores!r}")
+    if crosscheck not in CROSSCHECK_MODES:
+        raise InvalidInputError(f"crosscheck must be None or 'pymunk', got {crosscheck!r}")
+    if not (isinstance(rigidity_threshold, (int, float)) and 0 < rigidity_threshold <= 1):
+        raise InvalidInputError(f"rigidity_threshold must be in (0, 1], got {rigidity_threshold!r}")
+    if render_mode is not None and render_mode not in metadata["render_modes"]:
+        raise InvalidInputError(f"render_mode must be None or one of {metadata['render_modes']}, got {render_mode!r}")
+
+
+class Redundant3PRRR(gym.Env):
+    r"""Redundancy resolution of the 3PRRR planar parallel robot as a Gymnasium environment.
+
+    ## Description
+    The kinematically redundant 3PRRR (SPEC.md, paper `seed/000_f33f96b74e0a6ed2.txt`) has three
+    revolute actuators `theta_i` and three prismatic actuators `zeta_i` moving the bases of its chains
+    along three guides. A task prescribes the end-effector pose `X(t) = [x, y, alpha]`; the agent
+    chooses the zeta motion, which decides the actuator efforts (by inverse dynamics, eq. 18 of the
+    paper) and the rigidity `kappa_inv` (SPEC section 2). The goal is SPEC section 6's: a motion within
+    the effort, stroke and speed limits that keeps the robot away from type II singularities.
+
+    Within each control step of `dt` the zeta velocity goes linearly from the previous command to the
+    new one (constant zetaddot), because 430 kg of drive inertia is reflected to each zeta axis; the
+    robot is evaluated at the 1 ms sub-samples of the step (10 at the default `dt`).
+
+    ## Action Space
+    `Box(-1, 1, (3,), float32)`, scaled to `params.zeta_speed_limit` (0.17 m/s for the prototype).
+    Out-of-box entries are clipped and counted in `info["action_clipped"]`; NaN or inf raise
+    `pkm_env.InvalidInputError`.
+
+    | Num | Action | Unit | Min | Max |
+    |-----|--------|------|-----|-----|
+    | 0 | commanded zetadot_1 at the end of the step / speed limit | 1 (0.17 m/s) | -1 | 1 |
+    | 1 | commanded zetadot_2 at the end of the step / speed limit | 1 (0.17 m/s) | -1 | 1 |
+    | 2 | commanded zetadot_3 at the end of the step / speed limit | 1 (0.17 m/s) | -1 | 1 |
+
+    ## Observation Space
+    `Box(low, high, (32,), float32)`; each entry is scaled to O(1) and clipped to its bounds.
+    t is the time at the end of the last step; "peak" is over that step's sub-samples.
+
+    | Num | Observation | Unit | Min | Max |
+    |-----|-------------|------|-----|-----|
+    | 0 | zeta_1 / zeta_max | 1 (0.30 m) | -1.1 | 1.1 |
+    | 1 | zeta_2 / zeta_max | 1 (0.30 m) | -1.1 | 1.1 |
+    | 2 | zeta_3 / zeta_max | 1 (0.30 m) | -1.1 | 1.1 |
+    | 3 | zetadot_1 / speed limit | 1 (0.17 m/s) | -1 | 1 |
+    | 4 | zetadot_2 / speed limit | 1 (0.17 m/s) | -1 | 1 |
+    | 5 | zetadot_3 / speed limit | 1 (0.17 m/s) | -1 | 1 |
+    | 6 | x(t) / 0.15 m | 1 (0.15 m) | -1.5 | 1.5 |
+    | 7 | y(t) / 0.15 m | 1 (0.15 m) | -1.5 | 1.5 |
+    | 8 | alpha(t) / (pi/3) | 1 (pi/3 rad) | -1.5 | 1.5 |
+    | 9 | (x(t + 0.05 s) - x(t)) / 0.1 m | 1 (0.1 m) | -5 | 5 |
+    | 10 | (y(t + 0.05 s) - y(t)) / 0.1 m | 1 (0.1 m) | -5 | 5 |
+    | 11 | (alpha(t + 0.05 s) - alpha(t)) / 0.5 rad | 1 (0.5 rad) | -5 | 5 |
+    | 12 | (x(t + 0.1 s) - x(t)) / 0.1 m | 1 (0.1 m) | -5 | 5 |
+    | 13 | (y(t + 0.1 s) - y(t)) / 0.1 m | 1 (0.1 m) | -5 | 5 |
+    | 14 | (alpha(t + 0.1 s) - alpha(t)) / 0.5 rad | 1 (0.5 rad) | -5 | 5 |
+    | 15 | (x(t + 0.2 s) - x(t)) / 0.1 m | 1 (0.1 m) | -5 | 5 |
+    | 16 | (y(t + 0.2 s) - y(t)) / 0.1 m | 1 (0.1 m) | -5 | 5 |
+    | 17 | (alpha(t + 0.2 s) - alpha(t)) / 0.5 rad | 1 (0.5 rad) | -5 | 5 |
+    | 18 | (x(t + 0.4 s) - x(t)) / 0.1 m | 1 (0.1 m) | -5 | 5 |
+    | 19 | (y(t + 0.4 s) - y(t)) / 0.1 m | 1 (0.1 m) | -5 | 5 |
+    | 20 | (alpha(t + 0.4 s) - alpha(t)) / 0.5 rad | 1 (0.5 rad) | -5 | 5 |
+    | 21 | progress t / duration | 1 | 0 | 1 |
+    | 22 | rigidity kappa_inv at t | 1 | 0 | 1 |
+    | 23 | reach margin of chain 1 / 0.1 m | 1 (0.1 m) | -1 | 2 |
+    | 24 | reach margin of chain 2 / 0.1 m | 1 (0.1 m) | -1 | 2 |
+    | 25 | reach margin of chain 3 / 0.1 m | 1 (0.1 m) | -1 | 2 |
+    | 26 | peak abs(tau_1) / limit over the last step | 1 (0.90 N m) | 0 | 10 |
+    | 27 | peak abs(tau_2) / limit over the last step | 1 (0.90 N m) | 0 | 10 |
+    | 28 | peak abs(tau_3) / limit over the last step | 1 (0.90 N m) | 0 | 10 |
+    | 29 | peak abs(F_1) / limit over the last step | 1 (500 N) | 0 | 10 |
+    | 30 | peak abs(F_2) / limit over the last step | 1 (500 N) | 0 | 10 |
+    | 31 | peak abs(F_3) / limit over the last step | 1 (500 N) | 0 | 10 |
+
+    The path is held at `X_end` after the end of the task (preview entries go to 0). The reach margin is
+    `min(d - abs(l2 - l3), l2 + l3 - d)` with `d = abs(C_i - A_i)`: negative means the chain cannot close.
+
+    ## Rewards
+    The sum of these terms, each in `info` under its key (p: peak effort ratio of the step over the six
+    actuators and the sub-samples, capped at 10; k: min kappa_inv over the sub-samples, 0 if det(A_hat)
+    changed sign in the step; w: `reward_weights`, defaults in brackets):
+
+    | Key | Term | Unit | Default weight |
+    |-----|------|------|----------------|
+    | `reward_rigidity` | `w * k` | 1 | 1.0 |
+    | `reward_low_rigidity` | `-w * max(0, 1 - k / rigidity_threshold)` | 1 | 1.0 |
+    | `reward_effort` | `-w * max(0, p - 1)` | 1 | 1.0 |
+    | `reward_effort_shaping` | `-w * p**2` | 1 | 0.1 |
+    | `reward_stroke` | `-w * clip((max abs(zeta) / zeta_max - 0.9) / 0.1, 0, 2)` | 1 | 1.0 |
+    | `reward_speed` | `-w * clip((max joint speed / limit - 0.9) / 0.1, 0, 2)` over all six joints | 1 | 0.5 |
+    | `reward_smoothness` | `-w * mean(((v_new - v_old) / speed limit)**2)` | 1 | 0.1 |
+    | `reward_termination` | `-w` on termination | 1 | 20.0 |
+
+    ## Cost
+    `info["cost"] = info["cost_effort"] + info["cost_rigidity"]` (>= 0, per step) for constrained RL;
+    `SafetyCostWrapper` returns it as the 6-tuple of Safety-Gymnasium.
+
+    | Key | Definition | Unit |
+    |-----|------------|------|
+    | `cost_effort` | `max(0, p - 1)`: normalised effort-limit excess (0 to 9) | 1 |
+    | `cost_rigidity` | `max(0, 1 - k / rigidity_threshold)`: rigidity-threshold violation (0 to 1) | 1 |
+
+    ## Starting State
+    The task's `start_zeta` (SPEC section 5: the most rigid zeta at `X(0)` on the better branch), at
+    rest. `task="random"` draws a task seed from `self.np_random` outside the held-out seeds 10000-10099;
+    `reset(options={"task": id_or_Task, "task_seed": s})` picks the task of one episode.
+
+    ## Episode End
+    - Termination: a zeta leaves the stroke (`info["termination_reason"] == "stroke"`) or a chain cannot
+      close (`"unreachable"`) at some sub-sample.
+    - Truncation: the end of the path, after `ceil(duration / dt)` steps (150 for the two benchmark
+      tasks). The env truncates itself; the registered `max_episode_steps=300` (the longest `random`
+      task) only bounds it. The final `info["episode_scores"]` holds the SPEC section 6 scores of the
+      motion performed (`pkm_env.scores.score_motion` on its 1 ms record for `episode_scores="exact"`).
+
+    ## Arguments
+    `gymnasium.make("pkm_env/Redundant3PRRR-v0", **kwargs)` with:
+
+    | Name | Default | Unit | Description |
+    |------|---------|------|-------------|
+    | `task` | `"rotate-singular"` | - | `"rotate-singular"`, `"line-singular"`, `"random"` or a `Task` |
+    | `robot_params` | `None` | - | a `RobotParams` or preset name; None: the prototype |
+    | `dt` | `0.01` | s | control period, a multiple of 1 ms |
+    | `rigidity_threshold` | `0.15` | 1 | kappa_inv below which the rigidity cost grows |
+    | `reward_weights` | `None` | - | dict overriding some of the default weights above |
+    | `episode_scores` | `"exact"` | - | `"exact"` (score_motion), `"fast"` (running, same definitions), None |
+    | `disturbance` | `False` | - | also simulate the disturbance study in exact scores (slow) |
+    | `crosscheck` | `None` | - | `"pymunk"`: drive the pymunk model along the motion each step (slow) |
+    | `render_mode` | `None` | - | `"rgb_array"` or `"human"` |
+
+    ## Version History
+    - v0: initial version.
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
+
+    def __init__(self, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
+                 reward_weights=None, episode_scores="exact", disturbance=False, crosscheck=None,
+                 render_mode=None):
+        check_common(task, episode_scores, crosscheck, rigidity_threshold, render_mode, self.metadata)
+        self.robot = Robot(robot_params)
+        self.task_spec = task
+        self.episode_scores = episode_scores
+        self.disturbance = bool(disturbance)
+        self.crosscheck = crosscheck
+        self.render_mode = render_mode
+        self._core = _core.Core(self.robot.params, 1, dt, float(rigidity_threshold),
+                                _core.check_weights(reward_weights), record=episode_scores == "exact")
+        self.dt = self._core.dt
+        self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
+        lo, hi = _core.observation_bounds()
+        self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
+        self._renderer = None
+        self._crosscheck = None
+        if crosscheck == "pymunk":
+            from ._crosscheck import PymunkCrossCheck
+            self._crosscheck = PymunkCrossCheck(self.robot, self._core)
+        self._idx0 = np.zeros(1, dtype=np.int64)
+
+    @property
+    def task(self) -> Task | None:
+        """The task of the current episode."""
+        return self._core.tasks[0]
+
+    # ------------------------------------------------------------------ API
+    def reset(self, *, seed=None, options=None):
+        """Start an episode at the task's start configuration; see the class docstring."""
+        super().reset(seed=seed)
+        task = select_task(self.task_spec, options, self.np_random, self.robot)
+        self._core.reset(self._idx0, [task])
+        if self._crosscheck is not None:
+            self._crosscheck.reset(0)
+        if self.render_mode == "human":
+            self.render()
+        return self._core.observation()[0], {"task_id": task.task_id, "task_seed": task.seed,
+                                             "duration": task.duration, "t": 0.0}
+
+    def step(self, action):
+        """One control step of ``dt``; returns ``obs, reward, terminated, truncated, info``."""
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            a = None
+        if a is None or a.shape != (3,) or not np.isfinite(a).all():
+            raise InvalidInputError(f"action: expected 3 finite numbers in [-1, 1] (out-of-box values are "
+                                    f"clipped), got {action!r}")
+        out = self._core.step(a[None])
+        info = {key: v[0].item() for key, v in out.items()}
+        reward = info.pop("reward")
+        terminated, truncated = info.pop("terminated"), info.pop("truncated")
+        del info["stroke_exit"], info["unreachable"]
+        if self._crosscheck is not None:
+            info.update(self._crosscheck.step(a[None], 0))
+        if terminated:
+            info["termination_reason"] = "stroke" if out["stroke_exit"][0] else "unreachable"
+        elif truncated and self.episode_scores is not None:
+            info["episode_scores"] = self.scores()
+        if self.render_mode == "human":
+            self.render()
+        return self._core.observation()[0], reward, terminated, truncated, info
+
+    def scores(self) -> dict:
+        """SPEC section 6 scores of the motion performed so far (meant for a completed path)."""
+        if self.episode_scores == "fast":
+            return self._core.fast_scores(0)
+        from ..scores import score_motion
+        t, zeta, zd, zdd = self.motion()
+        return score_motion(self.robot, self.task, t, zeta, zd, zdd, disturbance=self.disturbance).as_dict()
+
+    def motion(self):
+        """The 1 ms record ``t (N,), zeta, zetadot, zetaddot (N, 3)`` of the episode on ``task.sample_times()``.
+
+        Needs ``episode_scores="exact"`` (which records the commands).
+        """
+        if not self._core.record:
+            raise InvalidInputError("motion() needs episode_scores='exact', which records the motion")
+        return self._core.motion(0)
+
+    def render(self):
+        """Draw the robot (``rgb_array``: (H, W, 3) uint8; ``human``: a pygame-ce window)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        if self._renderer is None:
+            from .rendering import Renderer
+            self._renderer = Renderer(self.robot.params, self.render_mode, self.metadata["render_fps"])
+        return self._renderer.render(self._core, 0)
+
+    def close(self):
+        """Close the window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # --------------------------------------------------------------- state
+    def get_state(self) -> dict:
+        """A copy of the full state (for planners and tests); restore with :meth:`set_state`."""
+        state = self._core.get_state(0)
+        state["np_random"] = self.np_random.bit_generator.state
+        return state
+
+    def set_state(self, state: dict) -> None:
+        """Restore a state from :meth:`get_state`; the next step continues exactly as from there."""
+        state = dict(state)
+        rng_state = state.pop("np_random", None)
+        self._core.set_state(0, state)
+        if rng_state is not None:
+            self.np_random.bit_generator.state = rng_state
+
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        d["_renderer"] = None
+        return d
+
