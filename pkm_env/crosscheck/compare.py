@@ -13,7 +13,7 @@ import time
 
 import numpy as np
 
-__all__ = ["sin3_motion", "REFERENCE_MOTION", "pymunk_inverse", "pymunk_forward", "analytic_forward",
+__all__ = ["sin3_motion", "REFERENCE_MOTION", "pymunk_inverse", "pymunk_forward", "analytic_forward", "pymunk_tracking",
            "run_all", "format_table"]
 
 
@@ -98,6 +98,42 @@ def analytic_forward(robot, *, duration=0.5, output_dt=1e-3, motion=REFERENCE_MO
     return {"position_error_um": 1e6 * float(np.hypot(d[:, 0], d[:, 1]).max()),
             "angle_error_urad": 1e6 * float(np.abs(d[:, 2]).max()), "residual_m": float(tr.residual.max()),
             "wall_s": wall}
+
+
+def pymunk_tracking(robot, t, X, Xdot, Xddot, zeta, zetadot, zetaddot, *, moment=None, dt=1e-4,
+                    iterations=20) -> dict:
+    """The disturbance study of :func:`pkm_env.disturbance.simulate_disturbed`, in pymunk.
+
+    The same saturated tracking controller (reference and feed-forward from the plan) acts on the
+    engine's state every step (a one-step delay, O(dt)); the moment is applied to the end-effector.
+    Returns ``t`` (K,), ``X`` (K, 3) at the plan's samples, ``final_error_mm``, ``final_error_deg``,
+    ``max_error_mm``, ``max_error_deg``, ``wall_s``, ``steps``.
+    """
+    from ..control import TrackingController
+    from .pymunk_model import PymunkDriver
+
+    moment = robot.params.disturbance_moment if moment is None else float(moment)
+    t = np.asarray(t, dtype=float)
+    ctrl = TrackingController.from_plan(robot.params, t, X, Xdot, Xddot, zeta, zetadot, zetaddot)
+    q0, qd0 = robot.consistent_state(X[0], zeta[0], Xdot[0], zetadot[0])
+    drv = PymunkDriver(robot, dt=dt, iterations=iterations)
+    drv.reset(q0, qd0)
+    n = int(round((t[-1] - t[0]) / dt))
+    every = max(1, int(round((t[1] - t[0]) / dt)))
+    Xs = [np.array(q0[9:])]
+    t0 = time.perf_counter()
+    for k in range(n):
+        q, qd = drv.state()
+        drv.step(ctrl(t[0] + (k + 1) * dt, q, qd), moment)
+        if (k + 1) % every == 0:
+            Xs.append(np.array([*drv.platform.position, drv.platform.angle]))
+    wall = time.perf_counter() - t0
+    Xs = np.array(Xs)
+    X_plan = np.asarray(X)[: len(Xs)]
+    d = Xs - X_plan
+    e_mm, e_deg = 1000 * np.hypot(d[:, 0], d[:, 1]), np.rad2deg(np.abs(d[:, 2]))
+    return {"t": t[: len(Xs)], "X": Xs, "final_error_mm": float(e_mm[-1]), "final_error_deg": float(e_deg[-1]),
+            "max_error_mm": float(e_mm.max()), "max_error_deg": float(e_deg.max()), "wall_s": wall, "steps": n}
 
 
 def _row(check, preset, quantity, value, tol, unit):

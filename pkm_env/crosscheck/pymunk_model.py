@@ -242,6 +242,18 @@ class PymunkDriver:
             X[k] = self._pose()
         return X
 
+    def step(self, efforts, moment: float = 0.0) -> None:
+        """One engine step under ``efforts`` (6,) [N m x3, N x3] and a moment [N m] on the end-effector.
+
+        For feedback laws: read :meth:`state`, compute the efforts, call this (no input checks: speed).
+        """
+        self._set_drivers(False)
+        for i in range(3):
+            self.links2[i].torque = efforts[i]
+            self.sliders[i].force = (efforts[3 + i] * self.dirs[i, 0], efforts[3 + i] * self.dirs[i, 1])
+        self.platform.torque = moment
+        self.space.step(self.dt)
+
     def loop_residual(self) -> float:
         """[m] the largest loop-closure error of the engine's current state."""
         from ..dynamics import constraints

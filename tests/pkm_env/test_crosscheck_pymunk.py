@@ -79,3 +79,25 @@ def test_bad_input(robot):
         drv.drive(np.zeros((3, 11)))
     with pytest.raises(pkm_env.InvalidInputError, match="efforts"):
         drv.simulate(np.full((2, 6), np.nan))
+
+
+def test_disturbance_study_agrees_with_pymunk(robot):
+    """simulate_disturbed (analytic, RK4 2 ms) against the same controller and moment in pymunk (1e-4 s)."""
+    from pkm_env.crosscheck.compare import pymunk_tracking
+    from pkm_env.disturbance import simulate_disturbed
+    from pkm_env.tasks import make_task
+
+    task = make_task("rotate-singular")
+    t = task.sample_times()[:801]                                   # the first 0.8 s
+    X, Xd, Xdd = task.pose(t)
+    z = np.broadcast_to(task.start_zeta + np.array([0.0, 0.04, -0.03]), (t.size, 3))   # asymmetric: x, y move too
+    zd = np.zeros_like(z)
+    ana = simulate_disturbed(robot, t, X, Xd, Xdd, z, zd, zd)
+    pm = pymunk_tracking(robot, t, X, Xd, Xdd, z, zd, zd, dt=1e-4)
+    d = ana.as_dict()
+    assert d["disturbed_max_error_mm"] > 0.3 and d["disturbed_max_error_deg"] > 1.0
+    for key in ["final_error_mm", "final_error_deg", "max_error_mm", "max_error_deg"]:
+        assert pm[key] == pytest.approx(d["disturbed_" + key], rel=0.01)
+    X_pm = pm["X"][::2]                                             # analytic samples every 2 ms
+    assert np.abs(X_pm[:, :2] - ana.X[:, :2]).max() < 5e-6
+    assert np.abs(X_pm[:, 2] - ana.X[:, 2]).max() < np.deg2rad(0.02)
