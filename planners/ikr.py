@@ -1,0 +1,138 @@
+"""Inverse kinematic resolution (paper section 4.2): ``zetadot = k grad phi(zeta)`` along the path.
+
+``phi(zeta; X)`` rewards rigidity and penalises the approach to the stroke ends and to the edge of reach:
+
+``phi = kappa_inv(X, zeta) - w_stroke sum_i b((|zeta_i| - (zeta_max - d_stroke)) / d_stroke)
+        - w_reach sum_i b((d_reach - margin_i(X, zeta)) / d_reach)``, with ``b(x) = max(x, 0)^2``,
+
+the paper's three aspects (i) condition of the Jacobian, (ii) stroke of the linear actuators, (iii) the
+workspace boundary. The stroke limit is enforced by projection (the gradient's outward component is
+dropped at a stroke end, zeta is clipped to the stroke), so ``w_stroke`` defaults to 0: a barrier inside
+the stroke would push the start (often at a stroke end, e.g. on ``line-singular``) away at once.
+The gradient is a central finite difference (one batched evaluation of 6 points).
+The ODE is integrated from ``task.start_zeta`` with Heun's method on ``substeps`` sub-steps per 1 ms;
+the plan is the piecewise-constant-acceleration motion through the integrated ``zetadot`` samples.
+
+A high gain ``k`` makes zeta follow the instantaneous optimum of phi (the paper's reference for the
+global optimisation) and demands large accelerations: with the 430 kg reflected drive mass, ~1000 N.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ._common import PLAN_DT, zoh_rollout
+
+__all__ = ["plan_ikr", "phi", "DEFAULTS"]
+
+DEFAULTS = {"gain": 20.0, "w_stroke": 0.0, "d_stroke": 0.03, "w_reach": 1.0, "d_reach": 0.02,
+            "fd_step": 1e-5, "substeps": 1, "ramp_s": 0.05}
+_OFFSETS = np.concatenate([np.eye(3), -np.eye(3)])
+
+
+def phi(params, X, zeta, *, w_stroke=1.0, d_stroke=0.03, w_reach=1.0, d_reach=0.02):
+    """Quality of the redundant joints ``zeta`` (G, 3) [m] at one pose ``X`` (3,): (G,) dimensionless.
+
+    The rigidity term is ``3 / cond_F(A_hat) = 3 |det A_hat| / (|A_hat|_F |adj A_hat|_F)`` in (0, 1] (1 at
+    isotropy): the condition of the Jacobian in the Frobenius norm, smooth where kappa_inv has a kink at
+    its maximum (which would make a gradient flow chatter). Unreachable zeta get the reach penalty only.
+    """
+    p = params
+    X = np.asarray(X, dtype=float)
+    zeta = np.asarray(zeta, dtype=float)
+    ag = X[2] + p.gamma_array
+    org, dirs = p.guide_origins, p.guide_directions
+    rx = X[0] - p.h * np.sin(ag) - org[:, 0] - zeta * dirs[:, 0]             # (G, 3) C_i - A_i
+    ry = X[1] + p.h * np.cos(ag) - org[:, 1] - zeta * dirs[:, 1]
+    d2 = rx * rx + ry * ry
+    d = np.sqrt(d2)
+    margin = np.minimum(d - abs(p.l2 - p.l3), p.l2 + p.l3 - d)
+    e3 = d2 + p.l2**2 - p.l3**2
+    disc = np.maximum(4.0 * p.l2**2 * d2 - e3 * e3, 0.0)
+    theta = np.arctan2(ry, rx) + p.sigma_array * np.arctan2(np.sqrt(disc), e3)
+    beta = np.arctan2(ry - p.l2 * np.sin(theta), rx - p.l2 * np.cos(theta))
+    rows = np.stack([np.cos(beta), np.sin(beta), -np.cos(beta - ag)], axis=-1)  # (G, 3 rows, 3) A_hat / l3
+    a, b, c = rows[:, 0], rows[:, 1], rows[:, 2]
+    bc, ca, ab = np.cross(b, c), np.cross(c, a), np.cross(a, b)
+    det = np.sum(a * bc, axis=-1)
+    adj2 = np.sum(bc * bc + ca * ca + ab * ab, axis=-1)
+    rigid = 3.0 * np.abs(det) / np.sqrt(np.sum(rows * rows, axis=(-1, -2)) * adj2)
+    rigid = np.where(np.all(margin >= 0.0, axis=-1), rigid, 0.0)
+    s = np.maximum((np.abs(zeta) - (p.zeta_max - d_stroke)) / d_stroke, 0.0)
+    r = np.maximum((d_reach - margin) / d_reach, 0.0)
+    return rigid - w_stroke * np.sum(s * s, axis=-1) - w_reach * np.sum(r * r, axis=-1)
+
+
+def _grad(params, X, z, h, opts):
+    """Projected grad phi (3,) [1/m]: components pushing out of the stroke at its ends are removed."""
+    v = phi(params, X, z + h * _OFFSETS, **opts)
+    g = (v[:3] - v[3:]) / (2.0 * h)
+    return np.where((np.abs(z) >= params.zeta_max - 1e-12) & (g * z > 0), 0.0, g)
+
+
+def _ramp(t, ramp_s):
+    """Smooth gain ramp from 0 at t = 0 to 1 at ``ramp_s`` (1 everywhere if ramp_s is 0)."""
+    if ramp_s <= 0 or t >= ramp_s:
+        return 1.0
+    return 0.5 * (1.0 - np.cos(np.pi * t / ramp_s))
+
+
+def plan_ikr(robot, task, *, gain: float = DEFAULTS["gain"], w_stroke: float = DEFAULTS["w_stroke"],
+             d_stroke: float = DEFAULTS["d_stroke"], w_reach: float = DEFAULTS["w_reach"],
+             d_reach: float = DEFAULTS["d_reach"], fd_step: float = DEFAULTS["fd_step"],
+             substeps: int = DEFAULTS["substeps"], ramp_s: float = DEFAULTS["ramp_s"], zeta0=None):
+    """Integrate ``zetadot = gain * grad phi`` along ``task``; returns a dict of the plan's fields.
+
+    Parameters
+    ----------
+    gain : float
+        [m^2/s] the gain k of eq. (23).
+    w_stroke, d_stroke, w_reach, d_reach : float
+        Weights (dimensionless) and widths [m] of the stroke and reach penalty terms of phi.
+    fd_step : float
+        [m] step of the central difference for grad phi.
+    substeps : int
+        Heun sub-steps per 1 ms sample interval.
+    ramp_s : float
+        [s] the gain rises smoothly from 0 over this time, so that the motion starts at rest.
+    zeta0 : (3,) array_like, optional
+        [m] start; default ``task.start_zeta``.
+
+    """
+    from . import _require_positive
+
+    _require_positive(gain=gain, d_stroke=d_stroke, d_reach=d_reach, fd_step=fd_step)
+    if int(substeps) < 1:
+        raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
+    t0 = time.perf_counter()
+    p = robot.params
+    opts = dict(w_stroke=w_stroke, d_stroke=d_stroke, w_reach=w_reach, d_reach=d_reach)
+    t = task.sample_times(PLAN_DT)
+    n = t.size
+    h = (t[1] - t[0]) / int(substeps)
+    z = np.array(task.start_zeta if zeta0 is None else zeta0, dtype=float)
+    zd = np.zeros((n, 3))
+    zmax = p.zeta_max
+    Xs = task.pose(np.arange((n - 1) * int(substeps) + 1) * h)[0]
+    k1 = gain * _ramp(0.0, ramp_s) * _grad(p, Xs[0], z, fd_step, opts)
+    zd[0] = k1
+    j = 0
+    for i in range(1, n):
+        for _ in range(int(substeps)):
+            k2 = gain * _ramp((j + 1) * h, ramp_s) * _grad(p, Xs[j + 1], np.clip(z + h * k1, -zmax, zmax),
+                                                          fd_step, opts)
+            z = np.clip(z + 0.5 * h * (k1 + k2), -zmax, zmax)
+            j += 1
+            k1 = gain * _ramp(j * h, ramp_s) * _grad(p, Xs[j], z, fd_step, opts)
+        zd[i] = k1
+    # the motion with constant zetaddot per interval through these zetadot samples
+    u = np.diff(zd, axis=0) / np.diff(t)[:, None]
+    zeta, zetadot = zoh_rollout(task.start_zeta if zeta0 is None else zeta0, zd[0], u, t[1] - t[0])
+    zetaddot = np.concatenate([u, u[-1:]])
+    drift = float(np.max(np.abs(zeta[-1] - z)))
+    return dict(t=t, zeta=zeta, zetadot=zetadot, zetaddot=zetaddot, nit=(n - 1) * int(substeps),
+                success=True, message="integrated", planning_time_s=time.perf_counter() - t0,
+                settings=dict(gain=gain, substeps=int(substeps), fd_step=fd_step, ramp_s=ramp_s, **opts),
+                diagnostics={"ode_vs_plan_final_gap_m": drift})

@@ -1,0 +1,131 @@
+"""Truncated optimisation (paper section 4.1): SLSQP over zeta at t_i and t_f, quintic in between.
+
+``zeta(t) = zeta_i + (zeta_f - zeta_i) s(t / T)`` with the quintic rest-to-rest law, and
+
+``min_{zeta_i, zeta_f, g} g``  s.t.  ``g >= |tau_k(t_j)| / limit_k`` for every actuator k and sample t_j
+(the paper's max torque, made unit free, in epigraph form), ``|zeta| <= zeta_max`` (bounds; the quintic
+stays between its end values), every chain reachable with a margin of at least ``reach_margin`` along the
+whole path, no sign change of ``det(A_hat)`` between samples, and the zeta speed limit (the quintic's
+peak rate ``1.875 |zeta_f - zeta_i| / T``). The planner chooses its own start (multi-start SLSQP).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.optimize import minimize
+
+from pkm_env.tasks import quintic
+
+from ._common import PLAN_DT, efforts_along
+
+__all__ = ["plan_truncated", "quintic_motion"]
+
+_BIG = 1e6
+
+
+def quintic_motion(task, t, zeta_i, zeta_f):
+    """zeta, zetadot, zetaddot (N, 3) of the quintic from ``zeta_i`` to ``zeta_f`` (3,) [m] at ``t`` (N,)."""
+    s, ds, dds = quintic(np.asarray(t) / task.duration)
+    d = np.asarray(zeta_f, float) - np.asarray(zeta_i, float)
+    T = task.duration
+    return (zeta_i + s[:, None] * d, (ds / T)[:, None] * d, (dds / T**2)[:, None] * d)
+
+
+def plan_truncated(robot, task, *, n_samples: int = 76, reach_margin: float = 2e-3, speed_limit: bool = True,
+                   starts=None, maxiter: int = 100, ftol: float = 1e-8):
+    """Minimise the peak effort ratio over the quintic's end values (6 variables) with SLSQP.
+
+    Parameters
+    ----------
+    n_samples : int
+        Samples of the path where efforts and constraints are evaluated during the optimisation
+        (the plan itself is returned at 1 ms).
+    reach_margin : float
+        [m] smallest reach margin allowed along the path.
+    speed_limit : bool
+        Also constrain the zeta speed (not in the paper, which bounds only the stroke).
+    starts : (S, 6) array_like, optional
+        Initial guesses ``[zeta_i, zeta_f]``; default: zeta = 0, the task's start zeta held constant,
+        and the best constant zeta of a coarse grid.
+    maxiter, ftol :
+        SLSQP options.
+
+    """
+    from . import _require_positive
+
+    _require_positive(reach_margin=reach_margin, ftol=ftol)
+    if int(n_samples) < 3 or int(maxiter) < 1:
+        raise ValueError("n_samples must be >= 3 and maxiter >= 1")
+    t0 = time.perf_counter()
+    p = robot.params
+    T = task.duration
+    ts = np.linspace(0.0, T, int(n_samples))
+    X, _, _ = task.pose(ts)
+    zmax, vlim = p.zeta_max, p.speed_limit_array[3:]
+    lim = p.effort_limit_array
+
+    cache = {}
+
+    def evaluate(v):
+        key = v[:6].tobytes()
+        if key not in cache:
+            z, zd, zdd = quintic_motion(task, ts, v[:3], v[3:6])
+            eff = efforts_along(robot, task, ts, z, zd, zdd) / lim
+            eff = np.where(np.isfinite(eff), eff, _BIG)
+            margin = robot.reachability_margin(X, z)
+            theta, beta = robot.inverse_kinematics(X, z, on_unreachable="nan")
+            ok = np.all(np.isfinite(theta), axis=-1)
+            det = np.zeros(len(ts))
+            if np.any(ok):
+                det[ok] = robot.det_A_hat(X[ok], z[ok])
+            cache.clear()
+            cache[key] = (eff, margin, det)
+        return cache[key]
+
+    def constraints(v):
+        eff, margin, det = evaluate(v)
+        g = v[6]
+        d0 = det[0] if det[0] != 0 else 1.0
+        parts = [(g - eff).ravel(), (g + eff).ravel(), (margin - reach_margin).ravel() * 100.0,
+                 det * d0 / (d0 * d0) ]
+        if speed_limit:
+            rate = 1.875 * (v[3:6] - v[:3]) / T
+            parts += [1.0 - rate / vlim, 1.0 + rate / vlim]
+        return np.concatenate(parts)
+
+    if starts is None:
+        from pkm_env.tasks import _grid, rigidity_grid
+
+        Z = _grid(zmax, 9)
+        kap, _ = rigidity_grid(p, X[:: max(1, len(ts) // 15)], Z)
+        best_const = Z[int(np.argmax(np.min(kap, axis=0)))]
+        starts = [np.zeros(6), np.tile(task.start_zeta, 2), np.tile(best_const, 2)]
+    starts = np.atleast_2d(np.asarray(starts, dtype=float))
+    bounds = [(-zmax, zmax)] * 6 + [(0.0, None)]
+    best, runs, nit = None, [], 0
+    for s0 in starts:
+        eff0, _, _ = evaluate(np.concatenate([s0, [0.0]]))
+        v0 = np.concatenate([s0, [float(np.max(np.abs(eff0)))]])
+        res = minimize(lambda v: v[6], v0, jac=lambda v: np.eye(7)[6], method="SLSQP", bounds=bounds,
+                       constraints=[{"type": "ineq", "fun": constraints}],
+                       options={"maxiter": int(maxiter), "ftol": ftol})
+        nit += int(res.nit)
+        feas = bool(np.min(constraints(res.x)) >= -1e-6)
+        peak = float(np.max(np.abs(evaluate(res.x)[0])))
+        runs.append(dict(start=s0.tolist(), peak_effort_ratio=peak, feasible=feas, message=str(res.message)))
+        if feas and (best is None or peak < best[1]):
+            best = (res.x, peak, res)
+    t = task.sample_times(PLAN_DT)
+    if best is None:
+        x = np.tile(task.start_zeta, 2)
+        success, message = False, "no start converged to a point satisfying the constraints"
+    else:
+        x, success, message = best[0][:6], True, str(best[2].message)
+    zeta, zetadot, zetaddot = quintic_motion(task, t, x[:3], x[3:6])
+    return dict(t=t, zeta=zeta, zetadot=zetadot, zetaddot=zetaddot, nit=nit, success=success, message=message,
+                planning_time_s=time.perf_counter() - t0,
+                settings=dict(n_samples=int(n_samples), reach_margin=reach_margin, speed_limit=speed_limit,
+                              maxiter=int(maxiter), ftol=ftol, n_starts=len(starts)),
+                diagnostics=dict(zeta_i=x[:3].tolist(), zeta_f=x[3:6].tolist(), runs=runs))
