@@ -134,7 +134,10 @@ class Redundant3PRRRVectorEnv(VectorEnv):
             truncated |= keep & ~terminated & (c.step_idx >= self.max_episode_steps)
         done = terminated | truncated
         info = dict(out)
+        any_pending = pending.any()
         for key in out:
+            if any_pending:             # as SyncVectorEnv: the reset envs carry no step info (zeros, masked)
+                info[key] = np.where(pending, np.zeros((), info[key].dtype), info[key])
             info["_" + key] = keep
         if terminated.any():
             info["termination_reason"] = np.where(stroke, "stroke", "unreachable").astype(object)
@@ -157,8 +160,12 @@ class Redundant3PRRRVectorEnv(VectorEnv):
                 final_obs = np.full(self.num_envs, None, dtype=object)
                 for i in idx:
                     final_obs[i] = obs[i].copy()
+                top = {}                # as SyncVectorEnv: the reset envs' top-level step info is masked out
+                for key, v in info.items():
+                    top[key] = v & ~done if key.startswith("_") else (
+                        np.where(done, np.zeros((), v.dtype), v) if key in out else v)
                 info = {"final_obs": final_obs, "_final_obs": done.copy(), "final_info": info,
-                        "_final_info": done.copy(), **info}
+                        "_final_info": done.copy(), **top}
                 self._reset_envs(idx, self._options)
                 obs = c.observation()
         return obs, reward, terminated, truncated, info

@@ -1,0 +1,138 @@
+"""The native vector env against SyncVectorEnv of single envs, autoreset modes, scores, the SB3 adapter."""
+
+import math
+import pickle
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode, SyncVectorEnv
+
+from pkm_env.envs import ENV_ID
+from pkm_env.envs.redundant_3prrr import Redundant3PRRR
+from pkm_env.envs.vector import Redundant3PRRRVectorEnv
+from pkm_env.errors import InvalidInputError
+
+
+def actions_for(n_steps, n_envs, seed):
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_steps)[:, None, None] * 0.01
+    f = rng.uniform(0.3, 2.0, (1, n_envs, 3))
+    ph = rng.uniform(0, 2 * np.pi, (1, n_envs, 3))
+    a = 0.8 * np.sin(2 * np.pi * f * t + ph)
+    a[rng.random(a.shape) < 0.05] = 1.3            # some out-of-box entries
+    return a.astype(np.float32)
+
+
+@pytest.mark.parametrize("mode", ["next_step", "same_step"])
+def test_native_equals_sync_vector_env(mode):
+    n, steps = 3, 420                               # several episodes each, random tasks of 1-3 s
+    kw = dict(task="random", episode_scores="fast")
+    native = Redundant3PRRRVectorEnv(n, autoreset_mode=mode, **kw)
+    sync_mode = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}[mode]
+    sync = SyncVectorEnv([lambda: Redundant3PRRR(**kw) for _ in range(n)], autoreset_mode=sync_mode)
+    o1, _ = native.reset(seed=5)
+    o2, _ = sync.reset(seed=5)
+    np.testing.assert_array_equal(o1, o2)
+    ends = 0
+    for a in actions_for(steps, n, 9):
+        r1, r2 = native.step(a), sync.step(a)
+        for x, y in zip(r1[:4], r2[:4]):
+            np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(r1[4]["cost"], r2[4]["cost"], rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(r1[4]["_cost"], r2[4]["_cost"])
+        done = r1[2] | r1[3]
+        ends += int(done.sum())
+        if mode == "same_step" and done.any():
+            for i in np.flatnonzero(done):
+                np.testing.assert_allclose(r1[4]["final_obs"][i], r2[4]["final_obs"][i], rtol=1e-12, atol=1e-12)
+            s1, s2 = r1[4]["final_info"], r2[4]["final_info"]
+            if "episode_scores" in s2:
+                for i in np.flatnonzero(s2["_episode_scores"]):
+                    assert s1["episode_scores"]["min_rigidity"][i] == pytest.approx(
+                        s2["episode_scores"]["min_rigidity"][i], rel=1e-12)
+    assert ends >= 3
+
+
+def test_make_vec_uses_the_native_entry_point():
+    envs = gym.make_vec(ENV_ID, num_envs=4, task="line-singular")
+    assert isinstance(envs.unwrapped, Redundant3PRRRVectorEnv)
+    assert envs.unwrapped.max_episode_steps == 300
+    obs, _ = envs.reset(seed=0)
+    assert obs.shape == (4, 32) and obs.dtype == np.float32
+    assert envs.observation_space.contains(obs)
+    obs, r, te, tr, info = envs.step(np.zeros((4, 3), np.float32))
+    assert r.shape == (4,) and np.all(info["cost"] >= 0)
+
+
+def test_truncation_scores_and_next_step_reset():
+    env = Redundant3PRRRVectorEnv(2, task="rotate-singular", episode_scores="fast")
+    env.reset(seed=0)
+    a = np.zeros((2, 3), np.float32)
+    for k in range(150):
+        obs, r, te, tr, info = env.step(a)
+    assert tr.all() and not te.any()
+    assert info["_episode_scores"].all() and info["episode_scores"]["feasible"].all()
+    single = Redundant3PRRR(task="rotate-singular")
+    single.reset(seed=0)
+    for k in range(150):
+        *_, sinfo = single.step(a[0])
+    for key, v in sinfo["episode_scores"].items():
+        if isinstance(v, float) and math.isnan(v):
+            assert np.isnan(info["episode_scores"][key]).all()
+        else:
+            assert info["episode_scores"][key][0] == pytest.approx(v, rel=1e-7, abs=1e-8)
+    obs, r, te, tr, info = env.step(a)            # next_step: the reset step
+    assert np.all(r == 0) and not (te | tr).any()
+    assert np.all(obs[:, 21] == 0.0)               # progress back at 0
+
+
+def test_bad_vector_arguments_and_actions():
+    with pytest.raises(InvalidInputError, match="num_envs"):
+        Redundant3PRRRVectorEnv(0)
+    with pytest.raises(InvalidInputError, match="autoreset_mode"):
+        Redundant3PRRRVectorEnv(2, autoreset_mode="disabled")
+    env = Redundant3PRRRVectorEnv(2)
+    env.reset(seed=0)
+    with pytest.raises(InvalidInputError, match="actions"):
+        env.step(np.array([[0, 0, np.nan], [0, 0, 0]]))
+    with pytest.raises(InvalidInputError, match="actions"):
+        env.step(np.zeros((3, 3)))
+
+
+def test_vector_pickle_round_trip():
+    env = Redundant3PRRRVectorEnv(3, task="random")
+    env.reset(seed=1)
+    acts = actions_for(40, 3, 2)
+    for a in acts[:10]:
+        env.step(a)
+    clone = pickle.loads(pickle.dumps(env))
+    for a in acts[10:]:
+        x, y = env.step(a), clone.step(a)
+        for p, q in zip(x[:4], y[:4]):
+            np.testing.assert_array_equal(p, q)
+
+
+def test_sb3_adapter():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from pkm_env.envs.sb3 import make_sb3_vec_env
+
+    venv = VecMonitor(make_sb3_vec_env(2, task="rotate-singular"), info_keywords=("cost",))
+    venv.seed(3)
+    obs = venv.reset()
+    assert obs.shape == (2, 32)
+    for k in range(150):
+        obs, rew, dones, infos = venv.step(np.zeros((2, 3), np.float32))
+        assert rew.dtype == np.float32 and all("cost" in i for i in infos)
+    assert dones.all()
+    for i in infos:
+        assert i["TimeLimit.truncated"] is True
+        assert i["terminal_observation"].shape == (32,) and i["terminal_observation"][21] == 1.0
+        assert i["episode_scores"]["feasible"] in (True, False)
+        assert "episode" in i                            # VecMonitor saw the episode end
+    assert obs[0, 21] == 0.0                             # already reset (same-step)
+    with pytest.raises(InvalidInputError, match="same_step"):
+        from pkm_env.envs.sb3 import SB3VecEnvAdapter
+        SB3VecEnvAdapter(Redundant3PRRRVectorEnv(2))
