@@ -16,6 +16,8 @@ __all__ = ["main", "COMMANDS"]
 #: sub-command name -> (module path, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "info": ("pkm_env.commands.info", "print the robot's parameters and the benchmark paths' rigidity"),
+    "demos": ("pkm_env.commands.demos", "record planner rollouts through the env as a Minari dataset"),
+    "train": ("pkm_env.commands.train", "train a policy (bc, ppo, sac) into a policy folder"),
     "crosscheck": ("pkm_env.commands.crosscheck", "compare the analytic model with pymunk (and MuJoCo) as a table"),
     "report": ("pkm_env.commands.report", "the comparison report: every planner and policy, figures and tables"),
 }

@@ -1,0 +1,349 @@
+"""Expert demonstrations as a Minari dataset (HDF5, written with ``create_dataset_from_buffers``: no jax).
+
+Layout: ``pkm demos ... --out DIR`` writes the dataset ``pkm/<expert>-<task>-v0`` under ``DIR`` (which is
+used as ``MINARI_DATASETS_PATH`` while writing), i.e. ``DIR/pkm/<expert>-<task>-v0/data/main_data.hdf5``
+and ``metadata.json``. Per episode (Minari's layout): ``observations`` (N+1, D), ``actions`` (N, 3) (the
+actions executed, noise included), ``rewards``/``terminations``/``truncations`` (N,), and ``infos[k]``
+(N+1, ...) where row 0 is the reset info:
+
+- every scalar (or fixed-shape numeric) key that the env's step ``info`` always has, NaN at row 0 where
+  the reset info lacks it;
+- ``expert_action`` (N+1, 3): the expert's clean action at ``observations[i]`` (NaN at the last row): the
+  behaviour-cloning label, which differs from ``actions`` when demonstrations were recorded with noise;
+- ``score_<key>`` (N+1,): the episode's SPEC scores from the final info, NaN except at the last row.
+
+:func:`load_transitions` reads a dataset back into flat arrays for learning and checks it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DatasetError, require
+from .rollout import Episode
+
+__all__ = ["write_dataset", "find_dataset", "load_dataset", "load_transitions", "Transitions", "info_arrays"]
+
+
+@contextlib.contextmanager
+def _datasets_path(path: Path):
+    old = os.environ.get("MINARI_DATASETS_PATH")
+    os.environ["MINARI_DATASETS_PATH"] = str(path)
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("MINARI_DATASETS_PATH", None)
+        else:
+            os.environ["MINARI_DATASETS_PATH"] = old
+
+
+def _numeric(v):
+    """``v`` as a numeric ndarray, or None if it is not a number / fixed numeric array."""
+    if isinstance(v, (bool, np.bool_, int, float, np.integer, np.floating)):
+        return np.asarray(v, dtype=float)
+    if isinstance(v, np.ndarray) and v.dtype.kind in "biuf" and v.size <= 64:
+        return v.astype(float)
+    return None
+
+
+def info_arrays(episode: Episode) -> dict:
+    """The per-step info of ``episode`` as Minari-ready arrays (see the module docstring), each (N+1, ...)."""
+    steps = episode.infos[1:]
+    n = len(steps)
+    keys = None
+    for info in steps:
+        ks = {k for k, v in info.items() if _numeric(v) is not None and not k.startswith("score_")}
+        keys = ks if keys is None else keys & ks
+    out = {}
+    for k in sorted(keys or ()):
+        vals = [_numeric(info[k]) for info in steps]
+        shape = vals[0].shape
+        if any(v.shape != shape for v in vals):
+            continue
+        first = _numeric(episode.infos[0].get(k))
+        first = first if first is not None and first.shape == shape else np.full(shape, np.nan)
+        out[k] = np.stack([first] + vals)
+    lab = np.full((n + 1, episode.labels.shape[1]), np.nan)
+    lab[:n] = episode.labels
+    out["expert_action"] = lab
+    scores = episode.final_info.get("episode_scores") or {}
+    for k, v in scores.items():
+        x = _numeric(v)
+        if x is not None and x.shape == ():
+            col = np.full(n + 1, np.nan)
+            col[-1] = x
+            out[f"score_{k}"] = col
+    return out
+
+
+def write_dataset(out_dir, episodes: list[Episode], *, dataset_name: str, env, algorithm_name: str,
+                  description: str = "", author: str = "pkm-env") -> Path:
+    """Write ``episodes`` as the Minari dataset ``pkm/<dataset_name>-v0`` under ``out_dir``.
+
+    Parameters
+    ----------
+    out_dir : path
+        Root of the datasets (``MINARI_DATASETS_PATH`` while writing); created if needed.
+    episodes : list of Episode
+    dataset_name : str
+        e.g. ``"ddp-random"``.
+    env : gymnasium.Env
+        The env that produced the episodes (its spec and spaces go into the metadata).
+    algorithm_name, description, author : str
+
+    Returns
+    -------
+    Path
+        The dataset folder ``out_dir/pkm/<dataset_name>-v0``.
+
+    """
+    minari = require("minari", "data")
+    from minari.data_collector import EpisodeBuffer
+
+    if not episodes:
+        raise DatasetError("no episodes to write")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    dataset_id = f"pkm/{dataset_name}-v0"
+    buffers = []
+    for i, ep in enumerate(episodes):
+        options = {"task": ep.task_id} | ({"task_seed": int(ep.seed)} if ep.seed is not None else {})
+        buffers.append(EpisodeBuffer(
+            id=i, seed=None if ep.seed is None else int(ep.seed), options=options,
+            observations=np.asarray(ep.observations), actions=np.asarray(ep.actions),
+            rewards=np.asarray(ep.rewards, dtype=float), terminations=np.asarray(ep.terminations, bool),
+            truncations=np.asarray(ep.truncations, bool), infos=info_arrays(ep)))
+    with _datasets_path(out_dir), warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)   # code_permalink / author_email / eval_env reminders
+        minari.create_dataset_from_buffers(
+            dataset_id, buffers, env=env, algorithm_name=algorithm_name, author=author,
+            author_email="pkm-env@localhost", code_permalink="pkm-env", description=description or dataset_id,
+            data_format="hdf5", observation_space=env.observation_space, action_space=env.action_space)
+    return out_dir / "pkm" / f"{dataset_name}-v0"
+
+
+def find_dataset(path) -> Path:
+    """The ``data`` folder of the one dataset at or under ``path``; :class:`DatasetError` otherwise."""
+    p = Path(path)
+    if not p.exists():
+        raise DatasetError(f"dataset path {str(p)!r} does not exist")
+    if p.is_file():
+        p = p.parent
+    for cand in (p, p / "data"):
+        if (cand / "metadata.json").is_file() and (cand / "main_data.hdf5").exists():
+            return cand
+    found = sorted({m.parent for m in p.glob("**/data/metadata.json")})
+    if len(found) == 1:
+        return found[0]
+    if not found:
+        raise DatasetError(f"no Minari dataset (data/metadata.json and data/main_data.hdf5) under {str(p)!r}")
+    raise DatasetError(f"several datasets under {str(p)!r}: {', '.join(str(f.parent) for f in found)}; pick one")
+
+
+def load_dataset(path, *, env=None):
+    """Open the Minari dataset at/under ``path``; with ``env``, check its spaces against the env's."""
+    minari = require("minari", "data")
+    data = find_dataset(path)
+    if not (data / "main_data.hdf5").is_file():
+        raise DatasetError(f"dataset {str(data)!r} lacks main_data.hdf5 (is it an HDF5 dataset?)")
+    try:
+        json.loads((data / "metadata.json").read_text())
+        ds = minari.MinariDataset(data)
+        _ = ds.total_episodes
+    except Exception as exc:  # JSON, HDF5 (OSError), Minari's ValueError/KeyError ...
+        raise DatasetError(f"dataset {str(data)!r} is corrupt or unreadable: {type(exc).__name__}: {exc}") from exc
+    if env is not None:
+        check_dataset_spaces(ds, env.observation_space, env.action_space, where=str(data))
+    return ds
+
+
+def check_dataset_spaces(ds, observation_space, action_space, *, where: str = "") -> None:
+    """:class:`DatasetError` unless the dataset's spaces have the given shapes and bounds."""
+    for what, mine, theirs in (("observation", ds.observation_space, observation_space),
+                               ("action", ds.action_space, action_space)):
+        same = (tuple(mine.shape) == tuple(theirs.shape)
+                and np.allclose(np.asarray(mine.low, float), np.asarray(theirs.low, float))
+                and np.allclose(np.asarray(mine.high, float), np.asarray(theirs.high, float)))
+        if not same:
+            raise DatasetError(f"dataset {where!r} was recorded with {what} space {mine}, expected {theirs}")
+
+
+@dataclass
+class Transitions:
+    """A dataset flattened over episodes (N transitions).
+
+    observations (N, D), actions (N, A) executed, labels (N, A) expert actions (= actions if absent),
+    rewards (N,), episode_starts (N,) bool, terminations (N,) bool, episode_ids (N,) int, and
+    scores: one dict of the final SPEC scores per episode.
+    """
+
+    observations: np.ndarray
+    actions: np.ndarray
+    labels: np.ndarray
+    rewards: np.ndarray
+    episode_starts: np.ndarray
+    terminations: np.ndarray
+    episode_ids: np.ndarray
+    scores: list
+    n_episodes: int
+
+
+def load_transitions(path, *, env=None, observation_space=None, action_space=None) -> Transitions:
+    """Read the dataset at/under ``path`` into :class:`Transitions`, checking shapes and finiteness."""
+    ds = load_dataset(path, env=env)
+    if observation_space is not None and action_space is not None:
+        check_dataset_spaces(ds, observation_space, action_space, where=str(path))
+    obs, act, lab, rew, start, term, ids, scores = [], [], [], [], [], [], [], []
+    try:
+        episodes = list(ds.iterate_episodes())
+    except Exception as exc:
+        raise DatasetError(f"dataset {str(path)!r}: episodes unreadable: {type(exc).__name__}: {exc}") from exc
+    if not episodes:
+        raise DatasetError(f"dataset {str(path)!r} holds no episodes")
+    for ep in episodes:
+        o, a = np.asarray(ep.observations), np.asarray(ep.actions)
+        n = a.shape[0]
+        if o.ndim != 2 or a.ndim != 2 or o.shape[0] != n + 1 or n == 0:
+            raise DatasetError(f"dataset {str(path)!r}, episode {ep.id}: observations {o.shape} and actions "
+                               f"{a.shape} do not have the Minari N+1 / N layout")
+        label = np.asarray(ep.infos["expert_action"])[:n] if "expert_action" in ep.infos else a
+        if not (np.all(np.isfinite(o)) and np.all(np.isfinite(a)) and np.all(np.isfinite(label))):
+            raise DatasetError(f"dataset {str(path)!r}, episode {ep.id}: non-finite observations or actions")
+        obs.append(o[:n])
+        act.append(a)
+        lab.append(label)
+        rew.append(np.asarray(ep.rewards, float))
+        s = np.zeros(n, bool)
+        s[0] = True
+        start.append(s)
+        term.append(np.asarray(ep.terminations, bool))
+        ids.append(np.full(n, ep.id))
+        scores.append({k[len("score_"):]: float(np.asarray(v)[-1]) for k, v in ep.infos.items()
+                       if k.startswith("score_")})
+    return Transitions(np.concatenate(obs), np.concatenate(act), np.concatenate(lab), np.concatenate(rew),
+                       np.concatenate(start), np.concatenate(term), np.concatenate(ids), scores, len(episodes))
+
+
+#: random-task seeds that demonstrations never use: the held-out and the validation tasks
+def reserved_seeds() -> set:
+    """Seeds of held-out (10000-10099) and validation (9000-9019) tasks, excluded from demonstrations."""
+    from pkm_env.tasks import HELDOUT_SEEDS
+
+    return set(HELDOUT_SEEDS) | set(range(9000, 9020))
+
+
+def training_seeds(first: int, n: int) -> list:
+    """``n`` consecutive random-task seeds from ``first`` on, skipping :func:`reserved_seeds`."""
+    bad, out, s = reserved_seeds(), [], int(first)
+    while len(out) < n:
+        if s not in bad:
+            out.append(s)
+        s += 1
+    return out
+
+
+def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: int = 0, noise_std: float = 0.0,
+                          noisy_copies: int = 0, only_feasible: bool = False, force: bool = False,
+                          progress: bool = True, env_kwargs: dict | None = None,
+                          planner_options: dict | None = None) -> Path:
+    """Roll the planner ``expert`` out on ``episodes`` tasks and write them as a Minari dataset under ``out``.
+
+    Parameters
+    ----------
+    expert : str
+        Planner name (``ddp``, ``ddp-effort``, ``ikr``, ``truncated``).
+    task : str
+        Task id; for ``random``, the seeds ``seed, seed+1, ...`` skipping the held-out and validation ones.
+    episodes : int
+        Number of tasks (>= 1).
+    out : path
+        Dataset root; an existing non-empty folder is an error unless ``force``.
+    seed : int
+        First task seed and seed of the noise.
+    noise_std : float
+        Std (action units) of the Gaussian noise on executed actions (>= 0); labels stay clean.
+    noisy_copies : int
+        With ``noise_std > 0``: each task is recorded once clean and this many times with noise (0: every
+        episode noisy).
+    only_feasible : bool
+        Keep only the tasks whose clean expert episode ran to the end of the path with feasible SPEC
+        scores (a filtered expert, for behaviour cloning); the others are counted in the description.
+    force, progress : bool
+    env_kwargs, planner_options : dict, optional
+
+    Returns
+    -------
+    Path
+        The dataset folder.
+
+    """
+    import gymnasium as gym
+
+    from pkm_env.errors import InvalidInputError
+    from pkm_env.tasks import TASK_IDS
+    from planners import get_planner
+
+    from .planner_policy import PlannerPolicy
+    from .policies import prepare_output_dir
+    from .rollout import run_episode
+
+    get_planner(expert)
+    if task not in TASK_IDS:
+        raise InvalidInputError(f"task: unknown id {task!r}; valid: {', '.join(TASK_IDS)}")
+    if not (isinstance(episodes, int) and episodes >= 1):
+        raise InvalidInputError(f"episodes must be an integer >= 1, got {episodes!r}")
+    if not (np.isfinite(noise_std) and noise_std >= 0):
+        raise InvalidInputError(f"noise must be a finite number >= 0, got {noise_std!r}")
+    if not (isinstance(noisy_copies, int) and noisy_copies >= 0):
+        raise InvalidInputError(f"noisy_copies must be an integer >= 0, got {noisy_copies!r}")
+    require("minari", "data")
+    out = prepare_output_dir(out, force=force)
+    from pkm_env.envs import register_envs
+
+    register_envs()
+
+    env = gym.make("pkm_env/Redundant3PRRR-v0", **(env_kwargs or {}))
+    policy = PlannerPolicy(expert, **(planner_options or {}))
+    seeds = training_seeds(seed, episodes) if task == "random" else [None] * episodes
+    runs = []
+    for s in seeds:
+        if noise_std > 0 and noisy_copies > 0:
+            runs += [(s, 0.0)] + [(s, noise_std)] * noisy_copies
+        else:
+            runs.append((s, noise_std))
+    rng = np.random.default_rng(seed)
+    it = runs
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(runs, desc=f"demos {expert}/{task}", unit="episode")
+    recorded, dropped = [], set()
+    for s, noise in it:
+        if s in dropped:
+            continue
+        ep = run_episode(env, policy, task, s, noise_std=noise, rng=rng)
+        if only_feasible and noise == 0.0 and not (ep.final_info.get("episode_scores") or {}).get("feasible"):
+            dropped.add(s)
+            continue
+        ep.infos[0]["planning_time_s"] = policy.planning_time_s
+        for info in ep.infos[1:]:
+            info["planning_time_s"] = policy.planning_time_s
+            info["noise_std"] = noise
+        recorded.append(ep)
+    if not recorded:
+        raise InvalidInputError(f"the expert {expert!r} had no feasible episode among {episodes} tasks; nothing "
+                                "to write (run without --only-feasible to keep them all)")
+    path = write_dataset(out, recorded, dataset_name=f"{expert}-{task}", env=env, algorithm_name=f"planner:{expert}",
+                         description=f"{expert} planner replayed through pkm_env/Redundant3PRRR-v0 on {task} tasks "
+                                     f"(first seed {seed}, noise std {noise_std}, {noisy_copies} noisy copies; "
+                                     f"{len(dropped)} of {episodes} tasks dropped as infeasible)")
+    env.close()
+    return path

@@ -1,0 +1,111 @@
+"""Each planner as a policy of the env: plan the episode's task on ``reset(task)``, replay its zetadot.
+
+The env (``pkm_env/Redundant3PRRR-v0``) takes at each control step ``k`` (``dt``, default 10 ms) the
+command ``a_k`` in [-1, 1]^3 and reaches ``zetadot = a_k v_max`` linearly over the step. Replaying the
+plan therefore means commanding, for the step ending at ``t_{k+1}``, the planned ``zetadot(t_{k+1})``.
+An optional first-order tracking term brings the env's zeta back onto the plan with the time constant
+``tracking_time_s`` (off by default: a plain replay stays within micrometres of the plan):
+
+``a_k = [zetadot_p(t_{k+1}) + (zeta_p(t_{k+1}) - zeta_pred) / tracking_time_s] / v_max``, with
+``zeta_pred = zeta_k + dt (zetadot_k + zetadot_p(t_{k+1})) / 2`` the zeta the plain replay would reach,
+
+where ``zeta_k`` and ``zetadot_k`` (the previous command) are read from the observation. A time constant
+well above ``dt`` keeps the correction smooth: a velocity command that jumps between steps costs, through
+the 430 kg drive mass per axis, hundreds of newtons. With noise added
+to the executed actions (``pkm demos --noise``) the clean action of this policy is the behaviour-cloning
+label: it steers back onto the plan (DART-style demonstrations).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import pkm_env
+
+__all__ = ["PlannerPolicy"]
+
+#: observation indices of zeta / zeta_max and zetadot / v_max (the env's table)
+OBS_ZETA = slice(0, 3)
+OBS_ZETADOT = slice(3, 6)
+
+
+class PlannerPolicy:
+    """A planner (``truncated``, ``ikr``, ``ddp``, ``ddp-effort``) as a policy.
+
+    Parameters
+    ----------
+    planner : str
+        A name of :data:`planners.PLANNERS`.
+    robot : pkm_env.Robot, optional
+        Default: the prototype.
+    dt : float
+        [s] control period of the env (default 0.01).
+    tracking_time_s : float or None
+        [s] time constant of the tracking term (None: pure replay). Must exceed ``dt``.
+    **options
+        Planner options, passed to :func:`planners.plan`.
+
+    Attributes
+    ----------
+    plan_result : PlanResult or None
+        The plan of the current episode.
+    planning_time_s : float
+        Its planning time (0 before the first reset).
+
+    """
+
+    def __init__(self, planner: str, *, robot=None, dt: float = 0.01, tracking_time_s: float | None = None,
+                 **options):
+        from planners import get_planner
+
+        get_planner(planner)                       # unknown names raise here, listing the valid ones
+        if tracking_time_s is not None and not (np.isfinite(tracking_time_s) and tracking_time_s > dt):
+            raise pkm_env.InvalidInputError(f"tracking_time_s must be None or a number > dt = {dt} s, "
+                                            f"got {tracking_time_s!r}")
+        self.planner = planner
+        self.name = planner
+        self.robot = robot or pkm_env.Robot()
+        self.dt = float(dt)
+        self.tracking_time_s = tracking_time_s
+        self.options = options
+        self.vmax = self.robot.params.zeta_speed_limit
+        self.zmax = self.robot.params.zeta_max
+        self.plan_result = None
+        self.planning_time_s = 0.0
+        self._k = 0
+
+    def reset(self, task) -> None:
+        """Plan ``task`` (a :class:`pkm_env.tasks.Task`) and rewind to its first step."""
+        from planners import plan
+
+        self.plan_result = plan(self.planner, self.robot, task, **self.options)
+        self.planning_time_s = self.plan_result.planning_time_s
+        self._k = 0
+
+    def _at(self, t: float):
+        p = self.plan_result
+        zeta = np.array([np.interp(t, p.t, p.zeta[:, i]) for i in range(3)])
+        zd = np.array([np.interp(t, p.t, p.zetadot[:, i]) for i in range(3)])
+        return zeta, zd
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        """The command for the current step (SB3 signature); ``obs`` (32,) the env's observation.
+
+        Returns ``(action (3,) float32 in [-1, 1], None)``. Advances the internal step counter.
+        """
+        if self.plan_result is None:
+            raise RuntimeError("PlannerPolicy.predict before reset(task): the policy has no plan")
+        obs = np.asarray(obs, dtype=float)
+        t1 = (self._k + 1) * self.dt
+        zeta_p, zd_p = self._at(t1)
+        v = zd_p
+        if self.tracking_time_s is not None:
+            zeta_k = obs[OBS_ZETA] * self.zmax
+            zd_k = obs[OBS_ZETADOT] * self.vmax
+            pred = zeta_k + 0.5 * self.dt * (zd_k + zd_p)
+            v = zd_p + (zeta_p - pred) / self.tracking_time_s
+        self._k += 1
+        return np.clip(v / self.vmax, -1.0, 1.0).astype(np.float32), None
+
+    def __repr__(self) -> str:
+        return f"PlannerPolicy({self.planner!r}, tracking_time_s={self.tracking_time_s})"

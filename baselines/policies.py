@@ -1,0 +1,207 @@
+"""Saved policies: one folder per policy, and :func:`load_policy` to run it.
+
+A policy folder (what ``pkm train`` writes and ``training/zoo/<name>/`` ships) holds
+
+==================  ===========================================================================
+``policy.zip``      the SB3 model (``model.save``): PPO for ``bc``/``bc+ppo``/``ppo``, SAC for ``sac``
+``obs_norm.npz``    observation normalisation (:class:`~baselines.normalization.ObsNormalizer`)
+``meta.json``       ``format``, ``algo``, ``sb3_class``, ``env_id``, ``env_kwargs``, ``observation_shape``,
+                    ``action_shape``, ``seed``, ``command``, ``training_time_s`` (and more)
+``eval.json``       the evaluation written by ``training/evaluate.py`` (optional for loading)
+==================  ===========================================================================
+
+:func:`load_policy` checks all of this and returns a :class:`SavedPolicy` whose
+``predict(obs, deterministic=True) -> (action, None)`` follows SB3's signature on raw env observations.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import CheckpointError, OutputExistsError, require
+from .normalization import ObsNormalizer
+
+__all__ = ["FORMAT", "SB3_CLASSES", "SavedPolicy", "load_policy", "save_policy", "prepare_output_dir",
+           "is_policy_dir"]
+
+#: the format tag written into ``meta.json``
+FORMAT = "pkm-policy-1"
+#: algorithm name -> SB3 class name of the saved model
+SB3_CLASSES = {"bc": "PPO", "bc+ppo": "PPO", "ppo": "PPO", "sac": "SAC", "bc-sac": "SAC"}
+_REQUIRED = ("policy.zip", "obs_norm.npz", "meta.json")
+
+
+def is_policy_dir(path) -> bool:
+    """True if ``path`` is a folder with a ``meta.json`` (a saved policy, possibly a broken one)."""
+    p = Path(path)
+    return p.is_dir() and (p / "meta.json").is_file()
+
+
+def prepare_output_dir(path, *, force: bool = False) -> Path:
+    """Create the output folder ``path``; an existing non-empty one is an error unless ``force``.
+
+    With ``force`` the old folder is removed first (never a file or the current directory).
+    """
+    p = Path(path)
+    if p.exists():
+        if p.is_file():
+            raise OutputExistsError(f"output {str(p)!r} is a file; choose a folder path")
+        if any(p.iterdir()):
+            if not force:
+                raise OutputExistsError(f"output folder {str(p)!r} exists and is not empty; "
+                                        "pass --force to overwrite it")
+            if p.resolve() in (Path.cwd().resolve(), Path.home().resolve(), Path("/")):
+                raise OutputExistsError(f"refusing to remove {str(p)!r}")
+            shutil.rmtree(p)
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def _space_dict(space) -> dict:
+    return {"shape": list(space.shape), "low": np.asarray(space.low, float).tolist(),
+            "high": np.asarray(space.high, float).tolist(), "dtype": str(space.dtype)}
+
+
+def save_policy(model, normalizer: ObsNormalizer, path, *, meta: dict) -> Path:
+    """Write ``model`` (SB3), ``normalizer`` and ``meta`` (merged with the spaces) into the folder ``path``.
+
+    The folder must exist (see :func:`prepare_output_dir`); files in it are replaced.
+    """
+    p = Path(path)
+    model.save(p / "policy.zip")
+    normalizer.save(p / "obs_norm.npz")
+    full = {"format": FORMAT, "sb3_class": type(model).__name__,
+            "observation_shape": list(model.observation_space.shape),
+            "action_shape": list(model.action_space.shape),
+            "observation_space": _space_dict(model.observation_space),
+            "action_space": _space_dict(model.action_space), "saved_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ",
+                                                                                         time.gmtime())}
+    full.update(meta)
+    (p / "meta.json").write_text(json.dumps(full, indent=2, default=_json_default) + "\n")
+    return p
+
+
+def _json_default(x):
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    return str(x)
+
+
+class SavedPolicy:
+    """A loaded policy: normalises raw observations and calls the SB3 model.
+
+    Attributes
+    ----------
+    model : stable_baselines3 BaseAlgorithm
+    normalizer : ObsNormalizer
+    meta : dict
+        Contents of ``meta.json``.
+    path : Path
+    observation_space, action_space : gymnasium.spaces.Box
+
+    """
+
+    def __init__(self, model, normalizer: ObsNormalizer, meta: dict, path: Path):
+        self.model = model
+        self.normalizer = normalizer
+        self.meta = meta
+        self.path = Path(path)
+        self.observation_space = model.observation_space
+        self.action_space = model.action_space
+        self.name = meta.get("name", self.path.name)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        """Action for raw observation(s), SB3-style.
+
+        obs : (D,) or (n, D) array_like, the env's raw observations.
+        Returns ``(action, None)``: action (A,) or (n, A) float32 in the action space.
+        """
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.shape[-1:] != self.observation_space.shape:
+            raise CheckpointError(f"policy {self.name!r} expects observations of shape "
+                                  f"{self.observation_space.shape}, got {obs.shape}")
+        action, _ = self.model.predict(self.normalizer.normalize(obs), deterministic=deterministic)
+        return np.asarray(action, dtype=np.float32), None
+
+    def reset(self, task=None) -> None:
+        """Nothing to do (a learned policy is memoryless); present for the planner-policy interface."""
+
+    def __repr__(self) -> str:
+        return f"SavedPolicy({self.name!r}, algo={self.meta.get('algo')!r}, path={str(self.path)!r})"
+
+
+def load_policy(path, *, env=None, device: str = "cpu") -> SavedPolicy:
+    """Load a saved policy folder (or its ``policy.zip``) and check it.
+
+    Parameters
+    ----------
+    path : str or Path
+        The folder written by ``pkm train`` (or the ``policy.zip`` inside it).
+    env : gymnasium.Env, optional
+        If given, its observation and action spaces must equal those the policy was trained for.
+    device : str
+        Torch device for the model.
+
+    Raises
+    ------
+    CheckpointError
+        If the folder or one of its files is missing or corrupt, or the spaces do not match.
+
+    """
+    p = Path(path)
+    if p.is_file() and p.name.endswith(".zip"):
+        p = p.parent
+    if not p.exists():
+        raise CheckpointError(f"policy folder {str(p)!r} does not exist")
+    if not p.is_dir():
+        raise CheckpointError(f"policy path {str(p)!r} is neither a policy folder nor its policy.zip")
+    missing = [f for f in _REQUIRED if not (p / f).is_file()]
+    if missing:
+        raise CheckpointError(f"policy folder {str(p)!r} lacks {', '.join(missing)} (expected {', '.join(_REQUIRED)})")
+    try:
+        meta = json.loads((p / "meta.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise CheckpointError(f"{str(p / 'meta.json')!r} is not valid JSON: {exc}") from exc
+    if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        raise CheckpointError(f"{str(p / 'meta.json')!r} is not a {FORMAT} policy description "
+                              f"(format {meta.get('format') if isinstance(meta, dict) else None!r})")
+    cls_name = meta.get("sb3_class")
+    if cls_name not in ("PPO", "SAC", "A2C", "TD3"):
+        raise CheckpointError(f"{str(p / 'meta.json')!r}: unknown sb3_class {cls_name!r}")
+    sb3 = require("stable_baselines3", "train")
+    try:
+        model = getattr(sb3, cls_name).load(p / "policy.zip", device=device)
+    except Exception as exc:  # BadZipFile, KeyError, RuntimeError, pickle errors ...
+        raise CheckpointError(f"{str(p / 'policy.zip')!r} could not be loaded as an SB3 {cls_name} model: "
+                              f"{type(exc).__name__}: {exc}") from exc
+    normalizer = ObsNormalizer.load(p / "obs_norm.npz")
+    obs_shape = tuple(model.observation_space.shape)
+    if list(obs_shape) != list(meta.get("observation_shape", [])) or normalizer.mean.shape != obs_shape:
+        raise CheckpointError(f"policy folder {str(p)!r} is inconsistent: model observations {obs_shape}, "
+                              f"meta.json {meta.get('observation_shape')}, normaliser {normalizer.mean.shape}")
+    if list(model.action_space.shape) != list(meta.get("action_shape", [])):
+        raise CheckpointError(f"policy folder {str(p)!r} is inconsistent: model actions "
+                              f"{model.action_space.shape}, meta.json {meta.get('action_shape')}")
+    policy = SavedPolicy(model, normalizer, meta, p)
+    if env is not None:
+        check_spaces(policy, env)
+    return policy
+
+
+def check_spaces(policy: SavedPolicy, env) -> None:
+    """Raise :class:`CheckpointError` unless ``env``'s spaces equal the policy's (shape and bounds)."""
+    for what, mine, theirs in (("observation", policy.observation_space, env.observation_space),
+                               ("action", policy.action_space, env.action_space)):
+        same = (tuple(mine.shape) == tuple(theirs.shape)
+                and np.allclose(np.asarray(mine.low, float), np.asarray(theirs.low, float))
+                and np.allclose(np.asarray(mine.high, float), np.asarray(theirs.high, float)))
+        if not same:
+            raise CheckpointError(f"policy {policy.name!r} was trained for {what} space {mine}, "
+                                  f"the env has {theirs}")

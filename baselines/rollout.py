@@ -1,0 +1,125 @@
+"""Run a policy (learned or planner) for one episode of the env and keep everything it did.
+
+A policy here is any object with ``predict(obs, deterministic=True) -> (action, state)`` (SB3's signature);
+if it also has ``reset(task)``, that is called after each ``env.reset`` with the episode's task, so that a
+planner policy can plan it. The env's own final ``info`` supplies the episode's SPEC scores.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Episode", "run_episode", "reset_to_task", "episode_task"]
+
+
+@dataclass
+class Episode:
+    """What one episode did.
+
+    Attributes
+    ----------
+    observations : (N+1, D) float32 ndarray
+    actions : (N, A) float32 ndarray
+        The actions sent to the env (after exploration noise, if any).
+    labels : (N, A) float32 ndarray
+        The policy's own deterministic actions (the expert labels; equal to ``actions`` without noise).
+    rewards : (N,) ndarray
+    terminations, truncations : (N,) bool ndarray
+    infos : list of dict
+        The reset info and the N step infos (N+1 dicts).
+    inference_time_s : float
+        Wall time spent in ``predict`` over the episode (and in ``reset`` for planners: see ``reset_time_s``).
+    reset_time_s : float
+        Wall time of the policy's ``reset(task)`` (planning, for a planner policy).
+    task_id : str
+    seed : int or None
+
+    """
+
+    observations: np.ndarray
+    actions: np.ndarray
+    labels: np.ndarray
+    rewards: np.ndarray
+    terminations: np.ndarray
+    truncations: np.ndarray
+    infos: list = field(default_factory=list)
+    inference_time_s: float = 0.0
+    reset_time_s: float = 0.0
+    task_id: str = ""
+    seed: int | None = None
+
+    @property
+    def final_info(self) -> dict:
+        """The info of the last step (holds the episode's scores)."""
+        return self.infos[-1]
+
+    def __len__(self) -> int:
+        return int(self.actions.shape[0])
+
+
+def reset_to_task(env, task_id: str, seed: int | None, *, env_seed: int | None = None):
+    """Reset ``env`` onto the task ``(task_id, seed)``; returns ``(obs, info)``."""
+    options = {"task": task_id}
+    if seed is not None:
+        options["task_seed"] = int(seed)
+    return env.reset(seed=env_seed if env_seed is not None else (seed if seed is not None else 0), options=options)
+
+
+def episode_task(env):
+    """The :class:`pkm_env.tasks.Task` of the env's current episode."""
+    return env.unwrapped.task
+
+
+def run_episode(env, policy, task_id: str, seed: int | None = None, *, noise_std: float = 0.0,
+                rng: np.random.Generator | None = None, deterministic: bool = True) -> Episode:
+    """Roll ``policy`` out on ``env`` for the task ``(task_id, seed)`` until termination or truncation.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        A (possibly wrapped) ``pkm_env/Redundant3PRRR-v0``.
+    policy : object with ``predict``; optionally ``reset(task)``
+    task_id, seed : the task (``seed`` only for ``random``).
+    noise_std : float
+        Std of Gaussian noise added to the executed actions (DART-style data collection); the clean
+        deterministic action is kept in ``Episode.labels``. Needs ``rng``.
+    rng : numpy Generator, optional
+    deterministic : bool
+        Passed to ``predict``.
+
+    """
+    if noise_std > 0 and rng is None:
+        raise ValueError("noise_std > 0 needs rng= a numpy Generator")
+    obs, info = reset_to_task(env, task_id, seed)
+    reset_time = 0.0
+    if hasattr(policy, "reset"):
+        t0 = time.perf_counter()
+        policy.reset(episode_task(env))
+        reset_time = time.perf_counter() - t0
+    low, high = env.action_space.low, env.action_space.high
+    obs_l, act_l, lab_l, rew_l, term_l, trunc_l, infos = [obs], [], [], [], [], [], [info]
+    infer = 0.0
+    while True:
+        t0 = time.perf_counter()
+        label, _ = policy.predict(obs, deterministic=deterministic)
+        infer += time.perf_counter() - t0
+        label = np.asarray(label, dtype=np.float32)
+        action = label
+        if noise_std > 0:
+            action = np.clip(label + rng.normal(0.0, noise_std, size=label.shape), low, high).astype(np.float32)
+        obs, reward, terminated, truncated, info = env.step(action)
+        obs_l.append(obs)
+        act_l.append(action)
+        lab_l.append(label)
+        rew_l.append(float(reward))
+        term_l.append(bool(terminated))
+        trunc_l.append(bool(truncated))
+        infos.append(info)
+        if terminated or truncated:
+            break
+    return Episode(np.asarray(obs_l, np.float32), np.asarray(act_l, np.float32), np.asarray(lab_l, np.float32),
+                   np.asarray(rew_l), np.asarray(term_l), np.asarray(trunc_l), infos, infer, reset_time,
+                   task_id, seed)

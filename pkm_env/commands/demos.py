@@ -1,0 +1,32 @@
+"""``pkm demos``: record expert (planner) rollouts through the env as a Minari dataset."""
+
+from __future__ import annotations
+
+
+def configure(parser) -> None:
+    """Add the options of ``pkm demos``."""
+    parser.add_argument("--expert", default="ddp", help="planner: truncated, ikr, ddp, ddp-effort (default ddp)")
+    parser.add_argument("--task", default="random", help="task id (random: seeds from --seed on)")
+    parser.add_argument("--episodes", type=int, default=10, help="number of episodes (>= 1)")
+    parser.add_argument("--out", required=True, help="dataset root folder (MINARI_DATASETS_PATH)")
+    parser.add_argument("--seed", type=int, default=0, help="first random-task seed / noise seed (default 0)")
+    parser.add_argument("--noise", type=float, default=0.0,
+                        help="std of Gaussian noise on the executed actions (DART); labels stay clean")
+    parser.add_argument("--noisy-copies", type=int, default=0,
+                        help="also record each task this many extra times with noise (clean run first)")
+    parser.add_argument("--only-feasible", action="store_true",
+                        help="keep only tasks where the expert's clean episode is feasible (filtered expert)")
+    parser.add_argument("--force", action="store_true", help="overwrite an existing output folder")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args) -> int:
+    """Record the demonstrations and print where they are."""
+    from baselines.demonstrations import record_demonstrations
+
+    path = record_demonstrations(args.expert, args.task, args.episodes, args.out, seed=args.seed,
+                                 noise_std=args.noise, noisy_copies=args.noisy_copies,
+                                 only_feasible=args.only_feasible, force=args.force,
+                                 progress=not args.no_progress)
+    print(f"dataset written to {path}")
+    return 0

@@ -1,0 +1,104 @@
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("minari")
+
+from baselines.demonstrations import (  # noqa: E402
+    find_dataset,
+    info_arrays,
+    load_dataset,
+    load_transitions,
+    training_seeds,
+    write_dataset,
+)
+from baselines.errors import DatasetError  # noqa: E402
+from baselines.rollout import run_episode  # noqa: E402
+
+from .conftest import SineScript  # noqa: E402
+
+
+@pytest.fixture
+def episodes(env):
+    rng = np.random.default_rng(3)
+    return [run_episode(env, SineScript(), "rotate-singular"),
+            run_episode(env, SineScript(0.03, 25), "line-singular", noise_std=0.01, rng=rng)]
+
+
+def test_round_trip_gives_the_same_arrays(tmp_path, env, episodes):
+    path = write_dataset(tmp_path / "ds", episodes, dataset_name="script-test", env=env, algorithm_name="script")
+    assert (path / "data" / "main_data.hdf5").is_file()
+    ds = load_dataset(tmp_path / "ds", env=env)
+    assert ds.total_episodes == 2 and ds.total_steps == sum(len(e) for e in episodes)
+    for ep, back in zip(episodes, ds.iterate_episodes()):
+        np.testing.assert_array_equal(back.observations, ep.observations)
+        np.testing.assert_array_equal(back.actions, ep.actions)
+        np.testing.assert_array_equal(back.rewards, ep.rewards)
+        np.testing.assert_array_equal(back.terminations, ep.terminations)
+        np.testing.assert_array_equal(back.truncations, ep.truncations)
+        infos = info_arrays(ep)
+        assert set(infos) == set(back.infos)
+        for k, v in infos.items():
+            np.testing.assert_array_equal(np.asarray(back.infos[k]), v)
+        # the per-step info is the env's own, row i+1 = info of step i
+        np.testing.assert_array_equal(back.infos["peak_effort_ratio"][1:],
+                                      [i["peak_effort_ratio"] for i in ep.infos[1:]])
+        np.testing.assert_array_equal(back.infos["expert_action"][:-1], ep.labels)
+    # flat transitions: labels differ from executed actions only where noise was added
+    tr = load_transitions(tmp_path / "ds")
+    n0 = len(episodes[0])
+    np.testing.assert_array_equal(tr.labels[:n0], tr.actions[:n0])
+    assert np.abs(tr.labels[n0:] - tr.actions[n0:]).max() > 1e-3
+    assert tr.episode_starts.sum() == 2 and tr.episode_starts[0] and tr.episode_starts[n0]
+    assert tr.scores[0]["peak_effort_ratio"] == pytest.approx(episodes[0].final_info["episode_scores"]
+                                                              ["peak_effort_ratio"])
+
+
+def test_missing_corrupt_and_mismatched_datasets(tmp_path, env, episodes):
+    with pytest.raises(DatasetError, match="does not exist"):
+        load_dataset(tmp_path / "nothing")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(DatasetError, match="no Minari dataset"):
+        load_dataset(tmp_path / "empty")
+    path = write_dataset(tmp_path / "ds", episodes[:1], dataset_name="a", env=env, algorithm_name="s")
+    (path / "data" / "main_data.hdf5").write_bytes(b"not an hdf5 file")
+    with pytest.raises(DatasetError, match="corrupt"):
+        load_transitions(tmp_path / "ds")
+    path = write_dataset(tmp_path / "ds2", episodes[:1], dataset_name="b", env=env, algorithm_name="s")
+    meta = path / "data" / "metadata.json"
+    meta.write_text(meta.read_text()[:40])
+    with pytest.raises(DatasetError, match="corrupt"):
+        load_dataset(path)
+    import gymnasium as gym
+
+    other = gym.spaces.Box(-1, 1, (31,), np.float32)
+    write_dataset(tmp_path / "ds3", episodes[:1], dataset_name="c", env=env, algorithm_name="s")
+    with pytest.raises(DatasetError, match="observation space"):
+        load_transitions(tmp_path / "ds3", observation_space=other, action_space=env.action_space)
+    write_dataset(tmp_path / "ds3", episodes[:1], dataset_name="d", env=env, algorithm_name="s")
+    with pytest.raises(DatasetError, match="several datasets"):
+        find_dataset(tmp_path / "ds3")
+
+
+def test_training_seeds_avoid_heldout_and_validation():
+    seeds = training_seeds(8990, 150)
+    assert len(seeds) == 150 and len(set(seeds)) == 150
+    assert not set(seeds) & (set(range(10000, 10100)) | set(range(9000, 9020)))
+
+
+def test_pkm_demos_writes_a_dataset_and_refuses_to_overwrite(tmp_path, capsys):
+    from pkm_env.cli import main
+
+    out = tmp_path / "demos"
+    assert main(["demos", "--expert", "ddp-effort", "--task", "rotate-singular", "--episodes", "1",
+                 "--out", str(out), "--no-progress"]) == 0
+    tr = load_transitions(out)
+    assert tr.n_episodes == 1 and tr.observations.shape == (150, 32)
+    meta = json.loads((find_dataset(out) / "metadata.json").read_text())
+    assert meta["algorithm_name"] == "planner:ddp-effort"
+    assert main(["demos", "--expert", "ddp-effort", "--task", "rotate-singular", "--episodes", "1",
+                 "--out", str(out), "--no-progress"]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main(["demos", "--expert", "nope", "--task", "random", "--episodes", "1", "--out",
+                 str(tmp_path / "x")]) == 2

@@ -1,0 +1,30 @@
+# Behaviour cloning of a PPO MlpPolicy from DDP demonstrations (made by `pkm demos`), then an optional
+# PPO fine-tuning for n_timesteps steps (0: none) with the BC observation statistics frozen.
+# pkm demos --expert ddp --task random --episodes 200 --out data/ddp-random
+# pkm train --algo bc --config training/configs/bc.yaml --dataset data/ddp-random --seed 0 --out runs/bc
+pkm_env/Redundant3PRRR-v0:
+  dataset: data/ddp-random
+  policy: MlpPolicy
+  policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-3.0)"
+  env_kwargs: "dict(task='random')"
+  bc_normalize: identity    # the env's observations are O(1) already; 'fit' standardises them (worse: see docs)
+  bc_epochs: 100
+  bc_batch_size: 256
+  bc_learning_rate: !!float 1e-3
+  bc_weight_decay: 0.0
+  bc_validation_fraction: 0.1
+  bc_value_coef: 0.5
+  eval_episodes: 10
+  # PPO fine-tuning (only when n_timesteps > 0)
+  n_timesteps: 0
+  n_envs: 16
+  n_steps: 256
+  batch_size: 512
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-5
+  clip_range: 0.1
+  ent_coef: 0.0
+  eval_freq: 50000
+  checkpoint_freq: 100000

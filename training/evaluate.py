@@ -1,0 +1,154 @@
+"""Evaluate a policy (saved folder or planner name) through the env on task suites, and write ``eval.json``.
+
+``python -m training.evaluate training/zoo/bc-ddp --suite heldout --out training/zoo/bc-ddp/eval.json``
+
+Suites: ``heldout`` = the 100 held-out ``random`` tasks (seeds 10000-10099) plus ``rotate-singular`` and
+``line-singular``; ``validation`` = ``random`` seeds 9000-9019 (used during training, never for the
+shipped numbers); ``benchmarks`` = the two benchmark tasks. Each task's entry holds the env's final SPEC
+scores plus ``terminated``, ``steps`` and the policy's compute: ``inference_time_s`` (all its ``predict``
+calls) and ``reset_time_s`` (planning, for a planner policy). A task's entry is reproduced by
+``pkm evaluate --planner PATH --task ID [--seed S] --json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pkm_env.errors import InvalidInputError
+from pkm_env.tasks import HELDOUT_SEEDS
+
+__all__ = ["SUITES", "suite_tasks", "make_eval_env", "evaluate_task", "evaluate_policy", "summarise",
+           "resolve_policy", "main"]
+
+VALIDATION_SEEDS = range(9000, 9020)
+SUITES = ("heldout", "validation", "benchmarks")
+
+
+def suite_tasks(suite: str, n: int | None = None) -> list:
+    """``[(task_id, seed), ...]`` of a suite (the first ``n`` random tasks if ``n`` is given)."""
+    bench = [("rotate-singular", None), ("line-singular", None)]
+    if suite == "heldout":
+        seeds = list(HELDOUT_SEEDS)[:n]
+        return [("random", s) for s in seeds] + bench
+    if suite == "validation":
+        return [("random", s) for s in list(VALIDATION_SEEDS)[:n]]
+    if suite == "benchmarks":
+        return bench
+    raise InvalidInputError(f"unknown suite {suite!r}; valid: {', '.join(SUITES)}")
+
+
+def make_eval_env(env_kwargs: dict | None = None):
+    """A single ``pkm_env/Redundant3PRRR-v0`` with ``env_kwargs`` (without its task default)."""
+    import gymnasium as gym
+
+    from pkm_env.envs import register_envs
+
+    register_envs()
+
+    kw = dict(env_kwargs or {})
+    return gym.make("pkm_env/Redundant3PRRR-v0", **kw)
+
+
+def resolve_policy(spec: str, *, env=None):
+    """A policy object from a planner name (``ddp``, ...) or a saved policy folder."""
+    from baselines.planner_policy import PlannerPolicy
+    from planners import PLANNERS
+
+    if spec in PLANNERS:
+        return PlannerPolicy(spec)
+    from baselines.policies import load_policy
+
+    return load_policy(spec, env=env)
+
+
+def evaluate_task(env, policy, task_id: str, seed: int | None = None) -> dict:
+    """Run ``policy`` on one task and return its entry (scores, termination, compute)."""
+    from baselines.rollout import run_episode
+
+    ep = run_episode(env, policy, task_id, seed)
+    final = ep.final_info
+    scores = dict(final.get("episode_scores") or {})
+    terminated = bool(ep.terminations[-1])
+    out = {"task_id": task_id, "seed": seed, **scores, "terminated": terminated,
+           "termination_reason": final.get("termination_reason", "") if terminated else "",
+           "steps": len(ep), "inference_time_s": ep.inference_time_s,
+           "inference_time_per_step_s": ep.inference_time_s / max(len(ep), 1), "reset_time_s": ep.reset_time_s,
+           "episode_return": float(np.sum(ep.rewards))}
+    out["success"] = bool(scores.get("feasible", False)) and not terminated
+    return out
+
+
+def summarise(entries: list) -> dict:
+    """Aggregate per-task entries: per group (``random``, each benchmark id) rates and means."""
+    groups: dict[str, list] = {}
+    for e in entries:
+        groups.setdefault(e["task_id"], []).append(e)
+    out = {}
+    for g, es in groups.items():
+        def mean(k, es=es):
+            v = [float(e[k]) for e in es if k in e and e[k] is not None and math.isfinite(float(e[k]))]
+            return float(np.mean(v)) if v else math.nan
+        out[g] = {"n": len(es), "success_rate": float(np.mean([e["success"] for e in es])),
+                  "feasible_rate": float(np.mean([bool(e.get("feasible", False)) for e in es])),
+                  "terminated_rate": float(np.mean([e["terminated"] for e in es])),
+                  "mean_min_rigidity": mean("min_rigidity"), "mean_mean_rigidity": mean("mean_rigidity"),
+                  "mean_peak_effort_ratio": mean("peak_effort_ratio"),
+                  "median_peak_effort_ratio": float(np.median([e.get("peak_effort_ratio", math.inf) for e in es])),
+                  "mean_compute_s_per_task": mean("compute_s"),
+                  "mean_inference_time_per_step_s": mean("inference_time_per_step_s")}
+    return out
+
+
+def evaluate_policy(policy, tasks: list, *, env_kwargs: dict | None = None, progress: bool = False) -> dict:
+    """Evaluate ``policy`` on ``tasks`` ``[(task_id, seed), ...]``; returns ``{"summary", "tasks"}``."""
+    env = make_eval_env(env_kwargs)
+    it = tasks
+    if progress:
+        from tqdm import tqdm
+
+        it = tqdm(tasks, desc="evaluate", unit="task")
+    entries = []
+    t0 = time.perf_counter()
+    for task_id, seed in it:
+        e = evaluate_task(env, policy, task_id, seed)
+        e["compute_s"] = e["inference_time_s"] + e["reset_time_s"]
+        entries.append(e)
+    env.close()
+    return {"summary": summarise(entries), "tasks": entries, "wall_time_s": time.perf_counter() - t0}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: evaluate a policy folder or planner name on a suite and write the JSON."""
+    parser = argparse.ArgumentParser(prog="python -m training.evaluate", description=__doc__.splitlines()[0])
+    parser.add_argument("policy", help="saved policy folder, or a planner name (truncated, ikr, ddp, ddp-effort)")
+    parser.add_argument("--suite", default="heldout", choices=SUITES)
+    parser.add_argument("--n", type=int, default=None, help="only the first N random tasks of the suite")
+    parser.add_argument("--out", default=None, help="write the JSON here (default: print the summary)")
+    parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    args = parser.parse_args(argv)
+    try:
+        import torch
+
+        torch.set_num_threads(args.threads)
+    except ImportError:  # pragma: no cover
+        pass
+    policy = resolve_policy(args.policy)
+    env_kwargs = {k: v for k, v in (getattr(policy, "meta", {}).get("env_kwargs") or {}).items() if k != "task"}
+    result = evaluate_policy(policy, suite_tasks(args.suite, args.n), env_kwargs=env_kwargs, progress=True)
+    result.update({"policy": args.policy, "suite": args.suite, "env_kwargs": env_kwargs,
+                   "command": "python -m training.evaluate " + " ".join(argv if argv is not None else sys.argv[1:])})
+    if args.out:
+        Path(args.out).write_text(json.dumps(result, indent=2, default=float) + "\n")
+    print(json.dumps(result["summary"], indent=2))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,248 @@
+"""Train a policy: behaviour cloning (``bc``, optionally PPO-fine-tuned), PPO or SAC, into one folder.
+
+``pkm train --algo {bc,ppo,sac} --config FILE --seed S --out DIR [--force]`` calls :func:`train`. The
+folder gets the policy files of :mod:`baselines.policies` (``policy.zip``, ``obs_norm.npz``,
+``meta.json``), ``validation.json`` (the last periodic evaluation on validation seeds 9000-9019),
+``tb/`` (TensorBoard logs), ``checkpoints/`` and ``best/`` (the best policy on the validation tasks).
+The held-out evaluation (``eval.json``) is a separate step, :mod:`training.evaluate`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from baselines.errors import require
+from baselines.normalization import ObsNormalizer
+from baselines.policies import SB3_CLASSES, prepare_output_dir, save_policy
+from pkm_env.errors import InvalidInputError
+
+from .config import ENV_ID, OUR_KEYS, load_config
+
+__all__ = ["ALGOS", "train", "make_vec_env"]
+
+ALGOS = ("bc", "ppo", "sac")
+
+
+def make_vec_env(n_envs: int, env_kwargs: dict, seed: int):
+    """An SB3 ``VecEnv`` of ``n_envs`` envs: the native vector env's adapter if available, else DummyVecEnv."""
+    import pkm_env  # noqa: F401
+
+    try:
+        from pkm_env.envs.sb3 import make_sb3_vec_env
+    except ImportError:
+        make_sb3_vec_env = None
+    if make_sb3_vec_env is not None:
+        venv = make_sb3_vec_env(n_envs=n_envs, seed=seed, **env_kwargs)
+    else:  # pragma: no cover - fallback before/without the adapter
+        from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+
+        venv = sb3_make_vec_env(ENV_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs)
+    return venv
+
+
+def _sb3_kwargs(cls, hp: dict) -> dict:
+    import inspect
+
+    allowed = set(inspect.signature(cls.__init__).parameters) - {"self", "policy", "env"}
+    unknown = sorted(k for k in hp if k not in allowed and k not in OUR_KEYS)
+    if unknown:
+        raise InvalidInputError(f"config keys {', '.join(unknown)} are neither ours ({', '.join(OUR_KEYS)}) nor "
+                                f"arguments of {cls.__name__}")
+    return {k: v for k, v in hp.items() if k in allowed}
+
+
+class _Evaluator:
+    """Periodic evaluation on the validation tasks, keeping the best policy in ``out/best``."""
+
+    def __init__(self, out: Path, env_kwargs: dict, n_tasks: int, meta: dict):
+        from .evaluate import suite_tasks
+
+        self.out, self.env_kwargs, self.meta = out, {k: v for k, v in env_kwargs.items() if k != "task"}, meta
+        self.tasks = suite_tasks("validation", n_tasks)
+        self.best = -math.inf
+        self.history = []
+
+    def __call__(self, model, normalizer: ObsNormalizer, step: int, logger=None) -> dict:
+        from baselines.policies import SavedPolicy
+
+        from .evaluate import evaluate_policy
+
+        policy = SavedPolicy(model, normalizer, self.meta, self.out)
+        res = evaluate_policy(policy, self.tasks, env_kwargs=self.env_kwargs)["summary"]["random"]
+        res["step"] = int(step)
+        self.history.append(res)
+        if logger is not None:
+            for k in ("success_rate", "feasible_rate", "mean_min_rigidity", "mean_peak_effort_ratio"):
+                logger.record(f"validation/{k}", res[k])
+        key = res["success_rate"] + 0.5 * res["mean_min_rigidity"]
+        if key > self.best:
+            self.best = key
+            best = prepare_output_dir(self.out / "best", force=True)
+            save_policy(model, normalizer, best, meta=self.meta | {"validation": res})
+        (self.out / "validation.json").write_text(json.dumps(self.history, indent=2) + "\n")
+        return res
+
+
+def _callback(evaluator: _Evaluator, venv_norm, eval_freq: int, checkpoint_freq: int, out: Path, n_envs: int):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class PeriodicCallback(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.last_eval, self.last_ckpt = 0, 0
+
+        def _on_step(self) -> bool:
+            n = self.num_timesteps
+            if eval_freq and n - self.last_eval >= eval_freq:
+                self.last_eval = n
+                evaluator(self.model, ObsNormalizer.from_vecnormalize(venv_norm), n, self.logger)
+            if checkpoint_freq and n - self.last_ckpt >= checkpoint_freq:
+                self.last_ckpt = n
+                ck = out / "checkpoints" / f"step_{n:09d}"
+                ck.mkdir(parents=True, exist_ok=True)
+                save_policy(self.model, ObsNormalizer.from_vecnormalize(venv_norm), ck, meta=evaluator.meta)
+            return True
+
+    return PeriodicCallback()
+
+
+def _bc_stage(model, hp: dict, dataset, seed: int, out: Path, logger, progress: bool):
+    from baselines.behaviour_cloning import behaviour_cloning, discounted_returns
+    from baselines.demonstrations import load_transitions
+
+    tr = load_transitions(dataset, observation_space=model.observation_space, action_space=model.action_space)
+    mode = hp.get("bc_normalize", "identity")
+    if mode == "fit":
+        normalizer = ObsNormalizer.fit(tr.observations)
+    elif mode == "identity":                 # the env's observations are already scaled to O(1)
+        normalizer = ObsNormalizer.identity(tr.observations.shape[1])
+    else:
+        raise InvalidInputError(f"bc_normalize must be 'identity' or 'fit', got {mode!r}")
+    returns = discounted_returns(tr.rewards, tr.episode_starts, hp.get("gamma", 0.99))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=hp.get("bc_epochs", 30), desc="behaviour cloning", unit="epoch")
+
+    def report(epoch, train_loss, val_loss):
+        logger.record("bc/train_loss", train_loss)
+        logger.record("bc/validation_loss", val_loss)
+        logger.dump(epoch)
+        if bar is not None:
+            bar.set_postfix(train=f"{train_loss:.2e}", val=f"{val_loss:.2e}")
+            bar.update(1)
+
+    res = behaviour_cloning(model, tr.observations, tr.labels, normalizer=normalizer, returns=returns,
+                            epochs=hp.get("bc_epochs", 30), batch_size=hp.get("bc_batch_size", 256),
+                            learning_rate=float(hp.get("bc_learning_rate", 1e-3)),
+                            weight_decay=float(hp.get("bc_weight_decay", 0.0)),
+                            validation_fraction=float(hp.get("bc_validation_fraction", 0.1)),
+                            value_coef=float(hp.get("bc_value_coef", 0.5)), seed=seed, progress=report)
+    if bar is not None:
+        bar.close()
+    (out / "bc_curve.json").write_text(json.dumps(res.as_dict(), indent=2) + "\n")
+    return normalizer, res, tr
+
+
+def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset=None,
+          n_timesteps: int | None = None, progress: bool = True, command: str = "", threads: int = 1) -> Path:
+    """Train ``algo`` with the hyperparameters of ``config`` and save the policy folder ``out``.
+
+    Parameters
+    ----------
+    algo : {"bc", "ppo", "sac"}
+    config : path of an rl-zoo3-style YAML (see :mod:`training.config`)
+    seed : int
+        Seeds torch, the envs' task draws and the BC split.
+    out : path
+        Output folder; an existing non-empty one is an error unless ``force``.
+    dataset : path, optional
+        ``bc`` only: the demonstrations (default: the config's ``dataset``).
+    n_timesteps : int, optional
+        Overrides the config's ``n_timesteps`` (RL steps; for ``bc``, the PPO fine-tuning steps).
+    progress : bool
+        Progress bars.
+    command : str
+        The command line, stored in ``meta.json``.
+    threads : int
+        torch threads.
+
+    Returns
+    -------
+    Path
+        ``out``.
+
+    """
+    if algo not in ALGOS:
+        raise InvalidInputError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
+    th = require("torch", "train")
+    sb3 = require("stable_baselines3", "train")
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    hp = load_config(config)
+    if n_timesteps is not None:
+        hp["n_timesteps"] = int(n_timesteps)
+    if algo == "bc":
+        dataset = dataset or hp.get("dataset")
+        if not dataset:
+            raise InvalidInputError("algo 'bc' needs a dataset: --dataset DIR or the config key 'dataset'")
+        from baselines.demonstrations import find_dataset
+
+        find_dataset(dataset)                    # fail before creating anything
+    out = prepare_output_dir(out, force=force)
+    th.set_num_threads(threads)
+    th.manual_seed(seed)
+    np.random.seed(seed)
+    t_start = time.perf_counter()
+    env_kwargs = dict(hp.get("env_kwargs") or {})
+    total = int(hp.get("n_timesteps", 0))
+    rl = algo != "bc" or total > 0
+    n_envs = int(hp.get("n_envs", 1)) if rl else 1
+    cls = getattr(sb3, SB3_CLASSES[algo])
+    kwargs = _sb3_kwargs(cls, {k: v for k, v in hp.items() if not (algo == "bc" and k.startswith("bc_"))})
+    venv = make_vec_env(n_envs, env_kwargs, seed)
+    norm = hp.get("normalize") or {}
+    if algo == "bc":
+        norm = {"norm_obs": True, "norm_reward": False}
+    venv = VecNormalize(venv, norm_obs=bool(norm.get("norm_obs", True)), norm_reward=bool(norm.get("norm_reward",
+                                                                                                  False)),
+                        clip_obs=10.0, gamma=hp.get("gamma", 0.99))
+    model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,
+                tensorboard_log=str(out / "tb"), **kwargs)
+    logger = configure(str(out / "tb" / f"{algo}_setup"), ["tensorboard", "csv"])
+    meta = {"name": out.name, "algo": algo if algo != "bc" or total == 0 else "bc+ppo", "env_id": ENV_ID,
+            "env_kwargs": env_kwargs, "seed": seed, "command": command, "config": str(config),
+            "hyperparameters": {k: (v if isinstance(v, (int, float, str, bool, list, dict, type(None))) else repr(v))
+                                for k, v in hp.items()}}
+    evaluator = _Evaluator(out, env_kwargs, int(hp.get("eval_episodes", 10)), meta)
+    bc_result = None
+    if algo == "bc":
+        normalizer, bc_result, tr = _bc_stage(model, hp, dataset, seed, out, logger, progress)
+        meta["dataset"] = {"path": str(dataset), "episodes": tr.n_episodes, "transitions": int(len(tr.actions))}
+        meta["bc"] = {"final_train_loss": bc_result.train_loss[-1], "final_validation_loss":
+                      bc_result.validation_loss[-1], "epochs": bc_result.epochs}
+        normalizer.to_vecnormalize(venv)
+        venv.training = False                   # keep the BC statistics during fine-tuning
+        if hp.get("eval_episodes", 10):
+            evaluator(model, normalizer, 0, logger)
+    if rl:
+        model.set_logger(configure(str(out / "tb" / algo), ["tensorboard", "csv"]))
+        cb = _callback(evaluator, venv, int(hp.get("eval_freq", 0) or 0), int(hp.get("checkpoint_freq", 0) or 0),
+                       out, n_envs)
+        model.learn(total_timesteps=total, callback=cb, progress_bar=progress, reset_num_timesteps=True)
+    normalizer = ObsNormalizer.from_vecnormalize(venv)
+    meta["training_time_s"] = time.perf_counter() - t_start
+    meta["n_timesteps"] = total if rl else 0
+    if rl and hp.get("eval_episodes", 10):
+        evaluator(model, normalizer, total, None)
+    meta["validation"] = evaluator.history[-1] if evaluator.history else None
+    save_policy(model, normalizer, out, meta=meta)
+    venv.close()
+    return out
