@@ -82,6 +82,7 @@ class TrackingController:
                 raise InvalidInputError(f"{name}: expected shape ({n}, 6), got {a.shape}")
         ref[0][:, :3] = np.unwrap(ref[0][:, :3], axis=0)     # continuous theta for interpolation
         self.limits = params.effort_limit_array
+        self._neg_limits = -self.limits
         self.kp, self.kd = params.kp_array, params.kd_array
         self.t0, self.h, self.n = float(t[0]), float(h.mean()), n
         self._table = np.concatenate([ref[0], ref[1], np.clip(ff, -self.limits, self.limits)], axis=1)  # (N, 18)
@@ -109,6 +110,7 @@ class TrackingController:
         """Saturated efforts (6,) [N m x3, N x3] at time t [s] and state q, qdot (12,)."""
         r = self.reference(t)
         err = r[:6] - q[ACTUATED_IDX]
-        err[:3] = np.pi - np.mod(np.pi - err[:3], 2.0 * np.pi)      # theta errors wrapped to (-pi, pi]
+        if abs(err[0]) > np.pi or abs(err[1]) > np.pi or abs(err[2]) > np.pi:
+            err[:3] = np.pi - np.mod(np.pi - err[:3], 2.0 * np.pi)  # theta errors wrapped to (-pi, pi]
         u = r[12:] + self.kp * err + self.kd * (r[6:12] - qdot[ACTUATED_IDX])
-        return np.clip(u, -self.limits, self.limits)
+        return np.minimum(np.maximum(u, self._neg_limits), self.limits)

@@ -115,8 +115,9 @@ class Trajectory:
 class StateDynamics:
     """Fast single-state evaluation of the saddle-point system (no batch axes, no input checks).
 
-    Builds the same ``M``, ``G``, ``b`` as :mod:`pkm_env.dynamics` (a test compares them) with
-    precomputed index arrays, because the integrator calls it four times per step.
+    Builds the same ``M``, ``G``, ``b`` as :mod:`pkm_env.dynamics` (a test compares them) from one
+    ``sin``/``cos`` call over every angle of a state and precomputed index arrays, because the integrator
+    calls it four times per step. ``trig(q)`` returns that pair; the other methods take it.
     """
 
     def __init__(self, params: RobotParams):
@@ -127,69 +128,81 @@ class StateDynamics:
         self.gamma = p.gamma_array
         self.ug = p.guide_directions
         self.origins = p.guide_origins
-        M0 = np.zeros((12, 12))
+        K0 = np.zeros((18, 18))
         for i in range(3):
             z, t, b = 3 * i, 3 * i + 1, 3 * i + 2
-            M0[z, z] = p.m1 + p.m2 + p.m3 + p.drive_mass_zeta
-            M0[t, t] = p.m2 * p.s2**2 + p.I2 + p.m3 * p.l2**2 + p.drive_inertia_theta
-            M0[b, b] = p.m3 * p.s3**2 + p.I3
-        M0[9, 9] = M0[10, 10] = p.mN
-        M0[11, 11] = p.IN
-        self.M0 = M0
+            K0[z, z] = p.m1 + p.m2 + p.m3 + p.drive_mass_zeta
+            K0[t, t] = p.m2 * p.s2**2 + p.I2 + p.m3 * p.l2**2 + p.drive_inertia_theta
+            K0[b, b] = p.m3 * p.s3**2 + p.I3
+            for r in (2 * i, 2 * i + 1):           # constant entries of G (zeta and x, y columns) and G^T
+                K0[12 + r, z] = K0[z, 12 + r] = self.ug[i, r - 2 * i]
+            K0[12 + 2 * i, 9] = K0[9, 12 + 2 * i] = -1.0
+            K0[12 + 2 * i + 1, 10] = K0[10, 12 + 2 * i + 1] = -1.0
+        K0[9, 9] = K0[10, 10] = p.mN
+        K0[11, 11] = p.IN
+        self.K0 = K0
         z, t, b = np.arange(3) * 3, np.arange(3) * 3 + 1, np.arange(3) * 3 + 2
-        self._mr = np.concatenate([z, t, z, b, t, b])   # off-diagonal rows: zt, tz, zb, bz, tb, bt
-        self._mc = np.concatenate([t, z, b, z, b, t])
-        G0 = np.zeros((6, 12))
-        for i in range(3):
-            G0[2 * i:2 * i + 2, 3 * i] = self.ug[i]
-            G0[2 * i, 9] = G0[2 * i + 1, 10] = -1.0
-        self.G0 = G0
-        rx, ry = np.arange(3) * 2, np.arange(3) * 2 + 1
-        self._gr = np.concatenate([rx, ry, rx, ry, rx, ry])
-        self._gc = np.concatenate([t, t, b, b, np.full(3, 11), np.full(3, 11)])
-        self.K = np.zeros((18, 18))
+        mr, mc = np.concatenate([z, z, t]), np.concatenate([t, b, b])        # m_zt, m_zb, m_tb
+        rx, ry = 12 + np.arange(3) * 2, 13 + np.arange(3) * 2
+        al = np.full(3, 11)
+        gr = np.concatenate([rx, ry, rx, ry, rx, ry])
+        gc = np.concatenate([t, t, b, b, al, al])
+        self._flat = np.concatenate([mr, mc, gr, gc]) * 18 + np.concatenate([mc, mr, gc, gr])
+        self.K0_flat = K0.ravel().copy()
+        # entries of K that vary, as coefficient * (sin or cos of one angle): index into concat(s, c)
+        sel = np.concatenate([9 + np.arange(3), 12 + np.arange(3), 18 + 15 + np.arange(3)])      # m_zt, m_zb, m_tb
+        coef = np.concatenate([np.full(3, self.c_zt), np.full(3, self.c_zb), np.full(3, self.c_tb)])
+        gsel = np.concatenate([np.arange(3), 18 + np.arange(3), 3 + np.arange(3), 21 + np.arange(3),
+                               18 + 6 + np.arange(3), 6 + np.arange(3)])
+        gcoef = np.repeat([-p.l2, p.l2, -p.l3, p.l3, p.h, p.h], 3)
+        self._sel = np.concatenate([sel, sel, gsel, gsel])
+        self._coef = np.concatenate([coef, coef, gcoef, gcoef])
         self.fc = np.asarray(p.friction_coulomb)
         self.fv = np.asarray(p.friction_viscous)
         self.has_friction = bool(np.any(self.fc) or np.any(self.fv))
+        self._lapack_solve = _lapack_solver()
 
-    def constraints(self, q: np.ndarray) -> np.ndarray:
-        """g(q) (6,) [m]."""
-        th, be, ag = q[1:9:3], q[2:9:3], q[11] + self.gamma
-        A = self.origins + q[0:9:3, None] * self.ug
-        gx = A[:, 0] + self.params.l2 * np.cos(th) + self.params.l3 * np.cos(be) - q[9] + self.params.h * np.sin(ag)
-        gy = A[:, 1] + self.params.l2 * np.sin(th) + self.params.l3 * np.sin(be) - q[10] - self.params.h * np.cos(ag)
-        return np.stack([gx, gy], axis=-1).ravel()
+    def trig(self, q: np.ndarray):
+        """Sines and cosines ``(s, c)``, (18,) each, of every angle the terms need.
+
+        The angles are ``[theta, beta, alpha + gamma, gamma - theta, gamma - beta, theta - beta]``, three each.
+        """
+        th, be = q[1:9:3], q[2:9:3]
+        a = np.concatenate((th, be, q[11] + self.gamma, self.gamma - th, self.gamma - be, th - be))
+        return np.sin(a), np.cos(a)
+
+    def saddle_matrix(self, sc) -> np.ndarray:
+        """``K = [[M, G^T], [G, 0]]`` (18, 18); ``K[:12, :12]`` is M, ``K[12:, :12]`` is G."""
+        K = self.K0_flat.copy()
+        K[self._flat] = self._coef * np.concatenate(sc)[self._sel]
+        return K.reshape(18, 18)
 
     def mass_and_jacobian(self, q: np.ndarray):
         """``M`` (12, 12), ``G`` (6, 12) and the saddle-point matrix ``K`` (18, 18) at q."""
-        p = self.params
-        th, be, ag = q[1:9:3], q[2:9:3], q[11] + self.gamma
-        M = self.M0.copy()
-        m_zt = self.c_zt * np.sin(self.gamma - th)
-        m_zb = self.c_zb * np.sin(self.gamma - be)
-        m_tb = self.c_tb * np.cos(th - be)
-        M[self._mr, self._mc] = np.concatenate([m_zt, m_zt, m_zb, m_zb, m_tb, m_tb])
-        G = self.G0.copy()
-        G[self._gr, self._gc] = np.concatenate([-p.l2 * np.sin(th), p.l2 * np.cos(th), -p.l3 * np.sin(be),
-                                                p.l3 * np.cos(be), p.h * np.cos(ag), p.h * np.sin(ag)])
-        K = np.zeros((18, 18))
-        K[:12, :12] = M
-        K[:12, 12:] = G.T
-        K[12:, :12] = G
-        return M, G, K
+        K = self.saddle_matrix(self.trig(q))
+        return K[:12, :12].copy(), K[12:, :12].copy(), K
 
-    def rhs(self, q: np.ndarray, qdot: np.ndarray, efforts: np.ndarray, wrench: np.ndarray) -> np.ndarray:
-        """Right-hand side ``[tau_gen - b; -Gdot qdot]`` (18,)."""
+    def constraints(self, q: np.ndarray, sc=None) -> np.ndarray:
+        """g(q) (6,) [m], ordered ``[g1x, g1y, g2x, ...]``."""
+        s, c = self.trig(q) if sc is None else sc
         p = self.params
-        th, be, ag = q[1:9:3], q[2:9:3], q[11] + self.gamma
+        A = self.origins + q[0:9:3, None] * self.ug
+        g = np.empty(6)
+        g[0::2] = A[:, 0] + p.l2 * c[0:3] + p.l3 * c[3:6] - q[9] + p.h * s[6:9]
+        g[1::2] = A[:, 1] + p.l2 * s[0:3] + p.l3 * s[3:6] - q[10] - p.h * c[6:9]
+        return g
+
+    def rhs(self, sc, qdot: np.ndarray, efforts: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+        """Right-hand side ``[tau_gen - b; -Gdot qdot]`` (18,)."""
+        s, c = sc
+        p = self.params
         td, bd, ad = qdot[1:9:3], qdot[2:9:3], qdot[11]
-        td2, bd2 = td * td, bd * bd
-        ct, st, cb, sb = np.cos(th), np.sin(th), np.cos(be), np.sin(be)
+        td2, bd2, ad2 = td * td, bd * bd, ad * ad
         f = np.zeros(18)
-        # b of eq. (17), as dynamics._chain_bias
-        f[0:9:3] = self.c_zt * td2 * np.cos(th - self.gamma) + self.c_zb * bd2 * np.cos(be - self.gamma)
-        f[1:9:3] = self.c_tb * bd2 * np.sin(be - th)
-        f[2:9:3] = self.c_tb * td2 * np.sin(th - be)
+        # -b of eq. (17), as dynamics._chain_bias
+        f[0:9:3] = self.c_zt * td2 * c[9:12] + self.c_zb * bd2 * c[12:15]
+        f[1:9:3] = -self.c_tb * bd2 * s[15:18]
+        f[2:9:3] = self.c_tb * td2 * s[15:18]
         tau = efforts
         if self.has_friction:
             Thd = qdot[ACTUATED_IDX]
@@ -197,42 +210,78 @@ class StateDynamics:
         f[ACTUATED_IDX] += tau
         f[9:12] = wrench
         # -Gdot qdot = l2 td^2 u(th) + l3 bd^2 u(be) - h ad^2 u'(ag)
-        f[12:18:2] = p.l2 * td2 * ct + p.l3 * bd2 * cb + p.h * ad * ad * np.sin(ag)
-        f[13:18:2] = p.l2 * td2 * st + p.l3 * bd2 * sb - p.h * ad * ad * np.cos(ag)
+        f[12:18:2] = p.l2 * td2 * c[0:3] + p.l3 * bd2 * c[3:6] + p.h * ad2 * s[6:9]
+        f[13:18:2] = p.l2 * td2 * s[0:3] + p.l3 * bd2 * s[3:6] - p.h * ad2 * c[6:9]
         return f
 
-    def accelerations(self, q, qdot, efforts, wrench, K=None):
+    def solve(self, K: np.ndarray, f: np.ndarray) -> np.ndarray:
+        """Solve ``K x = f``; raises ``numpy.linalg.LinAlgError`` if K is singular."""
+        return self._lapack_solve(K, f)
+
+    def accelerations(self, q, qdot, efforts, wrench, K=None, sc=None):
         """``qddot`` (12,) and ``lambda`` (6,) from the saddle-point system."""
-        if K is None:
-            K = self.mass_and_jacobian(q)[2]
-        sol = np.linalg.solve(K, self.rhs(q, qdot, efforts, wrench))
+        sc = self.trig(q) if sc is None else sc
+        K = self.saddle_matrix(sc) if K is None else K
+        sol = self.solve(K, self.rhs(sc, qdot, efforts, wrench))
         return sol[:12], sol[12:]
 
+    def rigidity_bound(self, sc):
+        """``(lower bound of kappa_inv, det(A_hat), min_i |sin(beta_i - theta_i)|)`` from the trig pair.
+
+        ``kappa_inv = s3/s1 >= |det| / s1^3 >= |det| / |A_hat|_F^3`` (cheap; exact value: :meth:`rigidity`).
+        """
+        s, c = sc
+        l3 = self.params.l3
+        a0, a1, a2 = (l3 * c[3:6]).tolist()
+        b0, b1, b2 = (l3 * s[3:6]).tolist()
+        e0, e1, e2 = (-l3 * (c[3:6] * c[6:9] + s[3:6] * s[6:9])).tolist()   # -l3 cos(beta - gamma - alpha)
+        det = a0 * (b1 * e2 - b2 * e1) - b0 * (a1 * e2 - a2 * e1) + e0 * (a1 * b2 - a2 * b1)
+        fro2 = a0 * a0 + a1 * a1 + a2 * a2 + b0 * b0 + b1 * b1 + b2 * b2 + e0 * e0 + e1 * e1 + e2 * e2
+        return abs(det) / fro2**1.5, det, float(np.min(np.abs(s[15:18])))
+
     def rigidity(self, q: np.ndarray):
-        """``(kappa_inv, det(A_hat), min_i |sin(beta_i - theta_i)|)`` at q."""
-        p = self.params
-        th, be = q[1:9:3], q[2:9:3]
-        A_hat = np.stack([p.l3 * np.cos(be), p.l3 * np.sin(be), -p.l3 * np.cos(be - self.gamma - q[11])], axis=-1)
-        s = np.linalg.svd(A_hat, compute_uv=False)
-        return s[-1] / s[0], np.linalg.det(A_hat), float(np.min(np.abs(np.sin(be - th))))
+        """``(kappa_inv, det(A_hat), min_i |sin(beta_i - theta_i)|)`` at q (exact, by SVD)."""
+        s, c = self.trig(q)
+        l3 = self.params.l3
+        A_hat = np.stack([l3 * c[3:6], l3 * s[3:6], -l3 * (c[3:6] * c[6:9] + s[3:6] * s[6:9])], axis=-1)
+        sv = np.linalg.svd(A_hat, compute_uv=False)
+        return sv[-1] / sv[0], np.linalg.det(A_hat), float(np.min(np.abs(s[15:18])))
 
     def project(self, q: np.ndarray, qdot: np.ndarray, tol: float = 1e-13, max_iter: int = 6):
         """Project ``q`` onto g = 0 (Gauss-Newton, min-norm) and ``qdot`` onto G qdot = 0 (M-weighted).
 
-        Returns ``(q, qdot, K)`` with K the saddle-point matrix at the projected q.
+        Returns ``(q, qdot, K, sc, |g|)``: K and the trig pair at the projected q, and the final residual norm.
         """
         q = q.copy()
+        sc = self.trig(q)
+        g = self.constraints(q, sc)
         for _ in range(max_iter):
-            g = self.constraints(q)
             if np.max(np.abs(g)) < tol:
                 break
-            _, G, _ = self.mass_and_jacobian(q)
-            q -= G.T @ np.linalg.solve(G @ G.T, g)
-        _, G, K = self.mass_and_jacobian(q)
+            G = self.saddle_matrix(sc)[12:, :12]
+            q -= G.T @ self.solve(G @ G.T, g)
+            sc = self.trig(q)
+            g = self.constraints(q, sc)
+        K = self.saddle_matrix(sc)
         r = np.zeros(18)
-        r[12:] = -(G @ qdot)
-        qdot = qdot + np.linalg.solve(K, r)[:12]
-        return q, qdot, K
+        r[12:] = -(K[12:, :12] @ qdot)
+        qdot = qdot + self.solve(K, r)[:12]
+        return q, qdot, K, sc, float(np.sqrt(g @ g))
+
+
+def _lapack_solver():
+    """``solve(A, b)`` by LAPACK ``dgesv`` without numpy.linalg's per-call overhead."""
+    from scipy.linalg import lapack
+
+    dgesv = lapack.dgesv
+
+    def solve(A, b):
+        _, _, x, info = dgesv(A, b)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"singular matrix (dgesv info {info})")
+        return x
+
+    return solve
 
 
 def consistent_state(params: RobotParams, X, zeta, Xdot=None, zetadot=None):
@@ -312,18 +361,19 @@ def _integrate(sd: StateDynamics, t, q, qd, efforts, wfn, max_step, singular_tol
     """The RK4 + projection loop behind :func:`forward_dynamics` (inputs already validated)."""
     n = t.size
     out_q, out_qd = np.zeros((n, 12)), np.zeros((n, 12))
-    out_e, out_T, out_r, out_k = np.zeros((n, 6)), np.zeros(n), np.zeros(n), np.zeros(n)
+    out_e, out_T, out_r = np.zeros((n, 6)), np.zeros(n), np.zeros(n)
     events: list[SimulationEvent] = []
     zeta_max = sd.params.zeta_max
     stroke_flagged = False
 
-    def deriv(tt, qq, qqd, K=None):
+    def deriv(tt, qq, qqd, K=None, sc=None):
+        sc = sd.trig(qq) if sc is None else sc
+        K = sd.saddle_matrix(sc) if K is None else K
         e = np.asarray(efforts(tt, qq, qqd), dtype=float)
-        qdd, _ = sd.accelerations(qq, qqd, e, np.asarray(wfn(tt, qq, qqd), dtype=float), K)
-        return qdd, e
+        return sd.solve(K, sd.rhs(sc, qqd, e, np.asarray(wfn(tt, qq, qqd), dtype=float)))[:12]
 
-    q, qd, K = sd.project(q, qd)
-    kappa, det0, ser = sd.rigidity(q)
+    q, qd, K, sc, res = sd.project(q, qd)
+    _, det0, _ = sd.rigidity_bound(sc)
     k_last = 0
     stop = None
     for k in range(n):
@@ -334,21 +384,22 @@ def _integrate(sd: StateDynamics, t, q, qd, efforts, wfn, max_step, singular_tol
             tt = t[k - 1]
             try:
                 for j in range(m):
-                    a1, _ = deriv(tt, q, qd, K)
+                    a1 = deriv(tt, q, qd, K, sc)
                     q2, qd2 = q + 0.5 * h * qd, qd + 0.5 * h * a1
-                    a2, _ = deriv(tt + 0.5 * h, q2, qd2)
+                    a2 = deriv(tt + 0.5 * h, q2, qd2)
                     q3, qd3 = q + 0.5 * h * qd2, qd + 0.5 * h * a2
-                    a3, _ = deriv(tt + 0.5 * h, q3, qd3)
+                    a3 = deriv(tt + 0.5 * h, q3, qd3)
                     q4, qd4 = q + h * qd3, qd + h * a3
-                    a4, _ = deriv(tt + h, q4, qd4)
+                    a4 = deriv(tt + h, q4, qd4)
                     q_new = q + h / 6.0 * (qd + 2 * qd2 + 2 * qd3 + qd4)
                     qd_new = qd + h / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
                     if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(qd_new))):
                         raise np.linalg.LinAlgError("non-finite state")
-                    q_new, qd_new, K_new = sd.project(q_new, qd_new)
-                    kappa, det1, ser = sd.rigidity(q_new)
+                    q_new, qd_new, K_new, sc_new, res_new = sd.project(q_new, qd_new)
                     if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(qd_new))):
                         raise np.linalg.LinAlgError("non-finite state after projection")
+                    bound, det1, ser = sd.rigidity_bound(sc_new)
+                    kappa = bound if bound >= singular_tol else sd.rigidity(q_new)[0]
                     if kappa < singular_tol or np.sign(det1) != np.sign(det0):
                         stop = SimulationEvent(float(tt), "singularity",
                                                f"type II singularity: kappa_inv = {kappa:.2e}, det(A_hat) "
@@ -358,23 +409,30 @@ def _integrate(sd: StateDynamics, t, q, qd, efforts, wfn, max_step, singular_tol
                         stop = SimulationEvent(float(tt), "serial_singularity",
                                                f"serial singularity: min |sin(beta_i - theta_i)| = {ser:.2e}")
                         break
-                    q, qd, K, det0 = q_new, qd_new, K_new, det1
+                    q, qd, K, sc, res, det0 = q_new, qd_new, K_new, sc_new, res_new, det1
                     tt = t[k - 1] + (j + 1) * h
             except np.linalg.LinAlgError as exc:
                 stop = SimulationEvent(float(tt), "solver_failure", f"linear solve failed: {exc}")
             if stop is not None:
                 events.append(stop)
                 break
-        e = np.asarray(efforts(t[k], q, qd), dtype=float)
-        out_q[k], out_qd[k], out_e[k] = q, qd, e
+        out_q[k], out_qd[k] = q, qd
+        out_e[k] = np.asarray(efforts(t[k], q, qd), dtype=float)
         out_T[k] = 0.5 * qd @ (K[:12, :12] @ qd)
-        out_r[k] = np.linalg.norm(sd.constraints(q))
-        out_k[k] = kappa
+        out_r[k] = res
         k_last = k
         if not stroke_flagged and np.any(np.abs(q[0:9:3]) > zeta_max):
             stroke_flagged = True
             events.append(SimulationEvent(float(t[k]), "stroke_limit",
                                           f"|zeta| = {np.max(np.abs(q[0:9:3])):.4f} m > zeta_max = {zeta_max} m"))
     s = slice(0, k_last + 1)
-    return Trajectory(t[s].copy(), out_q[s], out_qd[s], out_e[s], out_T[s], out_r[s], out_k[s],
+    return Trajectory(t[s].copy(), out_q[s], out_qd[s], out_e[s], out_T[s], out_r[s], _rigidity_of(sd, out_q[s]),
                       tuple(events), stop is None)
+
+
+def _rigidity_of(sd: StateDynamics, q: np.ndarray) -> np.ndarray:
+    """kappa_inv (K,) of every sample, one batched SVD."""
+    l3, be, ag = sd.params.l3, q[:, 2:9:3], q[:, 11:12] + sd.gamma
+    A_hat = np.stack([l3 * np.cos(be), l3 * np.sin(be), -l3 * np.cos(be - ag)], axis=-1)
+    sv = np.linalg.svd(A_hat, compute_uv=False)
+    return sv[:, -1] / sv[:, 0]
