@@ -36,13 +36,16 @@ def make_vec_env(n_envs: int, env_kwargs: dict, seed: int):
         from pkm_env.envs.sb3 import make_sb3_vec_env
     except ImportError:
         make_sb3_vec_env = None
+    from stable_baselines3.common.vec_env import VecMonitor
+
     if make_sb3_vec_env is not None:
-        venv = make_sb3_vec_env(n_envs=n_envs, seed=seed, **env_kwargs)
+        venv = make_sb3_vec_env(n_envs, **env_kwargs)
+        venv.seed(seed)
     else:  # pragma: no cover - fallback before/without the adapter
         from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
 
         venv = sb3_make_vec_env(ENV_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs)
-    return venv
+    return VecMonitor(venv)
 
 
 def _sb3_kwargs(cls, hp: dict) -> dict:

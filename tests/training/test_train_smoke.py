@@ -1,0 +1,70 @@
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+pytest.importorskip("minari")
+
+from baselines.policies import load_policy  # noqa: E402
+from pkm_env.cli import main  # noqa: E402
+
+ENV = "pkm_env/Redundant3PRRR-v0"
+
+
+def _config(tmp_path, algo):
+    common = {"n_envs": 2, "policy": "MlpPolicy", "env_kwargs": "dict(task='random')", "eval_episodes": 1,
+              "eval_freq": 200, "checkpoint_freq": 200}
+    extra = {"ppo": {"n_timesteps": 256, "n_steps": 64, "batch_size": 64, "n_epochs": 2,
+                     "policy_kwargs": "dict(net_arch=[16, 16])"},
+             "sac": {"n_timesteps": 300, "learning_starts": 100, "batch_size": 32, "buffer_size": 1000,
+                     "policy_kwargs": "dict(net_arch=[16, 16])"},
+             "bc": {"n_timesteps": 128, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "bc_epochs": 3,
+                    "bc_batch_size": 64, "policy_kwargs": "dict(net_arch=[16, 16])"}}[algo]
+    import yaml
+
+    path = tmp_path / f"{algo}.yaml"
+    path.write_text(yaml.safe_dump({ENV: common | extra}))
+    return str(path)
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_pkm_train_rl_smoke(tmp_path, algo, capsys):
+    out = tmp_path / algo
+    args = ["train", "--algo", algo, "--config", _config(tmp_path, algo), "--seed", "3", "--out", str(out),
+            "--no-progress"]
+    assert main(args) == 0
+    for f in ("policy.zip", "obs_norm.npz", "meta.json", "validation.json"):
+        assert (out / f).is_file(), f
+    assert any((out / "tb").rglob("events.out.tfevents*"))
+    assert any((out / "checkpoints").iterdir())
+    assert (out / "best" / "policy.zip").is_file()
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["algo"] == algo and meta["seed"] == 3 and meta["n_timesteps"] >= 256
+    assert meta["training_time_s"] > 0
+    policy = load_policy(out)
+    a, _ = policy.predict(np.zeros(32, np.float32))
+    assert a.shape == (3,) and np.all(np.abs(a) <= 1)
+    # never overwrite without --force
+    (out / "marker").write_text("x")
+    assert main(args) == 2
+    assert "--force" in capsys.readouterr().err and (out / "marker").exists()
+
+
+def test_pkm_train_bc_smoke_and_bad_dataset(tmp_path, capsys):
+    data = tmp_path / "demos"
+    assert main(["demos", "--expert", "ddp-effort", "--task", "rotate-singular", "--episodes", "1",
+                 "--out", str(data), "--no-progress"]) == 0
+    out = tmp_path / "bc"
+    cfg = _config(tmp_path, "bc")
+    assert main(["train", "--algo", "bc", "--config", cfg, "--dataset", str(data), "--out", str(out),
+                 "--no-progress"]) == 0
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["algo"] == "bc+ppo" and meta["dataset"]["episodes"] == 1
+    curve = json.loads((out / "bc_curve.json").read_text())
+    assert len(curve["train_loss"]) == 3
+    load_policy(out)
+    assert main(["train", "--algo", "bc", "--config", cfg, "--dataset", str(tmp_path / "nothing"),
+                 "--out", str(tmp_path / "bc2"), "--no-progress"]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert not (tmp_path / "bc2").exists()
