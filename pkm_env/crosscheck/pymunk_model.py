@@ -56,8 +56,9 @@ class PymunkDriver:
     iterations : int
         ``space.iterations`` (10 suffice at 1e-4 s thanks to warm starting).
     bias_effort : (6,) array_like [N m x3, N x3], optional
-        The known bias of :meth:`drive`; default twice ``params.effort_limit_array``. It must be at least
-        twice the largest |effort| of the motion (checked at every step).
+        The known bias of :meth:`drive`; default four times ``params.effort_limit_array`` (efforts up to
+        twice the limits can be measured). It must be at least twice the largest |effort| of the motion
+        (checked at every step); its size does not change the accuracy.
 
     """
 
@@ -70,7 +71,7 @@ class PymunkDriver:
             raise InvalidInputError(f"iterations must be >= 1, got {iterations!r}")
         self.params = p = robot.params
         self.dt, self.iterations = float(dt), int(iterations)
-        self.bias = 2.0 * p.effort_limit_array if bias_effort is None else np.asarray(bias_effort, dtype=float)
+        self.bias = 4.0 * p.effort_limit_array if bias_effort is None else np.asarray(bias_effort, dtype=float)
         if self.bias.shape != (6,) or not np.all(np.isfinite(self.bias) & (self.bias > 0)):
             raise InvalidInputError(f"bias_effort must be 6 finite values > 0, got {bias_effort!r}")
         self.origins, self.dirs = p.guide_origins, p.guide_directions
