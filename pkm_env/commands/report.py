@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 
@@ -16,6 +17,8 @@ def configure(parser) -> None:
                         help="only the first N held-out random tasks (default: all 100)")
     parser.add_argument("--methods", default=None, metavar="A,B",
                         help="comma-separated method names (planners, fixed, policy:<zoo folder>); default all")
+    parser.add_argument("--jobs", type=int, default=None, metavar="N",
+                        help="worker processes (default: the usable CPUs, at most 4); numbers do not depend on it")
     parser.add_argument("--no-disturbance", action="store_true", help="skip the disturbed forward simulations")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -38,9 +41,13 @@ def run(args) -> int:
         from pkm_env.tasks import HELDOUT_SEEDS
 
         seeds = list(HELDOUT_SEEDS)[:args.heldout]
+    if args.jobs is not None and args.jobs < 1:
+        raise InvalidInputError(f"--jobs must be >= 1, got {args.jobs}")
+    jobs = args.jobs if args.jobs is not None else max(1, min(4, len(os.sched_getaffinity(0))))
     methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
     res = build_report(args.out, quick=args.quick, force=args.force, methods=methods, heldout_seeds=seeds,
-                       disturbance=False if args.no_disturbance else None, progress=not args.no_progress)
+                       disturbance=False if args.no_disturbance else None, progress=not args.no_progress,
+                       jobs=jobs)
     for f in res.findings:
         print(f"- {f.title}: {f.verdict}")
     print(f"report written to {res.folder}/report.md and report.html ({len(res.files)} files, "

@@ -29,7 +29,7 @@ class ConstantRate(Method):
 
     name, label, kind = "const-rate", "constant rate (test)", "planner"
 
-    def run(self, robot, task):
+    def run(self, robot, task, shared=None):
         t = task.sample_times()
         u = np.where(t[:, None] < 0.1, 0.2, 0.0) * np.array([1.0, -1.0, 0.5])     # [m/s^2] for 0.1 s
         zd = np.cumsum(np.vstack([np.zeros((1, 3)), u[:-1] * np.diff(t)[:, None]]), axis=0)
@@ -153,10 +153,16 @@ def test_refuses_to_overwrite_a_foreign_folder_and_rewrites_its_own(tmp_path, qu
                              "--no-progress", "--no-disturbance"]) == 0
     assert (foreign / "notes.txt").read_text() == "keep me"
     assert (foreign / "report.md").is_file()
-    # its own folder is rewritten without --force, deterministically (all but wall times)
-    again = build_report(quick_report.folder, quick=True, methods=_reduced_methods(), progress=False)
+    # its own folder is rewritten without --force, deterministically (all but wall times), in 2 processes
+    import shutil
+
+    own = tmp_path / "own"
+    shutil.copytree(quick_report.folder, own)
+    again = build_report(own, quick=True, methods=_reduced_methods(), progress=False, jobs=2,
+                         task_ids=("line-singular",))
+    assert not (own / "workspace_rotate-singular.png").exists()     # the old report's files are gone
     new = json.loads((again.folder / "scores.json").read_text())
-    old = [e.record for e in quick_report.entries]
+    old = [e.record for e in quick_report.entries if e.task.task_id == "line-singular"]
     assert len(new) == len(old)
     for a, b in zip(old, new):
         for k in a:

@@ -113,36 +113,83 @@ def _failed_record(method, task, error: str) -> dict:
     return rec
 
 
-def run_entries(robot, methods, tasks, *, disturbance: bool = True, keep_samples=BENCHMARK_TASKS,
-                progress: bool = True) -> list[Entry]:
-    """Run and score every method on every task (in order), with a tqdm progress bar on stderr.
-
-    A method that raises on a task gives a row with NaN scores and the error message (the report lists it).
-    The Motion and Scores objects are kept only for tasks whose id is in ``keep_samples``.
-    """
-    from tqdm import tqdm
-
+def _run_one_task(robot, methods, task, disturbance: bool, keep: bool) -> list:
+    """Run and score every method on one task, in order; ``[(record, motion, scores, error), ...]``."""
     from pkm_env.scores import score_motion
 
-    entries = []
-    jobs = [(m, t) for t in tasks for m in methods]
-    bar = tqdm(jobs, desc="pkm report", unit="plan", file=sys.stderr, disable=not progress, dynamic_ncols=True)
-    for method, task in bar:
-        bar.set_postfix_str(f"{method.name} on {task.task_id}" + (f" #{task.seed}" if task.seed is not None else ""))
+    out, shared = [], {}
+    for method in methods:
         t0 = time.perf_counter()
         try:
-            motion = method.run(robot, task)
+            motion = method.run(robot, task, shared)
             scores = score_motion(robot, task, motion.t, motion.zeta, motion.zetadot, motion.zetaddot,
                                   disturbance=disturbance)
         except Exception as exc:  # noqa: BLE001 - one failing method must not sink the report; it is listed
-            entries.append(Entry(method, task, _failed_record(method, task, f"{type(exc).__name__}: {exc}"),
-                                 error=f"{type(exc).__name__}: {exc}"))
+            err = f"{type(exc).__name__}: {exc}"
+            out.append((_failed_record(method, task, err), None, None, err))
             continue
         rec = record_of(method, task, motion, scores)
         rec["wall_time_s"] = time.perf_counter() - t0
-        keep = task.task_id in keep_samples
-        entries.append(Entry(method, task, rec, motion if keep else None, scores if keep else None))
-    bar.close()
+        out.append((rec, motion if keep else None, scores if keep else None, ""))
+    return out
+
+
+#: state inherited by forked worker processes (set just before the pool starts)
+_WORKER = {}
+
+
+def _worker_job(task_index: int) -> list:
+    w = _WORKER
+    task = w["tasks"][task_index]
+    return _run_one_task(w["robot"], w["methods"], task, w["disturbance"], task.task_id in w["keep"])
+
+
+def run_entries(robot, methods, tasks, *, disturbance: bool = True, keep_samples=BENCHMARK_TASKS,
+                progress: bool = True, jobs: int = 1) -> list[Entry]:
+    """Run and score every method on every task, with a tqdm progress bar (one tick per task) on stderr.
+
+    A method that raises on a task gives a row with NaN scores and the error message (the report lists it).
+    The Motion and Scores objects are kept only for tasks whose id is in ``keep_samples``. With
+    ``jobs > 1`` the tasks run in that many forked worker processes (planners and the reference only;
+    learned policies always run in this process); the entries come back in the same order, with the same
+    numbers, whatever ``jobs`` is.
+    """
+    from tqdm import tqdm
+
+    forkable = [m for m in methods if m.kind != "policy"]
+    local = [m for m in methods if m.kind == "policy"]
+    bar = tqdm(total=len(tasks), desc="pkm report", unit="task", file=sys.stderr, disable=not progress,
+               dynamic_ncols=True)
+    results: dict[int, list] = {}
+    pool = None
+    if jobs > 1 and forkable:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        _WORKER.update(robot=robot, methods=forkable, tasks=tasks, disturbance=disturbance, keep=set(keep_samples))
+        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork"))
+        futures = {i: pool.submit(_worker_job, i) for i in range(len(tasks))}
+    try:
+        for i, task in enumerate(tasks):
+            bar.set_postfix_str(task.task_id + (f" #{task.seed}" if task.seed is not None else ""))
+            keep = task.task_id in keep_samples
+            mine = _run_one_task(robot, local, task, disturbance, keep) if local else []
+            theirs = futures[i].result() if pool is not None else _run_one_task(robot, forkable, task,
+                                                                                  disturbance, keep)
+            results[i] = (theirs, mine)
+            bar.update(1)
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+            _WORKER.clear()
+        bar.close()
+    entries = []
+    for i, task in enumerate(tasks):
+        theirs, mine = results[i]
+        rows = dict(zip([id(m) for m in forkable], theirs)) | dict(zip([id(m) for m in local], mine))
+        for m in methods:
+            rec, motion, scores, err = rows[id(m)]
+            entries.append(Entry(m, task, rec, motion, scores, err))
     return entries
 
 
@@ -167,7 +214,7 @@ def _write_tables(folder: Path, entries) -> list[str]:
 
 def build_report(out="report", *, quick: bool = False, force: bool = False, methods=None, task_ids=None,
                  heldout_seeds=None, disturbance: bool | None = None, progress: bool = True, zoo_dir=None,
-                 robot=None, include_fixed: bool = True) -> ReportResult:
+                 robot=None, include_fixed: bool = True, jobs: int = 1) -> ReportResult:
     """Build the comparison report into the folder ``out``.
 
     Parameters
@@ -194,6 +241,9 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
         Default the prototype.
     include_fixed : bool
         Add the constant-zeta reference.
+    jobs : int
+        Worker processes for the tasks (1: all in this process). The numbers do not depend on it; the
+        planning times do when the workers share cores.
 
     Returns
     -------
@@ -228,7 +278,9 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
     unavailable += unavail
     if not meths:
         raise InvalidInputError(f"no method to run; unavailable: {unavailable}")
-    entries = run_entries(robot, meths, tasks, disturbance=disturbance, progress=progress)
+    if not (isinstance(jobs, int) and jobs >= 1):
+        raise InvalidInputError(f"jobs must be an integer >= 1, got {jobs!r}")
+    entries = run_entries(robot, meths, tasks, disturbance=disturbance, progress=progress, jobs=jobs)
     files = _write_tables(folder, entries)
     findings, doc_files = write_documents(folder, robot, meths, tasks, entries, unavailable,
                                           disturbance=disturbance, quick=quick, progress=progress,

@@ -67,6 +67,28 @@ def _heldout_table(entries, methods) -> Table:
                          "every per-task number is in `scores.csv` / `scores.json`.")
 
 
+def _ddp_reference(robot, task, ddp_entry, ikr_entry):
+    """``(t, zeta, note)`` of the IKR reference the DDP tracked: stored in its diagnostics, else re-planned.
+
+    The re-plan uses the DDP's own ``ikr_gain`` setting; the ``ikr`` run of the report is reused when its
+    gain is the same (the planners are deterministic).
+    """
+    m = ddp_entry.motion
+    if m.reference is not None:
+        return m.reference[0], m.reference[1], "its reference as stored by the DDP planner"
+    gain = m.settings.get("ikr_gain")
+    if ikr_entry is not None and (gain is None or ikr_entry.motion.settings.get("gain") == gain):
+        return ikr_entry.motion.t, ikr_entry.motion.zeta, "its reference, the high-gain IKR plan (`ikr`)"
+    try:
+        import planners
+
+        opts = {"gain": gain} if gain is not None else {}
+        r = planners.plan("ikr", robot, task, **opts)
+    except Exception as exc:  # noqa: BLE001 - the figure then shows the DDP alone and says why
+        return None, None, f"no reference (re-planning the IKR failed: {type(exc).__name__})"
+    return r.t, r.zeta, f"its reference, re-planned with the IKR at the DDP's gain {gain}"
+
+
 def _task_figures(folder, robot, tid, entries, disturbance: bool):
     """The five figures of one benchmark task; returns ``[(filename, caption), ...]``."""
     es = [e for e in entries if e.task.task_id == tid and e.scores is not None]
@@ -92,14 +114,7 @@ def _task_figures(folder, robot, tid, entries, disturbance: bool):
                       "paper Fig. 4."))
     if "ddp" in by:
         d = by["ddp"]
-        if d.motion.reference is not None:
-            t_ref, z_ref = d.motion.reference
-            ref_note = "the reference stored by the DDP planner"
-        elif "ikr" in by:
-            t_ref, z_ref = by["ikr"].motion.t, by["ikr"].motion.zeta
-            ref_note = "the reference re-planned with the high-gain IKR (`ikr`)"
-        else:
-            t_ref, z_ref, ref_note = None, None, "no reference available"
+        t_ref, z_ref, ref_note = _ddp_reference(robot, task, d, by.get("ikr"))
         others = [(n, by[n].method.label, by[n].motion.t, by[n].motion.zeta) for n in ("ddp-effort",) if n in by]
         name = f"zeta_{tid}.png"
         F.zeta_figure(folder / name, d.motion.t, d.motion.zeta, t_ref, z_ref, others=others,
@@ -116,7 +131,7 @@ def _task_figures(folder, robot, tid, entries, disturbance: bool):
             r = e.scores.disturbance_result
             if r is not None:
                 curves.append((e.method.name, e.method.label, np.asarray(r.t), np.asarray(r.error_mm),
-                               np.asarray(r.error_deg)))
+                               np.asarray(r.error_deg), bool(getattr(r, "completed", True))))
             else:
                 missing.append((e.method.label, "plan leaves the reachable set" if not e.scores.reachable
                                 else "no simulation"))
@@ -173,9 +188,10 @@ def write_documents(folder, robot, methods, tasks, entries, unavailable, *, dist
     blocks.append(Heading("The paper's findings"))
     blocks.append(Paragraph(
         f"Thresholds, fixed in `training/report/findings.py`: a plan keeps rigidity when its minimum kappa_inv "
-        f">= {RIGID_MIN}; it succeeds under the disturbance when its final error is <= {PRECISE_MM} mm and "
-        f"<= {PRECISE_DEG} deg; efforts are feasible when every |effort| <= its limit. Judged on the benchmark "
-        "tasks."))
+        f">= {RIGID_MIN}; it succeeds under the disturbance when the simulation reaches no singularity and its "
+        f"final error is <= {PRECISE_MM} mm and <= {PRECISE_DEG} deg; feasible is SPEC section 6's (every "
+        "|effort| <= its limit, stroke and speed limits respected, no sign change of det(A_hat)). Judged on the "
+        "benchmark tasks; the held-out suite below shows how far each method generalises."))
     blocks.append(Bullets(tuple(f.sentence() for f in findings)))
     blocks.append(Heading("Summary table"))
     blocks.append(Table(("task", "method") + tuple(c for _, c in SUMMARY_COLUMNS), summary_rows(entries, task_ids),

@@ -58,7 +58,7 @@ def _save(fig, path) -> None:
     _pyplot().close(fig)
 
 
-def zeta0_det_grid(robot, alpha: float, half_width: float = 0.35, n: int = 281):
+def zeta0_det_grid(robot, alpha: float, half_width: float = 0.35, n: int = 211):
     """``det(A_hat)`` of the plain 3RRR (zeta = 0) over an x, y grid at orientation ``alpha``.
 
     alpha : float [rad]; half_width : float [m], the grid spans +-half_width in x and y.
@@ -176,27 +176,29 @@ def efforts_figure(path, motions, limits, *, title: str = "") -> None:
     for k in range(6):
         ax = axes[k // 3, k % 3]
         lim = float(limits[k])
-        clipped = False
+        clipped = gaps = False
         peak = 0.0
         for j, (name, label, t, eff) in enumerate(motions):
             e = np.asarray(eff[:, k], float)
             cap = _EFFORT_CLIP * lim
-            clipped |= bool(np.any(~np.isfinite(e)) or np.any(np.abs(e) > cap))
-            e = np.clip(np.nan_to_num(e, nan=cap, posinf=cap, neginf=-cap), -cap, cap)
-            peak = max(peak, float(np.max(np.abs(e))))
+            gaps |= bool(np.any(~np.isfinite(e)))
+            clipped |= bool(np.any(np.abs(e[np.isfinite(e)]) > cap))
+            e = np.where(np.isfinite(e), np.clip(e, -cap, cap), np.nan)       # unreachable samples: a gap
+            peak = max(peak, float(np.nanmax(np.abs(e), initial=0.0)))
             ax.plot(t, e, lw=1.3, label=label, **method_style(name, j))
         for s in (-1, 1):
             ax.axhline(s * lim, color="k", ls="--", lw=1.0, label="limit" if (s == 1 and k == 0) else None)
         top = max(1.15 * lim, 1.05 * peak)
         ax.set_ylim(-top, top)
         ax.set_ylabel(names[k])
-        if clipped:
-            ax.text(0.02, 0.96, f"clipped at {_EFFORT_CLIP:g}x limit", transform=ax.transAxes, fontsize=7,
-                    va="top", color="0.3")
+        notes = ([f"clipped at {_EFFORT_CLIP:g}x limit"] if clipped else []) + (
+            ["gaps: pose unreachable or singular"] if gaps else [])
+        if notes:
+            ax.text(0.02, 0.96, "; ".join(notes), transform=ax.transAxes, fontsize=7, va="top", color="0.3")
         if k >= 3:
             ax.set_xlabel("t [s]")
         ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=7, loc="lower left")
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncol=6, fontsize=8)
     fig.suptitle(title or "Actuator efforts against their limits")
     _save(fig, path)
 
@@ -222,7 +224,7 @@ def zeta_figure(path, t, zeta, t_ref, zeta_ref, *, others=(), zeta_max=None, tit
         ax.set_ylabel(rf"$\zeta_{i + 1}$ [mm]")
         ax.set_title(f"({'ABC'[i]}) " + rf"$\zeta_{i + 1}$")
         ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
+    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncol=4, fontsize=8)
     fig.suptitle(title or "Reference and final zeta of the global optimisation")
     _save(fig, path)
 
@@ -245,16 +247,23 @@ def rigidity_figure(path, curves, *, title: str = "") -> None:
 def disturbance_figure(path, curves, *, moment: float, missing=(), title: str = "") -> None:
     """End-effector error under the disturbance moment, position [mm] and orientation [deg], log scale.
 
-    curves : list of ``(name, label, t (K,) [s], error_mm (K,), error_deg (K,))``; moment : [N m];
+    curves : list of ``(name, label, t (K,) [s], error_mm (K,), error_deg (K,), completed)``; a run that
+    did not complete (it reached a singularity) ends with a cross; moment : [N m];
     missing : list of ``(label, reason)`` of methods without a curve (named in the panel).
+    Errors below 1e-6 (mm or deg: round-off) are drawn at that floor.
     """
     fig, axes = _figure("disturbance", 1, 2, sharex=True)
-    floor = (1e-4, 1e-5)
-    for j, (name, label, t, e_mm, e_deg) in enumerate(curves):
+    floor = 1e-6
+    for j, (name, label, t, e_mm, e_deg, completed) in enumerate(curves):
+        t = np.asarray(t, float)
+        if not completed and t.size:
+            label = f"{label} (lost at t = {t[-1]:.3g} s)"
         for k, e in enumerate((e_mm, e_deg)):
-            e = np.asarray(e, float)
-            axes[0, k].semilogy(t, np.maximum(np.nan_to_num(e, nan=np.inf), floor[k]), lw=1.4, label=label,
-                                **method_style(name, j))
+            e = np.maximum(np.nan_to_num(np.asarray(e, float), nan=np.inf), floor)
+            style = method_style(name, j)
+            axes[0, k].semilogy(t, e, lw=1.4, label=label, **style)
+            if not completed and t.size:
+                axes[0, k].plot(t[-1:], e[-1:], "x", ms=10, mew=2.5, **style)
     for k, what in enumerate(("position error [mm]", "orientation error [deg]")):
         axes[0, k].set_xlabel("t [s]")
         axes[0, k].set_ylabel(what)

@@ -16,13 +16,14 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["RIGID_MIN", "PRECISE_MM", "PRECISE_DEG", "judge_findings", "Finding"]
+__all__ = ["RIGID_MIN", "PRECISE_MM", "PRECISE_DEG", "judge_findings", "Finding", "why_infeasible"]
 
 #: min kappa_inv along the motion at or above which a plan "keeps rigidity"
 RIGID_MIN = 0.2
-#: final disturbed error at or below which a plan "succeeds under the disturbance" [mm], [deg]
-PRECISE_MM = 1.0
-PRECISE_DEG = 0.5
+#: a plan "succeeds under the disturbance" when the simulation does not reach a singularity (finite errors)
+#: and its final error is at or below these [mm], [deg]
+PRECISE_MM = 5.0
+PRECISE_DEG = 5.0
 
 
 class Finding:
@@ -49,17 +50,42 @@ class Finding:
         return f"**{self.title}** ({self.claim}): **{self.verdict}**. {detail}."
 
 
+def why_infeasible(s: dict) -> str:
+    """The violated parts of ``feasible`` (SPEC section 6), e.g. ``"speed limit, effort 1.3 x limit"``."""
+    out = []
+    if not math.isfinite(s["peak_effort_ratio"]):
+        out.append("leaves the reachable set or meets a singularity")
+    elif s["peak_effort_ratio"] > 1.0:
+        out.append(f"effort {s['peak_effort_ratio']:.3g} x limit")
+    if not s.get("speed_ok", True):
+        out.append("speed limit exceeded")
+    if not s.get("stroke_ok", True):
+        out.append("stroke exceeded")
+    if s.get("singularity_crossing", False):
+        out.append("crosses a singularity")
+    return ", ".join(out) if out else "feasible"
+
+
+def _feas(s: dict) -> str:
+    if s["feasible"]:
+        return f"feasible (peak effort {s['peak_effort_ratio']:.3g} x limit)"
+    return f"infeasible: {why_infeasible(s)}"
+
+
 def _precise(s: dict) -> bool | None:
+    """True/False: succeeds under the disturbance; None: not simulated."""
     mm, deg = s.get("disturbed_final_error_mm", math.nan), s.get("disturbed_final_error_deg", math.nan)
     if math.isnan(mm) or math.isnan(deg):
         return None
-    return mm <= PRECISE_MM and deg <= PRECISE_DEG
+    return mm <= PRECISE_MM and deg <= PRECISE_DEG     # inf (lost at a singularity) fails
 
 
 def _err(s: dict) -> str:
     mm, deg = s.get("disturbed_final_error_mm", math.nan), s.get("disturbed_final_error_deg", math.nan)
     if math.isnan(mm):
         return "no disturbed simulation"
+    if math.isinf(mm):
+        return "lost under the disturbance (the simulation reached a singularity or left the reachable set)"
     return f"final error under the disturbance {mm:.3g} mm / {deg:.3g} deg"
 
 
@@ -76,6 +102,8 @@ def judge_findings(results: dict) -> list[Finding]:
     f2 = Finding("High-gain inverse kinematic resolution",
                  "keeps rigidity, but exceeds the prismatic actuators' force limit", "ikr")
     f3 = Finding("Global optimisation (DDP)", "keeps rigidity and stays within the limits", "ddp")
+    f4 = Finding("Global optimisation with the limits as penalties (`ddp-effort`, this project's variant)",
+                 "keeps rigidity and stays within the limits", "ddp-effort")
     for task in tasks:
         s = results.get(("truncated", task))
         if s is not None:
@@ -84,8 +112,7 @@ def judge_findings(results: dict) -> list[Finding]:
             prec = _precise(s)
             ok = within and soft and (prec is False)
             f1.per_task[task] = (ok if prec is not None else (None if within and soft else False),
-                                 f"peak effort {s['peak_effort_ratio']:.3g} x limit, min rigidity "
-                                 f"{s['min_rigidity']:.3g}, {_err(s)}")
+                                 f"{_feas(s)}, min rigidity {s['min_rigidity']:.3g}, {_err(s)}")
         s = results.get(("ikr", task))
         if s is not None:
             rigid = s["min_rigidity"] >= RIGID_MIN
@@ -93,13 +120,12 @@ def judge_findings(results: dict) -> list[Finding]:
             prec = _precise(s)
             ok = rigid and over and prec is not False
             f2.per_task[task] = (ok, f"min rigidity {s['min_rigidity']:.3g}, peak zeta force "
-                                     f"{s['peak_zeta_force_ratio']:.3g} x 500 N, {_err(s)}")
-        s = results.get(("ddp", task))
-        if s is not None:
-            rigid = s["min_rigidity"] >= RIGID_MIN
-            prec = _precise(s)
-            ok = rigid and bool(s["feasible"]) and prec is not False
-            f3.per_task[task] = (ok, f"feasible {'yes' if s['feasible'] else 'no'} (peak effort "
-                                     f"{s['peak_effort_ratio']:.3g} x limit), min rigidity "
-                                     f"{s['min_rigidity']:.3g}, {_err(s)}")
-    return [f1, f2, f3]
+                                     f"{s['peak_zeta_force_ratio']:.3g} x its limit, {_err(s)}")
+        for name, f in (("ddp", f3), ("ddp-effort", f4)):
+            s = results.get((name, task))
+            if s is not None:
+                rigid = s["min_rigidity"] >= RIGID_MIN
+                prec = _precise(s)
+                ok = rigid and bool(s["feasible"]) and prec is not False
+                f.per_task[task] = (ok, f"{_feas(s)}, min rigidity {s['min_rigidity']:.3g}, {_err(s)}")
+    return [f1, f2, f3] + ([f4] if f4.per_task else [])

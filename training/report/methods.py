@@ -52,6 +52,7 @@ class Motion:
     nit: int = 0
     diagnostics: dict = field(default_factory=dict)
     reference: tuple | None = None
+    settings: dict = field(default_factory=dict)
 
 
 class Method:
@@ -61,8 +62,12 @@ class Method:
     label: str = ""
     kind: str = ""
 
-    def run(self, robot, task) -> Motion:  # pragma: no cover - interface
-        """Plan or roll out the motion of the redundant joints along ``task``."""
+    def run(self, robot, task, shared=None) -> Motion:  # pragma: no cover - interface
+        """Plan or roll out the motion of the redundant joints along ``task``.
+
+        ``shared`` is a dict the methods run on the same task can use to pass results on (the IKR plan
+        that the global optimisation tracks).
+        """
         raise NotImplementedError
 
     def __repr__(self) -> str:
@@ -93,14 +98,48 @@ class PlannerMethod(Method):
         self.label = PLANNER_LABELS.get(name, name)
         self.options = options
 
-    def run(self, robot, task) -> Motion:
-        """Plan with :func:`planners.plan`; the compute cost is its ``planning_time_s``."""
+    def _shared_reference(self, shared):
+        """The IKR plan of this task's ``ikr`` run, if this planner tracks an IKR reference of the same gain."""
+        import inspect
+
         import planners
 
-        res = planners.plan(self.name, robot, task, **self.options)
+        if not shared or "ikr" not in shared or "reference" in self.options:
+            return None
+        params = inspect.signature(planners.get_planner(self.name)).parameters
+        if "reference" not in params or "ikr_gain" not in params:
+            return None
+        gain = self.options.get("ikr_gain", params["ikr_gain"].default)
+        ikr = shared["ikr"]
+        return ikr if ikr.settings.get("gain") == gain else None
+
+    def run(self, robot, task, shared=None) -> Motion:
+        """Plan with :func:`planners.plan`; the compute cost is its ``planning_time_s``.
+
+        A global optimisation whose IKR reference (same gain) was already planned on this task gets it
+        through the planner's ``reference`` option (the planners are deterministic, so the plan is the
+        same); the reference's planning time is then added to its own, so the time is what it would be
+        alone.
+        """
+        import planners
+
+        ikr = self._shared_reference(shared)
+        options = dict(self.options)
+        extra_time, note = 0.0, ""
+        if ikr is not None:
+            options["reference"] = {"t": ikr.t, "zeta": ikr.zeta, "zetadot": ikr.zetadot, "zetaddot": ikr.zetaddot,
+                                    "planning_time_s": ikr.planning_time_s}
+            extra_time, note = float(ikr.planning_time_s), " (IKR reference shared with the ikr run, time included)"
+        res = planners.plan(self.name, robot, task, **options)
+        if self.name == "ikr" and shared is not None:
+            shared["ikr"] = res
+        ref = _find_reference(res.diagnostics, res.t)
+        if ref is None and ikr is not None:
+            ref = (np.asarray(ikr.t), np.asarray(ikr.zeta))
         return Motion(self.name, np.asarray(res.t), np.asarray(res.zeta), np.asarray(res.zetadot),
-                      np.asarray(res.zetaddot), float(res.planning_time_s), "planning", bool(res.success),
-                      str(res.message), int(res.nit), dict(res.diagnostics), _find_reference(res.diagnostics, res.t))
+                      np.asarray(res.zetaddot), float(res.planning_time_s) + extra_time, "planning",
+                      bool(res.success), str(res.message) + note, int(res.nit), dict(res.diagnostics), ref,
+                      dict(res.settings))
 
 
 class FixedMethod(Method):
@@ -110,7 +149,7 @@ class FixedMethod(Method):
     label = "fixed zeta (reference)"
     kind = "reference"
 
-    def run(self, robot, task) -> Motion:
+    def run(self, robot, task, shared=None) -> Motion:
         """The constant motion; no compute cost."""
         t = task.sample_times()
         zeta = np.repeat(np.asarray(task.start_zeta, float)[None], t.size, axis=0)
@@ -145,7 +184,7 @@ class PolicyMethod(Method):
                 self.label = f"learned: {self.folder.name} ({algo})"
         return self._policy
 
-    def run(self, robot, task) -> Motion:
+    def run(self, robot, task, shared=None) -> Motion:
         """Roll the policy out on ``task``; see :mod:`training.report.rollout`."""
         from .rollout import rollout_policy
 
