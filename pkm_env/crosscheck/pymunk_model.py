@@ -181,7 +181,8 @@ class PymunkDriver:
         ----------
         q_path : (K, 12) array_like
             Full coordinates at ``t_1 .. t_K`` = dt, 2 dt, ... after the current state (only the actuated
-            entries are used; the last step extrapolates linearly).
+            entries are used; theta may be wrapped, it is unwrapped from the current angles; the last step
+            extrapolates linearly).
 
         Returns
         -------
@@ -198,7 +199,10 @@ class PymunkDriver:
         q_path = np.asarray(q_path, dtype=float)
         if q_path.ndim != 2 or q_path.shape[1] != 12 or q_path.shape[0] < 1 or not np.all(np.isfinite(q_path)):
             raise InvalidInputError(f"q_path: expected a finite (K, 12) array, got shape {q_path.shape}")
-        Th = q_path[:, ACTUATED_IDX]
+        Th = q_path[:, ACTUATED_IDX].copy()
+        # the GearJoint compares unwrapped angles: make theta continuous from the bodies' current angles
+        current = np.array([b.angle for b in self.links2])
+        Th[:, :3] = np.unwrap(np.vstack([current, Th[:, :3]]), axis=0)[1:]
         Th = np.concatenate([Th, 2 * Th[-1:] - Th[-2:-1] if len(Th) > 1 else Th[-1:]], axis=0)
         cold = not self._drivers_on
         self._set_drivers(True)

@@ -60,6 +60,19 @@ def test_a_five_percent_inertia_error_is_detected():
     assert rel[:3].max() > 5e-3
 
 
+def test_wrapped_theta_in_the_path_gives_the_same_efforts(robot):
+    t = 1e-4 * np.arange(301)
+    q, qd, _ = robot.full_coordinates(*REFERENCE_MOTION(t))
+    results = []
+    for shift in (0.0, 2 * np.pi):
+        path = q[1:].copy()
+        path[:, [1, 4, 7]] += shift * np.array([1, -1, 1])
+        drv = PymunkDriver(robot, iterations=50)
+        drv.reset(q[0], qd[0])
+        results.append(drv.drive(path)[0])
+    np.testing.assert_allclose(results[1], results[0], atol=1e-6 * np.abs(results[0]).max())
+
+
 def test_too_small_a_bias_is_refused(robot):
     t = 1e-4 * np.arange(501)
     q, qd, _ = robot.full_coordinates(*REFERENCE_MOTION(t))
