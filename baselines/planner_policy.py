@@ -50,7 +50,8 @@ class PlannerPolicy:
     plan_result : PlanResult or None
         The plan of the current episode.
     planning_time_s : float
-        Its planning time (0 before the first reset).
+        Its planning time (0 before the first reset). The plan of the last task is kept: a reset onto the
+        same task replays it without planning again (``planning_time_s`` still reports its planning time).
 
     """
 
@@ -73,12 +74,16 @@ class PlannerPolicy:
         self.plan_result = None
         self.planning_time_s = 0.0
         self._k = 0
+        self._cache_key = None
 
     def reset(self, task) -> None:
         """Plan ``task`` (a :class:`pkm_env.tasks.Task`) and rewind to its first step."""
         from planners import plan
 
-        self.plan_result = plan(self.planner, self.robot, task, **self.options)
+        key = (task.task_id, task.seed, task.duration, tuple(task.X_start), tuple(task.X_end))
+        if self._cache_key != key:       # the same task again (e.g. noisy copies of a demonstration): no replan
+            self.plan_result = plan(self.planner, self.robot, task, **self.options)
+            self._cache_key = key
         self.planning_time_s = self.plan_result.planning_time_s
         self._k = 0
 

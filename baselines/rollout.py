@@ -36,6 +36,10 @@ class Episode:
         Wall time of the policy's ``reset(task)`` (planning, for a planner policy).
     task_id : str
     seed : int or None
+    motion : dict or None
+        The env's 1 ms record of the motion performed, ``{"t", "zeta", "zetadot", "zetaddot"}`` (from
+        ``env.unwrapped.motion()``; None if the env does not record, i.e. ``episode_scores != "exact"``).
+        After a termination the record past the last step is the env's extrapolation.
 
     """
 
@@ -50,6 +54,7 @@ class Episode:
     reset_time_s: float = 0.0
     task_id: str = ""
     seed: int | None = None
+    motion: dict | None = None
 
     @property
     def final_info(self) -> dict:
@@ -120,6 +125,10 @@ def run_episode(env, policy, task_id: str, seed: int | None = None, *, noise_std
         infos.append(info)
         if terminated or truncated:
             break
+    motion = None
+    base = env.unwrapped
+    if getattr(getattr(base, "_core", None), "record", False) and callable(getattr(base, "motion", None)):
+        motion = dict(zip(("t", "zeta", "zetadot", "zetaddot"), base.motion()))
     return Episode(np.asarray(obs_l, np.float32), np.asarray(act_l, np.float32), np.asarray(lab_l, np.float32),
                    np.asarray(rew_l), np.asarray(term_l), np.asarray(trunc_l), infos, infer, reset_time,
-                   task_id, seed)
+                   task_id, seed, motion)

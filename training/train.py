@@ -114,11 +114,33 @@ def _callback(evaluator: _Evaluator, venv_norm, eval_freq: int, checkpoint_freq:
     return PeriodicCallback()
 
 
+def _dataset_list(dataset) -> list:
+    """``dataset`` as a list of paths (a list, or one string with comma-separated paths)."""
+    if isinstance(dataset, (list, tuple)):
+        return [str(d) for d in dataset]
+    return [d.strip() for d in str(dataset).split(",") if d.strip()]
+
+
+def _concat(parts):
+    from baselines.demonstrations import Transitions
+
+    offset, ids = 0, []
+    for p in parts:
+        ids.append(p.episode_ids + offset)
+        offset += p.n_episodes
+    cat = {f: np.concatenate([getattr(p, f) for p in parts]) for f in
+           ("observations", "actions", "labels", "rewards", "episode_starts", "terminations")}
+    return Transitions(**cat, episode_ids=np.concatenate(ids), scores=sum((p.scores for p in parts), []),
+                       n_episodes=offset)
+
+
 def _bc_stage(model, hp: dict, dataset, seed: int, out: Path, logger, progress: bool):
     from baselines.behaviour_cloning import behaviour_cloning, discounted_returns
     from baselines.demonstrations import load_transitions
 
-    tr = load_transitions(dataset, observation_space=model.observation_space, action_space=model.action_space)
+    parts = [load_transitions(d, observation_space=model.observation_space, action_space=model.action_space)
+             for d in _dataset_list(dataset)]
+    tr = parts[0] if len(parts) == 1 else _concat(parts)
     mode = hp.get("bc_normalize", "identity")
     if mode == "fit":
         normalizer = ObsNormalizer.fit(tr.observations)
@@ -198,7 +220,8 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
             raise InvalidInputError("algo 'bc' needs a dataset: --dataset DIR or the config key 'dataset'")
         from baselines.demonstrations import find_dataset
 
-        find_dataset(dataset)                    # fail before creating anything
+        for d in _dataset_list(dataset):
+            find_dataset(d)                      # fail before creating anything
     out = prepare_output_dir(out, force=force)
     th.set_num_threads(threads)
     th.manual_seed(seed)

@@ -13,7 +13,8 @@ def configure(parser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of torch, the task draws and the BC split")
     parser.add_argument("--out", required=True, help="output folder (must not exist or be empty, unless --force)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing output folder")
-    parser.add_argument("--dataset", default=None, help="bc: demonstrations folder (default: the config's)")
+    parser.add_argument("--dataset", default=None,
+                        help="bc: demonstrations folder(s), comma-separated (default: the config's)")
     parser.add_argument("--timesteps", type=int, default=None,
                         help="override the config's n_timesteps (RL steps; bc: PPO fine-tuning steps)")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
