@@ -45,7 +45,7 @@ def _samples(robot, duration, dt, motion):
     return t, q, qd, robot.inverse_dynamics(*m)
 
 
-def pymunk_inverse(robot, *, dt=1e-4, iterations=50, duration=0.5, motion=REFERENCE_MOTION) -> dict:
+def pymunk_inverse(robot, *, dt=1e-4, iterations=20, duration=0.5, motion=REFERENCE_MOTION) -> dict:
     """Efforts pymunk needs along the motion vs the analytic inverse dynamics.
 
     Returns ``rel_error`` (6,): per actuator ``max_t |u_pymunk - u| / max_t |u|``, ``peak`` (6,) [N m, N],
@@ -65,7 +65,7 @@ def pymunk_inverse(robot, *, dt=1e-4, iterations=50, duration=0.5, motion=REFERE
             "wall_s": wall, "steps": len(t) - 1}
 
 
-def pymunk_forward(robot, *, dt=1e-4, iterations=50, duration=0.5, motion=REFERENCE_MOTION) -> dict:
+def pymunk_forward(robot, *, dt=1e-4, iterations=20, duration=0.5, motion=REFERENCE_MOTION) -> dict:
     """Forward dynamics in pymunk under the analytic inverse-dynamics efforts vs the planned motion.
 
     Returns ``position_error_um``, ``angle_error_urad`` (max over time), ``travel`` (3,) [m, m, rad],

@@ -32,9 +32,8 @@ from ..errors import InvalidInputError
 
 __all__ = ["PymunkDriver"]
 
-#: solver iterations of the first steps after the drivers are switched on (impulses start from zero)
+#: solver iterations of the first step after the drivers are switched on (impulses start from zero)
 _COLD_ITERATIONS = 2000
-_COLD_STEPS = 20
 
 
 def _u(phi):
@@ -213,7 +212,8 @@ class PymunkDriver:
         joints = self._driver_joints                       # [gear_0, groove_0, gear_1, groove_1, ...]
         for k in range(K):
             # accumulated impulses start from zero: converge the first steps hard (warm start does the rest)
-            self.space.iterations = _COLD_ITERATIONS if cold and k < _COLD_STEPS else self.iterations
+            # (ramped down geometrically: an abrupt switch back leaves a one-step transient)
+            self.space.iterations = max(self.iterations, int(_COLD_ITERATIONS * 0.8**k)) if cold else self.iterations
             v = (Th[k + 1] - Th[k]) / dt
             start = Th[k] - v * dt
             for i in range(3):

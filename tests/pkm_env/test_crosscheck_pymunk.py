@@ -27,7 +27,7 @@ def test_reset_and_state_round_trip(robot):
 @pytest.mark.parametrize("preset", PRESETS)
 def test_inverse_dynamics_along_a_prescribed_motion(preset):
     """(a) each actuator's effort within 5e-4 of its peak at dt = 1e-4 (drive inertias in the bodies)."""
-    res = pymunk_inverse(pkm_env.Robot(preset), dt=1e-4, iterations=50)
+    res = pymunk_inverse(pkm_env.Robot(preset), dt=1e-4, iterations=20)
     assert res["steps"] == 5000
     assert np.all(res["peak"] > np.array([0.1, 0.1, 0.1, 1.0, 1.0, 1.0]))    # every actuator works
     assert np.all(res["rel_error"] < 5e-4), res["rel_error"]
