@@ -46,8 +46,8 @@ class SimulationEvent(NamedTuple):
 
     ``kind`` is ``"singularity"`` (kappa_inv below the threshold or det(A_hat) changed sign; stops),
     ``"serial_singularity"`` (a chain fully stretched or folded; stops), ``"solver_failure"`` (a linear
-    solve failed or the state became non-finite; stops) or ``"stroke_limit"`` (|zeta_i| > zeta_max for
-    the first time; recorded, the simulation goes on).
+    solve failed, the projection did not converge or the state became non-finite; stops) or
+    ``"stroke_limit"`` (|zeta_i| > zeta_max for the first time; recorded, the simulation goes on).
     """
 
     t: float        #: [s] time of the last good sample when it happened
@@ -56,6 +56,8 @@ class SimulationEvent(NamedTuple):
 
 
 STOPPING_EVENTS = ("singularity", "serial_singularity", "solver_failure")
+#: [m] a step whose projected state still has |g| above this is refused (solver_failure)
+_PROJECTION_FAIL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -398,6 +400,8 @@ def _integrate(sd: StateDynamics, t, q, qd, efforts, wfn, max_step, singular_tol
                     q_new, qd_new, K_new, sc_new, res_new = sd.project(q_new, qd_new)
                     if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(qd_new))):
                         raise np.linalg.LinAlgError("non-finite state after projection")
+                    if res_new > _PROJECTION_FAIL:
+                        raise np.linalg.LinAlgError(f"the position projection did not converge (|g| = {res_new:.1e} m)")
                     bound, det1, ser = sd.rigidity_bound(sc_new)
                     kappa = bound if bound >= singular_tol else sd.rigidity(q_new)[0]
                     if kappa < singular_tol or np.sign(det1) != np.sign(det0):
@@ -412,7 +416,7 @@ def _integrate(sd: StateDynamics, t, q, qd, efforts, wfn, max_step, singular_tol
                     q, qd, K, sc, res, det0 = q_new, qd_new, K_new, sc_new, res_new, det1
                     tt = t[k - 1] + (j + 1) * h
             except np.linalg.LinAlgError as exc:
-                stop = SimulationEvent(float(tt), "solver_failure", f"linear solve failed: {exc}")
+                stop = SimulationEvent(float(tt), "solver_failure", f"solver failure: {exc}")
             if stop is not None:
                 events.append(stop)
                 break

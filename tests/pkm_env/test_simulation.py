@@ -125,6 +125,16 @@ def test_free_robot_drifting_into_a_singularity_stops_with_an_event(robot):
     np.testing.assert_allclose(tr.Theta, tr.q[:, ACTUATED_IDX])
 
 
+@pytest.mark.parametrize("force", [1e8, 1e12])
+def test_absurd_efforts_end_with_an_event_not_nan(force):
+    r = pkm_env.Robot("links_only")
+    q0, qd0 = r.consistent_state([0, 0, 0], [0, 0, 0])
+    tr = r.forward_dynamics(np.linspace(0, 1, 1001), q0, qd0,
+                            lambda t, q, qd: np.array([force / 100, -force / 100, 0, force, 0, -force]))
+    assert not tr.completed and tr.events[-1].kind in ("solver_failure", "singularity")
+    assert np.all(np.isfinite(tr.q)) and np.all(np.isfinite(tr.qdot)) and tr.residual.max() < 1e-9
+
+
 def test_stroke_limit_is_recorded_without_stopping(robot):
     q0, qd0 = robot.consistent_state([0.0, 0.0, 0.0], [0.29, 0.0, 0.0], [0, 0, 0], [0.1, 0.0, 0.0])
     tr = robot.forward_dynamics(np.linspace(0, 0.3, 31), q0, qd0, zero_efforts)
