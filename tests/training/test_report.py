@@ -211,3 +211,33 @@ def test_document_renders_the_same_content_twice(tmp_path):
     assert "x &lt; y" in html and "<strong>bold</strong>" in html and "<code>code</code>" in html
     assert re.search(r"data:image/png;base64,[A-Za-z0-9+/=]{40,}", html)
     assert [fmt(v) for v in (True, False, 3, 0.123456, 1e-12, None)] == ["yes", "no", "3", "0.1235", "1e-12", "n/a"]
+
+
+def test_a_policy_is_rolled_out_in_the_env_and_scored_on_its_recorded_motion():
+    from baselines.planner_policy import PlannerPolicy
+    from training.report.build import run_entries
+    from training.report.methods import PolicyMethod
+
+    robot = pkm_env.Robot()
+    task = make_task("rotate-singular")
+    m = PolicyMethod.from_policy(PlannerPolicy("ikr"), "planner-ikr")
+    (e,) = run_entries(robot, [m], [task], disturbance=False, progress=False)
+    assert not e.error, e.error
+    assert e.record["compute_kind"] == "inference per step" and e.record["nit"] > 10
+    assert e.motion.t[0] == 0.0 and abs(e.motion.t[-1] - task.duration) < 1e-9
+    env_scores = e.motion.diagnostics["env_scores"]       # what the env itself computed on the episode
+    for k in ("peak_effort_ratio", "min_rigidity", "mean_rigidity", "feasible"):
+        assert e.record[k] == pytest.approx(env_scores[k], rel=1e-12), k
+
+
+def test_zoo_folders_are_discovered_and_broken_ones_reported(tmp_path):
+    from training.report.methods import zoo_folders
+
+    good = tmp_path / "zoo" / "a-policy"
+    good.mkdir(parents=True)
+    (good / "meta.json").write_text("{}")
+    (tmp_path / "zoo" / "not-a-policy").mkdir()
+    assert [p.name for p in zoo_folders(tmp_path / "zoo")] == ["a-policy"]
+    methods, unavailable = available_methods(["fixed", "policy:a-policy"], zoo_dir=tmp_path / "zoo")
+    assert [m.name for m in methods] == ["fixed"]
+    assert unavailable and unavailable[0][0] == "policy:a-policy" and "policy.zip" in unavailable[0][1]

@@ -291,9 +291,10 @@ def heldout_figure(path, methods, values, *, title: str = "") -> None:
             ("disturbed_final_error_mm", "final error under disturbance [mm]", True)]
     for k, (key, label, log) in enumerate(keys):
         ax = axes[0, k]
-        data, labels, colors = [], [], []
+        data, labels, colors, lost = [], [], [], []
         for j, (name, mlabel) in enumerate(methods):
             v = np.asarray(values[name][key], float)
+            lost.append(int(np.sum(np.isinf(v))))
             v = v[np.isfinite(v)]
             if log:
                 v = np.maximum(v, 1e-4)
@@ -308,6 +309,10 @@ def heldout_figure(path, methods, values, *, title: str = "") -> None:
             ax.set_yscale("log")
         if key == "peak_effort_ratio":
             ax.axhline(1.0, color="k", ls="--", lw=1.0)
+        for j, n_inf in enumerate(lost):
+            if n_inf:
+                ax.text(j + 1, 1.0, f"inf: {n_inf}", transform=ax.get_xaxis_transform(), ha="center", va="bottom",
+                        fontsize=7, color="0.25")
         ax.set_ylabel(label)
         ax.tick_params(axis="x", labelrotation=30, labelsize=8)
         ax.grid(alpha=0.3, axis="y")

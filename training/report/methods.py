@@ -172,6 +172,13 @@ class PolicyMethod(Method):
         self.label = f"learned: {self.folder.name}"
         self._policy = None
 
+    @classmethod
+    def from_policy(cls, policy, name: str):
+        """A method around an already loaded policy object (``predict``, optional ``reset``, ``meta``)."""
+        m = cls(Path(name))
+        m._policy = policy
+        return m
+
     def load(self):
         """Load (once) and return the policy; raises the loader's error if the folder is broken."""
         if self._policy is None:
@@ -190,9 +197,9 @@ class PolicyMethod(Method):
 
         policy = self.load()
         meta = getattr(policy, "meta", {}) or {}
-        t, zeta, zetadot, zetaddot, per_step, steps = rollout_policy(policy, robot, task, meta)
+        t, zeta, zetadot, zetaddot, per_step, steps, env_scores = rollout_policy(policy, robot, task, meta)
         return Motion(self.name, t, zeta, zetadot, zetaddot, per_step, "inference per step", True,
-                      f"{steps} control steps", steps)
+                      f"{steps} control steps", steps, {"env_scores": env_scores})
 
 
 def zoo_folders(zoo_dir=None) -> list[Path]:

@@ -26,13 +26,15 @@ def _motion_arrays(source):
 def rollout_policy(policy, robot, task, meta: dict):
     """Run ``policy`` on ``task`` in ``pkm_env/Redundant3PRRR-v0`` (with ``meta['env_kwargs']``).
 
-    Returns ``t (N,), zeta, zetadot, zetaddot (N, 3), inference_time_per_step_s, steps``.
+    Returns ``t (N,), zeta, zetadot, zetaddot (N, 3), inference_time_per_step_s, steps, env_scores``
+    (the scores the env itself reported in its final ``info["episode_scores"]``, or None).
     Raises RuntimeError if the environment did not expose the recorded motion.
     """
     from baselines.rollout import run_episode
     from training.evaluate import make_eval_env
 
     env_kwargs = {k: v for k, v in (meta.get("env_kwargs") or {}).items() if k != "task"}
+    env_kwargs["episode_scores"] = "exact"           # the env then records the motion at 1 ms
     env = make_eval_env(env_kwargs)
     try:
         ep = run_episode(env, policy, task.task_id, task.seed)
@@ -44,4 +46,5 @@ def rollout_policy(policy, robot, task, meta: dict):
     if arrs is None:
         raise RuntimeError("the environment exposed no recorded motion (t, zeta, zetadot, zetaddot)")
     steps = len(ep)
-    return (*arrs, float(ep.inference_time_s) / max(steps, 1), steps)
+    env_scores = final.get("episode_scores")
+    return (*arrs, float(ep.inference_time_s) / max(steps, 1), steps, dict(env_scores) if env_scores else None)
