@@ -114,3 +114,17 @@ def test_disturbance_study_agrees_with_pymunk(robot):
     X_pm = pm["X"][::2]                                             # analytic samples every 2 ms
     assert np.abs(X_pm[:, :2] - ana.X[:, :2]).max() < 5e-6
     assert np.abs(X_pm[:, 2] - ana.X[:, 2]).max() < np.deg2rad(0.02)
+
+
+def test_pkm_crosscheck_command(capsys):
+    import json
+
+    from pkm_env.cli import main
+
+    assert main(["crosscheck", "--preset", "links_only", "--no-mujoco", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["ok"] is True and len(out["rows"]) == 10
+    assert {r["check"] for r in out["rows"]} >= {"pymunk inverse dynamics (dt 1e-4)", "pymunk forward dynamics 0.5 s"}
+    assert all(r["value"] <= r["tolerance"] for r in out["rows"])
+    assert main(["crosscheck", "--preset", "links_only", "--no-mujoco"]) == 0
+    assert "10 of 10 comparisons within tolerance" in capsys.readouterr().out
