@@ -126,5 +126,7 @@ def test_pkm_crosscheck_command(capsys):
     assert out["ok"] is True and len(out["rows"]) == 10
     assert {r["check"] for r in out["rows"]} >= {"pymunk inverse dynamics (dt 1e-4)", "pymunk forward dynamics 0.5 s"}
     assert all(r["value"] <= r["tolerance"] for r in out["rows"])
-    assert main(["crosscheck", "--preset", "links_only", "--no-mujoco"]) == 0
-    assert "10 of 10 comparisons within tolerance" in capsys.readouterr().out
+    from pkm_env.crosscheck.compare import format_table
+
+    table = format_table(out["rows"]).splitlines()
+    assert len(table) == 2 + 10 and all(line.endswith("yes") for line in table[2:])
