@@ -26,7 +26,7 @@ import numpy as np
 from .errors import CheckpointError, OutputExistsError, require
 from .normalization import ObsNormalizer
 
-__all__ = ["FORMAT", "SB3_CLASSES", "SavedPolicy", "load_policy", "save_policy", "prepare_output_dir",
+__all__ = ["FORMAT", "SB3_CLASSES", "SavedPolicy", "NumpyActor", "load_policy", "save_policy", "prepare_output_dir",
            "is_policy_dir"]
 
 #: the format tag written into ``meta.json``
@@ -94,6 +94,81 @@ def _json_default(x):
     return str(x)
 
 
+_ACTIVATIONS = {"Tanh": np.tanh, "ReLU": lambda x: np.maximum(x, 0.0), "Identity": lambda x: x,
+                "ELU": lambda x: np.where(x > 0, x, np.expm1(np.minimum(x, 0.0))),
+                "LeakyReLU": lambda x: np.where(x > 0, x, 0.01 * x)}
+
+
+class NumpyActor:
+    """The deterministic action of an SB3 MLP policy as a numpy forward pass (~10x faster than ``predict``).
+
+    Supports PPO/A2C ``ActorCriticPolicy`` (Gaussian mean, clipped to the action bounds as SB3 does) and
+    SAC's actor (tanh-squashed mean, unscaled to the bounds) with flat observations; :meth:`build` returns
+    None for anything else, and the caller falls back to ``model.predict``.
+    """
+
+    def __init__(self, layers, squash: bool, low, high):
+        self.layers = layers          # list of (W (out, in), b (out,), activation)
+        self.squash = squash
+        self.low, self.high = np.asarray(low, np.float64), np.asarray(high, np.float64)
+
+    @classmethod
+    def build(cls, model):
+        """A :class:`NumpyActor` for ``model``, or None if its policy is not a plain MLP."""
+        import torch.nn as nn
+
+        policy = model.policy
+
+        def seq_layers(seq):
+            out, mods = [], list(seq)
+            i = 0
+            while i < len(mods):
+                m = mods[i]
+                if not isinstance(m, nn.Linear):
+                    return None
+                act = "Identity"
+                if i + 1 < len(mods) and not isinstance(mods[i + 1], nn.Linear):
+                    act = type(mods[i + 1]).__name__
+                    i += 1
+                if act not in _ACTIVATIONS:
+                    return None
+                out.append((m.weight.detach().cpu().numpy().astype(np.float64),
+                            m.bias.detach().cpu().numpy().astype(np.float64), act))
+                i += 1
+            return out
+
+        def linear(m):
+            return (m.weight.detach().cpu().numpy().astype(np.float64), m.bias.detach().cpu().numpy()
+                    .astype(np.float64), "Identity")
+
+        try:
+            space = model.action_space
+            if hasattr(policy, "actor") and policy.actor is not None:        # SAC
+                actor = policy.actor
+                if getattr(actor, "use_sde", False) or type(actor.features_extractor).__name__ != "FlattenExtractor":
+                    return None
+                hidden = seq_layers(actor.latent_pi)
+                return None if hidden is None else cls(hidden + [linear(actor.mu)], True, space.low, space.high)
+            if (type(policy.action_dist).__name__ != "DiagGaussianDistribution"
+                    or getattr(policy, "squash_output", False)
+                    or type(policy.features_extractor).__name__ != "FlattenExtractor"):
+                return None
+            hidden = seq_layers(policy.mlp_extractor.policy_net)
+            return None if hidden is None else cls(hidden + [linear(policy.action_net)], False, space.low,
+                                                   space.high)
+        except AttributeError:
+            return None
+
+    def __call__(self, obs) -> np.ndarray:
+        """(..., D) normalised observations -> (..., A) float32 actions."""
+        x = np.asarray(obs, dtype=np.float64)
+        for W, b, act in self.layers:
+            x = _ACTIVATIONS[act](x @ W.T + b)
+        if self.squash:
+            x = self.low + 0.5 * (np.tanh(x) + 1.0) * (self.high - self.low)
+        return np.clip(x, self.low, self.high).astype(np.float32)
+
+
 class SavedPolicy:
     """A loaded policy: normalises raw observations and calls the SB3 model.
 
@@ -116,18 +191,24 @@ class SavedPolicy:
         self.observation_space = model.observation_space
         self.action_space = model.action_space
         self.name = meta.get("name", self.path.name)
+        self.fast = NumpyActor.build(model)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
         """Action for raw observation(s), SB3-style.
 
         obs : (D,) or (n, D) array_like, the env's raw observations.
-        Returns ``(action, None)``: action (A,) or (n, A) float32 in the action space.
+        Returns ``(action, None)``: action (A,) or (n, A) float32 in the action space. Deterministic
+        actions of plain MLP policies use the numpy forward pass :class:`NumpyActor` (equal to SB3's to
+        float32 round-off); the rest goes through ``model.predict``.
         """
         obs = np.asarray(obs, dtype=np.float32)
         if obs.shape[-1:] != self.observation_space.shape:
             raise CheckpointError(f"policy {self.name!r} expects observations of shape "
                                   f"{self.observation_space.shape}, got {obs.shape}")
-        action, _ = self.model.predict(self.normalizer.normalize(obs), deterministic=deterministic)
+        z = self.normalizer.normalize(obs)
+        if deterministic and self.fast is not None:
+            return self.fast(z), None
+        action, _ = self.model.predict(z, deterministic=deterministic)
         return np.asarray(action, dtype=np.float32), None
 
     def reset(self, task=None) -> None:

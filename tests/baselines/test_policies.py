@@ -27,10 +27,15 @@ def test_save_load_gives_identical_actions(saved, env):
     policy = load_policy(out, env=env)
     obs = np.stack([env.observation_space.sample() for _ in range(20)])
     expected, _ = model.predict(norm.normalize(obs), deterministic=True)
+    assert policy.fast is not None                      # the numpy forward pass is used for MLP policies
     got, _ = policy.predict(obs)
-    np.testing.assert_array_equal(got, expected)
+    np.testing.assert_allclose(got, expected, rtol=1e-5, atol=1e-6)   # float32 torch vs float64 numpy
     one, _ = policy.predict(obs[3])
-    np.testing.assert_allclose(one, expected[3], rtol=1e-5, atol=1e-7)   # batched matmul round-off
+    np.testing.assert_allclose(one, expected[3], rtol=1e-5, atol=1e-6)
+    # the loaded SB3 model itself is identical to the saved one
+    policy.fast = None
+    exact, _ = policy.predict(obs)
+    np.testing.assert_array_equal(exact, expected)
     assert load_policy(out / "policy.zip").meta["algo"] == "test"
 
 
