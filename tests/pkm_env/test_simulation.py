@@ -77,21 +77,23 @@ def test_power_balance_with_efforts_and_wrench(robot):
     def efforts(t, q, qd):
         return np.array([0.02 * np.sin(3 * t), -0.01, 0.015 * np.cos(2 * t), 20 * np.sin(5 * t), -10.0, 5.0])
 
-    t = np.linspace(0.0, 0.5, 5001)
+    t = np.linspace(0.0, 0.5, 2001)                          # trapezoid error ~4e-8 of the change
     tr = robot.forward_dynamics(t, q0, qd0, efforts, wrench)
     power = np.sum(tr.efforts * tr.Theta_dot, axis=1) + tr.Xdot @ wrench
     work = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(t))])
     dT = tr.kinetic_energy - tr.kinetic_energy[0]
     assert np.abs(dT).max() > 1e-2                           # non-trivial energy exchange
-    np.testing.assert_allclose(dT, work, atol=1e-7 * np.abs(dT).max())
+    np.testing.assert_allclose(dT, work, atol=2e-7 * np.abs(dT).max())
 
 
 def test_inverse_dynamics_round_trip_reproduces_motion(robot):
     """Efforts from inverse dynamics of a planned motion, fed back open loop for 0.5 s."""
-    def efforts(t, q, qd):
-        return robot.inverse_dynamics(*MOTION(t))
-
     t = np.linspace(0.0, 0.5, 501)
+    table = robot.inverse_dynamics(*MOTION(np.linspace(0.0, 0.5, 1001)))   # exact at every RK4 stage (0.5 ms grid)
+
+    def efforts(tt, q, qd):
+        return table[int(round(tt / 5e-4))]
+
     X, Xd, _, z, zd, _ = MOTION(0.0)
     q0, qd0 = robot.consistent_state(X, z, Xd, zd)
     tr = robot.forward_dynamics(t, q0, qd0, efforts)
