@@ -375,6 +375,11 @@ def _integrate(sd: StateDynamics, t, q, qd, efforts, wfn, max_step, singular_tol
         return sd.solve(K, sd.rhs(sc, qqd, e, np.asarray(wfn(tt, qq, qqd), dtype=float)))[:12]
 
     q, qd, K, sc, res = sd.project(q, qd)
+    for name, fn in (("efforts", efforts), ("wrench", wfn)):
+        v = np.asarray(fn(t[0], q, qd), dtype=float)
+        if v.shape != ((6,) if name == "efforts" else (3,)):
+            raise InvalidInputError(f"{name}(t, q, qdot) must return shape {(6,) if name == 'efforts' else (3,)}, "
+                                    f"got {v.shape}")
     _, det0, _ = sd.rigidity_bound(sc)
     k_last = 0
     stop = None
@@ -420,8 +425,12 @@ def _integrate(sd: StateDynamics, t, q, qd, efforts, wfn, max_step, singular_tol
             if stop is not None:
                 events.append(stop)
                 break
-        out_q[k], out_qd[k] = q, qd
-        out_e[k] = np.asarray(efforts(t[k], q, qd), dtype=float)
+        e = np.asarray(efforts(t[k], q, qd), dtype=float)
+        if not np.all(np.isfinite(e)):
+            stop = SimulationEvent(float(t[k]), "solver_failure", f"efforts(t, q, qdot) returned {e.tolist()}")
+            events.append(stop)
+            break
+        out_q[k], out_qd[k], out_e[k] = q, qd, e
         out_T[k] = 0.5 * qd @ (K[:12, :12] @ qd)
         out_r[k] = res
         k_last = k

@@ -137,6 +137,16 @@ def test_absurd_efforts_end_with_an_event_not_nan(force):
     assert np.all(np.isfinite(tr.q)) and np.all(np.isfinite(tr.qdot)) and tr.residual.max() < 1e-9
 
 
+def test_non_finite_efforts_stop_the_run(robot):
+    q0, qd0 = robot.consistent_state([0, 0, 0], [0, 0, 0])
+    tr = robot.forward_dynamics(np.linspace(0, 0.1, 101), q0, qd0,
+                                lambda t, q, qd: np.full(6, np.nan) if t > 0.05 else np.zeros(6))
+    assert not tr.completed and tr.events[-1].kind == "solver_failure"
+    assert 0.04 < tr.t[-1] <= 0.05 and np.all(np.isfinite(tr.efforts)) and np.all(np.isfinite(tr.q))
+    with pytest.raises(pkm_env.InvalidInputError, match="efforts"):
+        robot.forward_dynamics([0, 0.1], q0, qd0, lambda t, q, qd: np.zeros(5))
+
+
 def test_stroke_limit_is_recorded_without_stopping(robot):
     q0, qd0 = robot.consistent_state([0.0, 0.0, 0.0], [0.29, 0.0, 0.0], [0, 0, 0], [0.1, 0.0, 0.0])
     tr = robot.forward_dynamics(np.linspace(0, 0.3, 31), q0, qd0, zero_efforts)
