@@ -77,7 +77,7 @@ def _penalised(robot, task, base, terms, weights, *, w_track, w_acc, w_terminal,
         else:
             viol = {"stroke": bool(np.max(np.abs(zeta)) > zmax)}
             entry = dict(max_abs_zeta=float(np.max(np.abs(zeta))))
-        log.append(dict(outer=outer, weights=dict(w), **entry))
+        log.append(dict(outer=outer, **entry))
         if not any(viol.values()):
             ok = True
             break
@@ -87,6 +87,7 @@ def _penalised(robot, task, base, terms, weights, *, w_track, w_acc, w_terminal,
             for key, bad in viol.items():
                 if bad:
                     w[key] *= growth
+        log[-1]["solve_weights"] = dict(w)
         model = StageModel(model0.dt, model0.reference, w_track=w_track, w_acc=w_acc, w_terminal=w_terminal,
                            w_terminal_speed=w_terminal_speed, robot=robot, task=task,
                            w_effort=w.get("effort", 0.0), w_speed=w.get("speed", 0.0),
@@ -190,7 +191,9 @@ def plan_ddp_effort(robot, task, *, w_track: float = DDP_DEFAULTS["w_track"], w_
                      w_terminal=w_terminal, w_terminal_speed=w_terminal_speed, node_samples=node_samples,
                      max_iter=max_iter, tol=tol, rho=rho, growth=growth, max_outer=max_outer)
     msg = "limits respected at 1 ms" if pen["ok"] else "limits still violated after the outer loop"
-    diag = dict(base["diagnostics"], outer_log=pen["log"], final_weights=pen["weights"])
+    costs = [e["cost"] for e in pen["log"] if "cost" in e]
+    diag = dict(base["diagnostics"], outer_log=pen["log"], final_weights=pen["weights"],
+                penalised_cost=costs[-1] if costs else base["diagnostics"]["cost"])
     return dict(t=base["t"], zeta=pen["zeta"], zetadot=pen["zetadot"], zetaddot=pen["zetaddot"],
                 nit=base["nit"] + pen["nit"], success=pen["ok"], message=msg,
                 planning_time_s=time.perf_counter() - t0,

@@ -1,0 +1,174 @@
+"""Validation of the DDP against an independent solver: the same discretised problem in CasADi + IPOPT.
+
+Needs the extra ``bench`` (``pip install "pkm-env[bench]"``, i.e. casadi). Two independent pieces:
+
+* :func:`casadi_inverse_dynamics`: the efforts written again, from the kinetic energy of the bodies
+  (not from eq. 18): with the 6 independent coordinates ``p = (zeta, X)``, every body's velocity is
+  ``d pos(p) / dp pdot`` (chain angles from eq. (4)), ``Q = d/dt dT/dpdot - dT/dp`` by automatic
+  differentiation, and the efforts solve ``(dTheta/dp)^T tau = Q - [0, wrench]`` (virtual work).
+* :func:`solve_ipopt`: the cost of :class:`planners.ddp.StageModel` (tracking, accelerations, terminal
+  and, optionally, the dead-zone-squared effort/speed/stroke penalties) on the same nodes, by direct
+  multiple shooting; or, with ``hard_limits=True``, the limits as hard constraints instead of penalties.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+__all__ = ["casadi_inverse_dynamics", "solve_ipopt", "IpoptResult"]
+
+
+def _casadi():
+    try:
+        import casadi
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError('the IPOPT reference needs casadi: pip install "pkm-env[bench]" (or pip install casadi)'
+                          ) from exc
+    return casadi
+
+
+def casadi_inverse_dynamics(params):
+    """A CasADi Function ``tau = f(zeta, zetadot, zetaddot, X, Xdot, Xddot)`` (each 3-vector) -> (6,).
+
+    Efforts in Theta order [N m x3, N x3], from the kinetic energy (see the module docstring); no
+    friction (raises ``ValueError`` for a robot with friction).
+    """
+    ca = _casadi()
+    if any(params.friction_coulomb) or any(params.friction_viscous):
+        raise ValueError("casadi_inverse_dynamics models no friction; use a preset without friction")
+    p = params
+    zeta, zd, zdd = (ca.SX.sym(n, 3) for n in ("zeta", "zd", "zdd"))
+    X, Xd, Xdd = (ca.SX.sym(n, 3) for n in ("X", "Xd", "Xdd"))
+    q = ca.vertcat(zeta, X)
+    qd = ca.vertcat(zd, Xd)
+    qdd = ca.vertcat(zdd, Xdd)
+    x, y, alpha = X[0], X[1], X[2]
+    T = 0
+    thetas = []
+    for i in range(3):
+        g = p.gamma[i]
+        Ax = p.a * np.cos(g + np.pi / 2) + zeta[i] * np.cos(g)
+        Ay = p.a * np.sin(g + np.pi / 2) + zeta[i] * np.sin(g)
+        Cx = x + p.h * ca.cos(alpha + g + np.pi / 2)
+        Cy = y + p.h * ca.sin(alpha + g + np.pi / 2)
+        rx, ry = Cx - Ax, Cy - Ay
+        d2 = rx * rx + ry * ry
+        e3 = d2 + p.l2**2 - p.l3**2
+        theta = ca.atan2(ry, rx) + p.sigma[i] * ca.atan2(ca.sqrt(4 * p.l2**2 * d2 - e3 * e3), e3)
+        Bx, By = Ax + p.l2 * ca.cos(theta), Ay + p.l2 * ca.sin(theta)
+        beta = ca.atan2(Cy - By, Cx - Bx)
+        thetas.append(theta)
+        bodies = [  # (position (2,), angle or None, mass, inertia)
+            (ca.vertcat(Ax, Ay), None, p.m1, 0.0),
+            (ca.vertcat(Ax + p.s2 * ca.cos(theta), Ay + p.s2 * ca.sin(theta)), theta, p.m2, p.I2),
+            (ca.vertcat(Bx + p.s3 * ca.cos(beta), By + p.s3 * ca.sin(beta)), beta, p.m3, p.I3),
+        ]
+        for pos, ang, m, inertia in bodies:
+            v = ca.jtimes(pos, q, qd)
+            T += 0.5 * m * ca.dot(v, v)
+            if ang is not None:
+                T += 0.5 * inertia * ca.jtimes(ang, q, qd) ** 2
+        T += 0.5 * p.drive_mass_zeta * zd[i] ** 2
+        T += 0.5 * p.drive_inertia_theta * ca.jtimes(theta, q, qd) ** 2
+    T += 0.5 * p.mN * (Xd[0] ** 2 + Xd[1] ** 2) + 0.5 * p.IN * Xd[2] ** 2
+    dT_dqd = ca.gradient(T, qd)
+    Q = ca.jtimes(dT_dqd, q, qd) + ca.jtimes(dT_dqd, qd, qdd) - ca.gradient(T, q)
+    Theta = ca.vertcat(*thetas, zeta)                     # Theta order
+    J = ca.jacobian(Theta, q)                             # (6, 6) dTheta/dp
+    tau = ca.solve(J.T, Q)                                # no wrench: the planning problem has none
+    return ca.Function("inverse_dynamics", [zeta, zd, zdd, X, Xd, Xdd], [tau])
+
+
+class IpoptResult(dict):
+    """Outcome of :func:`solve_ipopt` as a plain dict.
+
+    Keys: ``us`` (N, 3), ``xs`` (N + 1, 6), ``cost``, ``setup_time_s``, ``solve_time_s``, ``iterations``,
+    ``status``.
+    """
+
+
+def solve_ipopt(model, x0, *, us0=None, hard_limits: bool = False, tol: float = 1e-10, print_level: int = 0,
+                max_iter: int = 500) -> IpoptResult:
+    """Solve the discretised problem of ``model`` (a :class:`planners.ddp.StageModel`) with IPOPT.
+
+    Parameters
+    ----------
+    model : StageModel
+        Its nodes, weights and penalties define the problem (``robot``/``task`` needed for efforts).
+    x0 : (6,) array_like
+        Fixed initial state.
+    us0 : (N, 3) array_like, optional
+        Initial guess of the controls (states rolled out from it); default zeros (cold start).
+    hard_limits : bool
+        False: the same penalised cost as the DDP. True: no penalties, but ``|tau / limit| <= rho``,
+        ``|zetadot| <= rho v_max`` and ``|zeta| <= rho zeta_max`` as constraints at every node.
+
+    """
+    ca = _casadi()
+    from .ddp import rollout
+
+    t_setup = time.perf_counter()
+    N = model.N
+    dt = model.dt
+    xs_sym = ca.MX.sym("x", 6, N + 1)
+    us_sym = ca.MX.sym("u", 3, N)
+    ref = model.reference
+    J = 0
+    g, lbg, ubg = [xs_sym[:, 0] - x0], [0.0] * 6, [0.0] * 6
+    for k in range(N):
+        xk, uk = xs_sym[:, k], us_sym[:, k]
+        nxt = ca.vertcat(xk[:3] + dt[k] * xk[3:] + 0.5 * dt[k] ** 2 * uk, xk[3:] + dt[k] * uk)
+        g.append(xs_sym[:, k + 1] - nxt)
+        lbg += [0.0] * 6
+        ubg += [0.0] * 6
+        e = xk[:3] - ref[k]
+        J += dt[k] * (model.w_track * ca.sumsqr(e) + model.w_acc * ca.sumsqr(uk))
+    eN = xs_sym[:3, N] - ref[N]
+    J += model.w_terminal * ca.sumsqr(eN) + model.w_terminal_speed * ca.sumsqr(xs_sym[3:, N])
+    use_effort = model.w_effort > 0 or hard_limits
+    if use_effort:
+        f = casadi_inverse_dynamics(model.robot.params).map(N)
+        Xn, Xdn, Xddn = model.task.pose(model.t[:-1])
+        tau = f(xs_sym[:3, :N], xs_sym[3:, :N], us_sym, Xn.T, Xdn.T, Xddn.T)       # (6, N)
+        r = tau / model.effort_limits[:, None]
+    zr = xs_sym[:3, :N] / model.zeta_max if use_effort or model.w_stroke > 0 else None
+    vr = xs_sym[3:, :N] / model.speed_limits[:, None] if use_effort or model.w_speed > 0 else None
+    rho = model.rho
+    dtr = ca.DM(dt).T
+    rho_dm = ca.DM(rho)
+    if not hard_limits:
+        def pen(ratio):
+            return ca.sum2(dtr * ca.sum1(ca.fmax(ca.fabs(ratio) - rho_dm, 0) ** 2))
+        if model.w_effort > 0:
+            J += model.w_effort * pen(r)
+        if model.w_speed > 0:
+            J += model.w_speed * pen(vr)
+        if model.w_stroke > 0:
+            J += model.w_stroke * pen(zr)
+    else:
+        for ratio in (r, vr, zr):
+            flat = ca.reshape(ratio, -1, 1)
+            g.append(flat)
+            lbg += [-rho] * flat.shape[0]
+            ubg += [rho] * flat.shape[0]
+    w = ca.vertcat(ca.reshape(xs_sym, -1, 1), ca.reshape(us_sym, -1, 1))
+    nlp = {"x": w, "f": J, "g": ca.vertcat(*g)}
+    opts = {"ipopt.tol": tol, "ipopt.print_level": print_level, "print_time": False, "ipopt.max_iter": max_iter,
+            "ipopt.acceptable_tol": tol}
+    solver = ca.nlpsol("ipopt_reference", "ipopt", nlp, opts)
+    us0 = np.zeros((N, 3)) if us0 is None else np.asarray(us0, dtype=float)
+    xs0 = rollout(model, np.asarray(x0, float), us0)
+    w0 = np.concatenate([xs0.T.reshape(-1, order="F"), us0.T.reshape(-1, order="F")])
+    setup = time.perf_counter() - t_setup
+    t_solve = time.perf_counter()
+    sol = solver(x0=w0, lbg=lbg, ubg=ubg)
+    solve_time = time.perf_counter() - t_solve
+    wopt = np.asarray(sol["x"]).ravel()
+    xs = wopt[: 6 * (N + 1)].reshape(N + 1, 6)
+    us = wopt[6 * (N + 1):].reshape(N, 3)
+    stats = solver.stats()
+    out = IpoptResult(xs=xs, us=us, cost=float(sol["f"]), setup_time_s=setup, solve_time_s=solve_time,
+                      iterations=int(stats.get("iter_count", -1)), status=str(stats.get("return_status")))
+    return out
