@@ -25,7 +25,7 @@ from pkm_env.errors import InvalidInputError
 from pkm_env.tasks import HELDOUT_SEEDS
 
 __all__ = ["SUITES", "suite_tasks", "make_eval_env", "evaluate_task", "evaluate_policy", "summarise",
-           "resolve_policy", "main"]
+           "resolve_policy", "policy_task_scores", "main"]
 
 VALIDATION_SEEDS = range(9000, 9020)
 SUITES = ("heldout", "validation", "benchmarks")
@@ -68,13 +68,33 @@ def resolve_policy(spec: str, *, env=None):
     return load_policy(spec, env=env)
 
 
+def episode_scores(env, ep, *, disturbance: bool = False) -> dict:
+    """SPEC scores of a finished episode.
+
+    The env's final ``episode_scores``, or, after a termination, :func:`pkm_env.scores.score_motion` of the
+    env's record (extrapolated to the end of the path) with ``feasible`` forced to False.
+    """
+    if not ep.terminations[-1] and "episode_scores" in ep.final_info:
+        return dict(ep.final_info["episode_scores"])
+    if ep.motion is None:
+        return {"feasible": False}
+    from pkm_env.scores import score_motion
+
+    m = ep.motion
+    with np.errstate(all="ignore"):
+        scores = score_motion(env.unwrapped.robot, env.unwrapped.task, m["t"], m["zeta"], m["zetadot"],
+                              m["zetaddot"], disturbance=bool(disturbance)).as_dict()
+    scores["feasible"] = False
+    return scores
+
+
 def evaluate_task(env, policy, task_id: str, seed: int | None = None) -> dict:
     """Run ``policy`` on one task and return its entry (scores, termination, compute)."""
     from baselines.rollout import run_episode
 
     ep = run_episode(env, policy, task_id, seed)
     final = ep.final_info
-    scores = dict(final.get("episode_scores") or {})
+    scores = episode_scores(env, ep)
     terminated = bool(ep.terminations[-1])
     out = {"task_id": task_id, "seed": seed, **scores, "terminated": terminated,
            "termination_reason": final.get("termination_reason", "") if terminated else "",
@@ -122,6 +142,41 @@ def evaluate_policy(policy, tasks: list, *, env_kwargs: dict | None = None, prog
         entries.append(e)
     env.close()
     return {"summary": summarise(entries), "tasks": entries, "wall_time_s": time.perf_counter() - t0}
+
+
+def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturbance: bool = False,
+                       save_plan=None) -> dict:
+    """One task's scores of a saved policy, as ``pkm evaluate --planner PATH`` prints them.
+
+    Rolls the policy folder ``path`` out on the task through the env (its ``meta.json`` env kwargs, exact
+    scores on the 1 ms record). Returns the SPEC section 6 keys, ``feasible``, ``terminated``,
+    ``planning_time_s`` (for a policy: the wall time of all its ``predict`` calls, the compute per task),
+    ``inference_time_per_step_s`` and ``steps``. ``save_plan``: write the motion performed
+    (``t, zeta, zetadot, zetaddot`` and the task's ``X, Xdot, Xddot`` at the same ``t``) to this .npz.
+    A terminated episode (stroke exit or unreachable pose) is infeasible; its scores are those of the
+    record up to the end of the path as the env extrapolates it.
+    """
+    from baselines.policies import load_policy
+    from baselines.rollout import run_episode
+
+    policy = load_policy(path)
+    env_kwargs = {k: v for k, v in (policy.meta.get("env_kwargs") or {}).items() if k != "task"}
+    env_kwargs.update(episode_scores="exact", disturbance=bool(disturbance))
+    env = make_eval_env(env_kwargs)
+    ep = run_episode(env, policy, task_id, seed)
+    task = env.unwrapped.task
+    terminated = bool(ep.terminations[-1])
+    m = ep.motion
+    scores = episode_scores(env, ep, disturbance=disturbance)
+    env.close()
+    out = {**scores, "terminated": terminated,
+           "termination_reason": ep.final_info.get("termination_reason", "") if terminated else "",
+           "planning_time_s": ep.inference_time_s, "inference_time_per_step_s": ep.inference_time_s / max(len(ep), 1),
+           "steps": len(ep), "planner": str(path), "task_id": task_id, "seed": seed}
+    if save_plan is not None:
+        X, Xd, Xdd = task.pose(m["t"])
+        np.savez(save_plan, **m, X=X, Xdot=Xd, Xddot=Xdd)
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
