@@ -38,7 +38,7 @@ def _full_table(entries, tid) -> Table:
 
     es = [e for e in entries if e.task.task_id == tid]
     keys = SCORE_KEYS + EXTRA_KEYS + ("compute_time_s", "nit", "success", "message")
-    rows = tuple((k,) + tuple(fmt(e.record[k]) if k != "message" else str(e.record[k])[:60] for e in es)
+    rows = tuple((k,) + tuple(fmt(e.record[k]) if k != "message" else str(e.record[k])[:100] for e in es)
                  for k in keys)
     return Table(("score",) + tuple(e.method.label for e in es), rows,
                  caption=f"Every score on `{tid}` (`pkm_env.scores.score_motion`; time = planning wall time, "
@@ -75,7 +75,7 @@ def _ddp_reference(robot, task, ddp_entry, ikr_entry):
     """
     m = ddp_entry.motion
     if m.reference is not None:
-        return m.reference[0], m.reference[1], "its reference as stored by the DDP planner"
+        return m.reference[0], m.reference[1], m.reference_source or "its reference"
     gain = m.settings.get("ikr_gain")
     if ikr_entry is not None and (gain is None or ikr_entry.motion.settings.get("gain") == gain):
         return ikr_entry.motion.t, ikr_entry.motion.zeta, "its reference, the high-gain IKR plan (`ikr`)"

@@ -53,6 +53,7 @@ class Motion:
     diagnostics: dict = field(default_factory=dict)
     reference: tuple | None = None
     settings: dict = field(default_factory=dict)
+    reference_source: str = ""
 
 
 class Method:
@@ -129,17 +130,19 @@ class PlannerMethod(Method):
         if ikr is not None:
             options["reference"] = {"t": ikr.t, "zeta": ikr.zeta, "zetadot": ikr.zetadot, "zetaddot": ikr.zetaddot,
                                     "planning_time_s": ikr.planning_time_s}
-            extra_time, note = float(ikr.planning_time_s), " (IKR reference shared with the ikr run, time included)"
+            extra_time, note = float(ikr.planning_time_s), " (IKR reference from the ikr run, its time added)"
         res = planners.plan(self.name, robot, task, **options)
         if self.name == "ikr" and shared is not None:
             shared["ikr"] = res
         ref = _find_reference(res.diagnostics, res.t)
+        source = "its reference as stored by the planner" if ref is not None else ""
         if ref is None and ikr is not None:
             ref = (np.asarray(ikr.t), np.asarray(ikr.zeta))
+            source = "the high-gain IKR plan (`ikr`, same gain) it tracked"
         return Motion(self.name, np.asarray(res.t), np.asarray(res.zeta), np.asarray(res.zetadot),
                       np.asarray(res.zetaddot), float(res.planning_time_s) + extra_time, "planning",
                       bool(res.success), str(res.message) + note, int(res.nit), dict(res.diagnostics), ref,
-                      dict(res.settings))
+                      dict(res.settings), source)
 
 
 class FixedMethod(Method):
