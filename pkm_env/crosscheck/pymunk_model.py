@@ -173,7 +173,7 @@ class PymunkDriver:
         return np.array([*self.platform.position, self.platform.angle])
 
     # ----------------------------------------------------------------- modes
-    def drive(self, q_path):
+    def drive(self, q_path, *, lookahead=None):
         """Prescribe the actuated coordinates along ``q_path`` and measure the efforts.
 
         Parameters
@@ -182,6 +182,11 @@ class PymunkDriver:
             Full coordinates at ``t_1 .. t_K`` = dt, 2 dt, ... after the current state (only the actuated
             entries are used; theta may be wrapped, it is unwrapped from the current angles; the last step
             extrapolates linearly).
+
+        lookahead : (12,) array_like, optional
+            Full coordinates at ``t_{K+1}``, used (instead of the linear extrapolation) for the driver
+            velocity of the last step; the engine is not advanced to ``t_{K+1}``. Lets a caller drive a
+            motion piece by piece with exact efforts at every piece's last sample.
 
         Returns
         -------
@@ -198,16 +203,22 @@ class PymunkDriver:
         q_path = np.asarray(q_path, dtype=float)
         if q_path.ndim != 2 or q_path.shape[1] != 12 or q_path.shape[0] < 1 or not np.all(np.isfinite(q_path)):
             raise InvalidInputError(f"q_path: expected a finite (K, 12) array, got shape {q_path.shape}")
+        K = q_path.shape[0]
+        if lookahead is not None:
+            lookahead = np.asarray(lookahead, dtype=float)
+            if lookahead.shape != (12,) or not np.all(np.isfinite(lookahead)):
+                raise InvalidInputError(f"lookahead: expected a finite (12,) array, got shape {lookahead.shape}")
+            q_path = np.vstack([q_path, lookahead])
         Th = q_path[:, ACTUATED_IDX].copy()
         # the GearJoint compares unwrapped angles: make theta continuous from the bodies' current angles
         current = np.array([b.angle for b in self.links2])
         Th[:, :3] = np.unwrap(np.vstack([current, Th[:, :3]]), axis=0)[1:]
-        Th = np.concatenate([Th, 2 * Th[-1:] - Th[-2:-1] if len(Th) > 1 else Th[-1:]], axis=0)
+        if lookahead is None:
+            Th = np.concatenate([Th, 2 * Th[-1:] - Th[-2:-1] if len(Th) > 1 else Th[-1:]], axis=0)
         cold = not self._drivers_on
         self._set_drivers(True)
         dt, bias = self.dt, self.bias
         dz = self.dirs
-        K = q_path.shape[0]
         efforts, X = np.zeros((K, 6)), np.zeros((K, 3))
         joints = self._driver_joints                       # [gear_0, groove_0, gear_1, groove_1, ...]
         for k in range(K):

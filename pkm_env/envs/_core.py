@@ -14,6 +14,7 @@ previous one ``v0``, i.e. a constant ``zetaddot = (v1 - v0) / dt``, and the robo
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -37,6 +38,21 @@ PREVIEW_SCALE = np.array([0.1, 0.1, 0.5])
 MARGIN_SCALE = 0.1
 OBS_SIZE = 3 + 3 + 3 + 3 * len(PREVIEW_TIMES) + 1 + 1 + 3 + 6
 _T_EPS = 1e-9
+#: outputs of a step, in the column order of :meth:`Core.step`, with their Python types
+STEP_KEYS = {"reward": float, "terminated": bool, "truncated": bool, "stroke_exit": bool, "unreachable": bool,
+             **{"reward_" + key: float for key in DEFAULT_REWARD_WEIGHTS},
+             "cost": float, "cost_effort": float, "cost_rigidity": float, "peak_effort_ratio": float,
+             "min_rigidity": float, "singularity_crossed": bool, "action_clipped": int,
+             "action_clipped_total": int, "t": float}
+_BOOL_KEYS = [k for k, v in STEP_KEYS.items() if v is bool]
+_INT_KEYS = [k for k, v in STEP_KEYS.items() if v is int]
+
+try:  # the optional compiled step (extra "fast"); PKM_ENV_BACKEND=numpy forces the numpy code
+    if os.environ.get("PKM_ENV_BACKEND", "").lower() == "numpy":
+        raise ImportError
+    from . import _numba_step as _nb
+except ImportError:
+    _nb = None
 
 
 def observation_bounds():
@@ -108,14 +124,27 @@ class Core:
         self.s_cross, self.s_reach = np.zeros(n, bool), np.ones(n, bool)
         self.zeta_hist = self.v_hist = None
         if record:
-            self._grow_history(1)
+            self._grow_history(math.ceil(3.0 / self.dt))      # the longest built-in task; grows if needed
+        self.backend = "numba" if _nb is not None else "numpy"
+        p, w = params, reward_weights
+        self._c = np.array([p.l2, p.l3, p.h, self.k.k_e3, self.k.four_l2sq, self.k.k2, self.k.k3, self.k.k4,
+                            self.k.m_zz, self.k.m_tt, self.k.m_bb, p.mN, p.IN, p.zeta_max, self.vmax, self.dt,
+                            self.rigidity_threshold, abs(p.l2 - p.l3), p.l2 + p.l3, float(self.k.friction)]
+                           + [w[key] for key in DEFAULT_REWARD_WEIGHTS] + [EFFORT_RATIO_CAP])
+        self._O = np.zeros((n, len(STEP_KEYS)))
+        self._obs = np.zeros((n, OBS_SIZE), np.float32)
+        self._lo, self._hi = observation_bounds()
+        self._dummy_hist = np.zeros((n, 1, 3))
 
     # ----------------------------------------------------------------- reset
     def _grow_history(self, steps: int):
         size = steps + 2
         if self.zeta_hist is None or self.zeta_hist.shape[1] < size:
-            self.zeta_hist = np.zeros((self.n, size, 3))
-            self.v_hist = np.zeros((self.n, size, 3))
+            zh, vh = np.zeros((self.n, size, 3)), np.zeros((self.n, size, 3))
+            if self.zeta_hist is not None:
+                m = self.zeta_hist.shape[1]
+                zh[:, :m], vh[:, :m] = self.zeta_hist, self.v_hist
+            self.zeta_hist, self.v_hist = zh, vh
 
     def reset(self, idx: np.ndarray, tasks: list):
         """Put the envs ``idx`` (int array) at the start of ``tasks`` (one per index), at rest."""
@@ -160,18 +189,51 @@ class Core:
         return np.minimum(d - abs(p.l2 - p.l3), p.l2 + p.l3 - d)
 
     # ------------------------------------------------------------------ step
-    def step(self, action: np.ndarray) -> dict:
+    def step(self, action: np.ndarray) -> np.ndarray:
         """Advance every env by one control step with ``action`` (n, 3) (finite; clipped here).
 
-        Returns a dict of (n,) arrays: ``reward``, ``terminated``, ``truncated``, the reward terms, the
-        cost terms and diagnostics (see the env's docstring).
+        Returns an (n, len(STEP_KEYS)) float array: ``reward``, ``terminated``, ``truncated``, the reward
+        terms, the cost terms and diagnostics, in the order of :data:`STEP_KEYS` (see :meth:`info_arrays`).
         """
+        if self.backend == "numba":
+            _nb.step_nb(self._c, self.k.ug, self.k.origin, self.k.sigma_i, self.k.coulomb, self.k.viscous,
+                        self.k.inv_effort_limits, self.k.inv_theta_speed_limits, self.offsets, action,
+                        self.zeta, self.zd, self.step_idx, self.X0, self.dX, self.T, self.kappa, self.det,
+                        self.margin, self.ratio, self.L0, self.clipped_total, self.s_peak, self.s_kmin,
+                        self.s_ksum, self.s_count, self.s_stroke, self.s_speed, self.s_cross, self.s_reach,
+                        self.record, self.zeta_hist if self.record else self._dummy_hist,
+                        self.v_hist if self.record else self._dummy_hist, self._O)
+            return self._O
+        out = self._step_numpy(action)
+        for j, key in enumerate(STEP_KEYS):
+            self._O[:, j] = out[key]
+        return self._O
+
+    @staticmethod
+    def info_arrays(O: np.ndarray) -> dict:
+        """The step outputs as a dict of typed (n,) arrays (bool, int or float per :data:`STEP_KEYS`)."""
+        O = O.T.copy()                  # rows are contiguous (n,) arrays, independent of the buffer
+        return {key: (O[j] != 0) if kind is bool else (O[j].astype(np.int64) if kind is int else O[j])
+                for j, (key, kind) in enumerate(STEP_KEYS.items())}
+
+    @staticmethod
+    def info_row(O: np.ndarray, i: int) -> dict:
+        """Env ``i``'s step outputs as a dict of Python scalars."""
+        info = dict(zip(STEP_KEYS, O[i].tolist()))
+        for key in _BOOL_KEYS:
+            info[key] = info[key] != 0.0
+        for key in _INT_KEYS:
+            info[key] = int(info[key])
+        return info
+
+    def _step_numpy(self, action: np.ndarray) -> dict:
+        """The step in numpy (the reference for the numba backend)."""
         k, n = self.k, self.n
         a = np.clip(action, -1.0, 1.0)
         clipped = np.count_nonzero(a != action, axis=-1)
         self.clipped_total += clipped
         # _apply_action: the command, reached linearly over the step (constant zetaddot)
-        v0 = self.zd
+        v0 = self.zd.copy()
         v1 = a * self.vmax
         acc = (v1 - v0) / self.dt
         # _integrate: the zeta motion and the robot at the K sub-samples
@@ -198,15 +260,16 @@ class Core:
         # running scores over the samples with t <= duration
         valid = t <= self.T[:, None] + _T_EPS
         if valid.all():
-            self.s_peak = np.maximum(self.s_peak, ratio_act.max(-1))
+            self.s_peak[:] = np.maximum(self.s_peak, ratio_act.max(-1))
         else:
             vpeak = np.where(valid[..., None], ratio, 0.0).max(axis=(1, 2))
-            self.s_peak = np.maximum(self.s_peak, np.maximum(vpeak, np.max(r0, axis=-1) if first.any() else 0.0))
-        self.s_kmin = np.minimum(self.s_kmin, np.where(valid, kappa, np.inf).min(-1))
+            self.s_peak[:] = np.maximum(self.s_peak, np.maximum(vpeak, np.max(r0, axis=-1) if first.any() else 0.0))
+        self.s_kmin[:] = np.minimum(self.s_kmin, np.where(valid, kappa, np.inf).min(-1))
         self.s_ksum += np.where(valid, kappa, 0.0).sum(-1)
         self.s_count += valid.sum(-1)
         self.s_stroke &= ~(valid[..., None] & (np.abs(z) > self.params.zeta_max * (1 + 1e-9))).any(axis=(1, 2))
-        sp_ok = (np.abs(ev.theta_dot) * k.inv_theta_speed_limits <= 1 + 1e-9).all(-1)
+        tdr = np.where(reach[..., None], np.abs(ev.theta_dot) * k.inv_theta_speed_limits, np.nan)
+        sp_ok = (tdr <= 1 + 1e-9).all(-1)
         sp_ok &= (np.abs(zdv) <= self.vmax * (1 + 1e-9)).all(-1)
         self.s_speed &= ~(valid & ~sp_ok).any(-1)
         cross = (signs[:, 1:] == 0) | (signs[:, 1:] * signs[:, :-1] < 0)           # (n, K)
@@ -214,13 +277,13 @@ class Core:
         self.s_cross |= (valid & cross).any(-1)
         self.s_reach &= ~(valid & ~reach).any(-1)
         # new state
-        self.det = ev.det[:, -1]
-        self.zeta = z[:, -1].copy()
-        self.zd = v1
-        self.kappa = kappa[:, -1]
-        self.margin = self._margin(ev.d2[:, -1])
-        self.ratio = np.minimum(ratio_act, EFFORT_RATIO_CAP)
-        self.step_idx = self.step_idx + 1
+        self.det[:] = ev.det[:, -1]
+        self.zeta[:] = z[:, -1]
+        self.zd[:] = v1
+        self.kappa[:] = kappa[:, -1]
+        self.margin[:] = self._margin(ev.d2[:, -1])
+        self.ratio[:] = np.minimum(ratio_act, EFFORT_RATIO_CAP)
+        self.step_idx += 1
         if self.record:
             j = np.minimum(self.step_idx, self.zeta_hist.shape[1] - 1)
             self.zeta_hist[np.arange(n), j] = self.zeta
@@ -235,7 +298,7 @@ class Core:
         excess = np.maximum(0.0, peak - 1.0)
         stroke_use = np.abs(z).max(axis=(1, 2)) / self.params.zeta_max
         speed_use = np.maximum(np.abs(zdv).max(axis=(1, 2)) / self.vmax,
-                               np.nan_to_num(np.abs(ev.theta_dot) * k.inv_theta_speed_limits, nan=1.0).max(axis=(1, 2)))
+                               np.nan_to_num(tdr, nan=1.0).max(axis=(1, 2)))
         dv = (v1 - v0) / self.vmax
         terms = {
             "reward_rigidity": w["rigidity"] * kmin,
@@ -259,7 +322,12 @@ class Core:
 
     # ----------------------------------------------------------- observation
     def observation(self) -> np.ndarray:
-        """(n, OBS_SIZE) float32, the table of the env's docstring."""
+        """(n, OBS_SIZE) float32, the table of the env's docstring (a new array)."""
+        if self.backend == "numba":
+            _nb.observation_nb(self._c, self.preview, POSE_SCALE, PREVIEW_SCALE, MARGIN_SCALE, self._lo, self._hi,
+                               self.zeta, self.zd, self.step_idx, self.X0, self.dX, self.T, self.kappa,
+                               self.margin, self.ratio, self._obs)
+            return self._obs.copy()
         t = self.step_idx * self.dt
         X, _, _ = _kernel.quintic_path(self.X0, self.dX, self.T, t[:, None] + self.preview)   # (n, 5, 3)
         obs = np.concatenate([

@@ -231,15 +231,17 @@ class Redundant3PRRR(gym.Env):
         if a is None or a.shape != (3,) or not np.isfinite(a).all():
             raise InvalidInputError(f"action: expected 3 finite numbers in [-1, 1] (out-of-box values are "
                                     f"clipped), got {action!r}")
-        out = self._core.step(a[None])
-        info = {key: v[0].item() for key, v in out.items()}
+        if self._crosscheck is not None:
+            z0, v0 = self._core.zeta[0].copy(), self._core.zd[0].copy()
+        info = self._core.info_row(self._core.step(a[None]), 0)
         reward = info.pop("reward")
         terminated, truncated = info.pop("terminated"), info.pop("truncated")
-        del info["stroke_exit"], info["unreachable"]
+        stroke = info.pop("stroke_exit")
+        del info["unreachable"]
         if self._crosscheck is not None:
-            info.update(self._crosscheck.step(a[None], 0))
+            info.update(self._crosscheck.step(z0, v0, 0))
         if terminated:
-            info["termination_reason"] = "stroke" if out["stroke_exit"][0] else "unreachable"
+            info["termination_reason"] = "stroke" if stroke else "unreachable"
         elif truncated and self.episode_scores is not None:
             info["episode_scores"] = self.scores()
         if self.render_mode == "human":

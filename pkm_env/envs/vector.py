@@ -125,7 +125,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         c = self._core
         next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
         pending = self._autoreset.copy() if next_step else np.zeros(self.num_envs, dtype=bool)
-        out = c.step(a)            # the pending envs' rows are discarded below
+        out = c.info_arrays(c.step(a))          # the pending envs' rows are discarded below
         keep = ~pending
         reward = out.pop("reward")
         terminated, truncated = out.pop("terminated") & keep, out.pop("truncated") & keep

@@ -297,3 +297,59 @@ def test_rgb_array_frame():
     clone = pickle.loads(pickle.dumps(env))
     assert clone.render().shape == f0.shape
     env.close()
+
+
+# ------------------------------------------------------------------ backends, cross-check
+def test_numba_and_numpy_backends_agree():
+    pytest.importorskip("numba")
+    from pkm_env.envs import _core
+
+    if _core._nb is None:
+        pytest.skip("numba backend disabled (PKM_ENV_BACKEND=numpy)")
+    envs = [Redundant3PRRR(task="random", episode_scores="fast") for _ in range(2)]
+    envs[1]._core.backend = "numpy"
+    assert envs[0]._core.backend == "numba"
+    actions = smooth_actions(400, 8, amp=1.2)                # saturating: clipping, high efforts, terminations
+    obs = [e.reset(seed=21)[0] for e in envs]
+    np.testing.assert_allclose(obs[0], obs[1], rtol=1e-6, atol=1e-7)
+    ends = 0
+    for a in actions:
+        r = [e.step(a) for e in envs]
+        np.testing.assert_allclose(r[0][0], r[1][0], rtol=1e-5, atol=1e-6)      # float32 observations
+        assert r[0][1] == pytest.approx(r[1][1], rel=1e-9, abs=1e-9)
+        assert r[0][2:4] == r[1][2:4]
+        for key, v in r[1][4].items():
+            if isinstance(v, float):
+                assert r[0][4][key] == pytest.approx(v, rel=1e-9, abs=1e-8), key
+            elif not isinstance(v, dict):
+                assert r[0][4][key] == v, key
+        if r[0][2] or r[0][3]:
+            ends += 1
+            for e in envs:
+                e.reset()
+    assert ends >= 2
+
+
+@pytest.mark.parametrize("task_id", ["rotate-singular", "line-singular"])
+def test_pymunk_crosscheck_in_the_env(task_id):
+    """The efforts the pymunk engine needs along the agent's motion agree with the model (5e-4 of peak)."""
+    env = gym.make(ENV_ID, task=task_id, crosscheck="pymunk")
+    env.reset(seed=0)
+    for k in range(30):
+        a = np.array([0.5 * np.sin(0.1 * k), -0.4, 0.3 * np.cos(0.2 * k)], np.float32)
+        *_, info = env.step(a)
+    assert "crosscheck_error" not in info
+    assert info["crosscheck_effort_rel_diff"].shape == (6,)
+    assert info["crosscheck_effort_rel_diff_max"] < 5e-4, info["crosscheck_effort_rel_diff"]
+    assert info["crosscheck_pose_gap_mm"] < 0.01 and info["crosscheck_pose_gap_deg"] < 0.01
+    # the check can fail: an engine whose reflected zeta drive mass is 1 % off is seen
+    from pkm_env.envs._crosscheck import PymunkCrossCheck
+
+    wrong = Redundant3PRRR(task=task_id, crosscheck="pymunk")
+    p = wrong.robot.params
+    engine = pkm_env.Robot(p.replace(drive_mass_zeta=1.01 * p.drive_mass_zeta))
+    wrong._crosscheck = PymunkCrossCheck(wrong.robot, wrong._core, engine_robot=engine)
+    wrong.reset(seed=0)
+    for k in range(30):
+        *_, info = wrong.step(np.array([0.5 * np.sin(0.1 * k), -0.4, 0.3 * np.cos(0.2 * k)], np.float32))
+    assert info["crosscheck_effort_rel_diff_max"] > 5e-3

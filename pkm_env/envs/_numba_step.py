@@ -1,0 +1,317 @@
+"""The control step of :class:`pkm_env.envs._core.Core` compiled with numba (optional ``fast`` extra).
+
+Line for line the numpy code of ``_core.Core._step_numpy`` and ``_kernel.evaluate`` (same equations,
+same order of the sums), fused into one loop over envs and sub-samples so that a step costs a few
+microseconds instead of a few hundred numpy calls. ``tests/pkm_env/test_env_api.py`` checks that both
+backends give the same observations, rewards and infos. Import fails cleanly without numba; the core
+then uses numpy.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["step_nb", "observation_nb"]
+
+# indices into the constants vector built by _core.Core
+L2, L3, H, KE3, FOURL2SQ, K2, K3, K4, MZZ, MTT, MBB, MN, IN, ZMAX, VMAX, DT, RIGTHR, ADIFF, LSUM, FRIC = range(20)
+W0 = 20          # 8 reward weights from here
+CAP = 28
+#: fast-math flags that keep NaN and inf semantics (the step tests x != x and uses inf)
+_FM = {"contract", "arcp", "afn", "nsz"}
+
+
+@njit(cache=True, fastmath=_FM)
+def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o, ut, ub, nu, cc, rz, rt, s_,
+            uagv, rhov):
+    """One sample: fills eff (6), td (3), d2o (3); returns (reachable, kappa, detR)."""
+    l2, l3, h = c[L2], c[L3], c[H]
+    inv_l3 = 1.0 / l3
+    ea = complex(math.cos(X[2]), math.sin(X[2]))
+    p = complex(X[0], X[1])
+    for m in range(3):
+        uag = ea * ug[m]
+        rho = (p - origin[m]) + (1j * h) * uag - z[m] * ug[m]
+        uagv[m], rhov[m] = uag, rho
+        d2o[m] = rho.real * rho.real + rho.imag * rho.imag
+    reach = True
+    for m in range(3):
+        e3 = d2o[m] + c[KE3]
+        if c[FOURL2SQ] * d2o[m] - e3 * e3 < 0.0:
+            reach = False
+    if not reach:
+        for j in range(6):
+            eff[j] = np.nan
+        for m in range(3):
+            td[m] = np.nan
+        return False, np.nan, np.nan
+    pd = complex(Xd[0], Xd[1])
+    pdd = complex(Xdd[0], Xdd[1])
+    sxy = 0j
+    sa = 0.0
+    for m in range(3):
+        uag, rho = uagv[m], rhov[m]
+        d2 = d2o[m]
+        e3 = d2 + c[KE3]
+        disc = c[FOURL2SQ] * d2 - e3 * e3
+        u_t = rho * (e3 + sig[m] * math.sqrt(disc)) * (1.0 / (d2 * (2.0 * l2)))
+        u_b = (rho - l2 * u_t) * inv_l3
+        cut, cub = u_t.conjugate(), u_b.conjugate()
+        tb = u_t * cub
+        s = -tb.imag
+        inv_l2s, inv_l3s = 1.0 / (l2 * s), 1.0 / (l3 * s)
+        w = pd - (h * Xd[2]) * uag - zd[m] * ug[m]
+        thd = (cub * w).real * inv_l2s
+        bed = -(cut * w).real * inv_l3s
+        td2, bd2 = thd * thd, bed * bed
+        w2 = (pdd - (h * complex(Xdd[2], Xd[2] ** 2)) * uag - zdd[m] * ug[m] + (l2 * td2) * u_t
+              + (l3 * bd2) * u_b)
+        tdd = (cub * w2).real * inv_l2s
+        bdd = -(cut * w2).real * inv_l3s
+        gt, gb = ug[m] * cut, ug[m] * cub
+        m_zt, m_zb, m_tb = c[K2] * gt.imag, c[K3] * gb.imag, c[K4] * tb.real
+        rz[m] = c[MZZ] * zdd[m] + m_zt * tdd + m_zb * bdd - c[K2] * td2 * gt.real - c[K3] * bd2 * gb.real
+        rt[m] = m_zt * zdd[m] + c[MTT] * tdd + m_tb * bdd - c[K4] * bd2 * s
+        r_b = m_zb * zdd[m] + m_tb * tdd + c[MBB] * bdd + c[K4] * td2 * s
+        nu[m] = -r_b * inv_l3
+        ab = u_b * uag.conjugate()
+        cc[m] = ab.real
+        sxy += u_b * nu[m]
+        sa += ab.imag * nu[m]
+        ut[m], ub[m], td[m], s_[m] = u_t, u_b, thd, s
+    rhs_xy = -c[MN] * pdd + 1j * sxy
+    rhs_a = -c[IN] * Xdd[2] + h * sa
+    det = 0.0
+    mu0 = mu1 = mu2 = 0.0
+    for m in range(3):
+        m1, m2 = (m + 1) % 3, (m + 2) % 3
+        cof_xy = 1j * ((-h * cc[m1]) * ub[m2] - (-h * cc[m2]) * ub[m1])
+        cof_z = (ub[m1].conjugate() * ub[m2]).imag
+        if m == 0:
+            det = (ub[0].conjugate() * cof_xy).real + (-h * cc[0]) * cof_z
+        val = -((rhs_xy.conjugate() * cof_xy).real + rhs_a * cof_z)
+        if m == 0:
+            mu0 = val
+        elif m == 1:
+            mu1 = val
+        else:
+            mu2 = val
+    for m in range(3):
+        mu = (mu0 if m == 0 else (mu1 if m == 1 else mu2)) / det
+        lam = (mu + 1j * nu[m]) * ub[m]
+        eff[3 + m] = rz[m] + (lam.conjugate() * ug[m]).real
+        eff[m] = rt[m] - l2 * (lam.conjugate() * ut[m]).imag
+    if c[FRIC] != 0.0:
+        for m in range(3):
+            eff[m] = (eff[m] + coul[m] * np.sign(td[m])) + visc[m] * td[m]
+            eff[3 + m] = (eff[3 + m] + coul[3 + m] * np.sign(zd[m])) + visc[3 + m] * zd[m]
+    # rigidity: eigenvalues of S = R R^T with rows [u(beta_i), -c_i]
+    d0, d1, d2_ = 1.0 + cc[0] * cc[0], 1.0 + cc[1] * cc[1], 1.0 + cc[2] * cc[2]
+    o0 = (ub[0].conjugate() * ub[1]).real + cc[0] * cc[1]
+    o1 = (ub[1].conjugate() * ub[2]).real + cc[1] * cc[2]
+    o2 = (ub[2].conjugate() * ub[0]).real + cc[2] * cc[0]
+    detR = det / h
+    q = (d0 + d1 + d2_) / 3.0
+    b0, b1, b2 = d0 - q, d1 - q, d2_ - q
+    p2 = (b0 * b0 + b1 * b1 + b2 * b2) + 2.0 * (o0 * o0 + o1 * o1 + o2 * o2)
+    pp = math.sqrt(max(p2 / 6.0, 1e-300))
+    b0, b1, b2, o0, o1, o2 = b0 / pp, b1 / pp, b2 / pp, o0 / pp, o1 / pp, o2 / pp
+    r = 0.5 * (b0 * (b1 * b2 - o1 * o1) - o0 * (o0 * b2 - o1 * o2) + o2 * (o0 * o1 - b1 * o2))
+    e_max = q + 2.0 * pp * math.cos(math.acos(min(max(r, -1.0), 1.0)) / 3.0)
+    s_rest = 3.0 * q - e_max
+    prod = detR * detR / e_max
+    e_mid = 0.5 * (s_rest + math.sqrt(max(s_rest * s_rest - 4.0 * prod, 0.0)))
+    e_min = prod / max(e_mid, 1e-300)
+    kappa = math.sqrt(max(e_min, 0.0) / e_max)
+    norms = math.sqrt(d0 * d1 * d2_)
+    if abs(detR) < 1e-9 * norms or abs(s_[0]) < 1e-9 or abs(s_[1]) < 1e-9 or abs(s_[2]) < 1e-9:
+        for j in range(6):
+            eff[j] = np.inf
+    return True, kappa, detR
+
+
+@njit(cache=True, fastmath=_FM)
+def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
+            zeta, zd, step_idx, X0, dX, T, kappa_s, det_s, margin, ratio_s, L0, clipped_total,
+            s_peak, s_kmin, s_ksum, s_count, s_stroke, s_speed, s_cross, s_reach,
+            record, zh, vh, O):
+    """Advance all envs; writes the state in place and the step's outputs in ``O`` (n, 26)."""
+    n, K = action.shape[0], offsets.shape[0]
+    eff, td, d2o = np.empty(6), np.empty(3), np.empty(3)
+    ut, ub = np.empty(3, np.complex128), np.empty(3, np.complex128)
+    uagv, rhov = np.empty(3, np.complex128), np.empty(3, np.complex128)
+    nu, cc, rz, rt, s_ = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    X, Xd, Xdd = np.empty(3), np.empty(3), np.empty(3)
+    z, zdv, acc, v0, v1 = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    ract = np.empty(6)
+    dt, vmax, zmax, cap = c[DT], c[VMAX], c[ZMAX], c[CAP]
+    for i in range(n):
+        clipped = 0
+        for m in range(3):
+            a = action[i, m]
+            ac = min(max(a, -1.0), 1.0)
+            if ac != a:
+                clipped += 1
+            v0[m] = zd[i, m]
+            v1[m] = ac * vmax
+            acc[m] = (v1[m] - v0[m]) / dt
+        clipped_total[i] += clipped
+        first = step_idx[i] == 0
+        for j in range(6):
+            ract[j] = 0.0
+        if first:   # the t = 0 sample with this step's zetaddot (efforts at rest are linear in it)
+            for j in range(6):
+                ract[j] = abs(L0[i, j, 0] * acc[0] + L0[i, j, 1] * acc[1] + L0[i, j, 2] * acc[2]) * inv_lim[j]
+        r0max = 0.0
+        for j in range(6):
+            r0max = max(r0max, ract[j])
+        t0 = step_idx[i] * dt
+        Ti = T[i]
+        kmin_step = np.inf
+        crossing = False
+        stroke_exit = False
+        unreachable = False
+        zmax_use = 0.0
+        speed_use = 0.0
+        prev = np.sign(det_s[i])
+        last_kappa, last_det = 0.0, 0.0
+        vpeak = r0max
+        for k in range(K):
+            s = offsets[k]
+            t = t0 + s
+            for m in range(3):
+                z[m] = zeta[i, m] + v0[m] * s + acc[m] * (s * s * 0.5)
+                zdv[m] = v0[m] + acc[m] * s
+            tau = min(max(t / Ti, 0.0), 1.0)
+            sq = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+            ds = 30.0 * tau**2 * (1.0 - tau) ** 2
+            dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
+            for m in range(3):
+                X[m] = X0[i, m] + sq * dX[i, m]
+                Xd[m] = (ds / Ti) * dX[i, m]
+                Xdd[m] = (dds / Ti**2) * dX[i, m]
+            reach, kap, det = _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zdv, acc, eff, td, d2o,
+                                      ut, ub, nu, cc, rz, rt, s_, uagv, rhov)
+            valid = t <= Ti + 1e-9
+            smax = 0.0
+            for j in range(6):
+                r = abs(eff[j]) * inv_lim[j] if reach else np.inf
+                ract[j] = max(ract[j], r)
+                smax = max(smax, r)
+            if not reach:
+                unreachable = True
+                kap = 0.0
+            kmin_step = min(kmin_step, kap)
+            sg = np.sign(det)
+            cr = sg == 0.0 or sg * prev < 0.0
+            crossing = crossing or cr
+            prev = sg
+            sp_ok = True
+            for m in range(3):
+                az = abs(z[m])
+                if az > zmax:
+                    stroke_exit = True
+                    if valid and az > zmax * (1 + 1e-9):
+                        s_stroke[i] = False
+                zmax_use = max(zmax_use, az / zmax)
+                speed_use = max(speed_use, abs(zdv[m]) / vmax)
+                tr = abs(td[m]) * inv_tlim[m]
+                speed_use = max(speed_use, tr if tr == tr else 1.0)
+                if not (tr <= 1 + 1e-9) or not (abs(zdv[m]) <= vmax * (1 + 1e-9)):
+                    sp_ok = False
+            if valid:
+                vpeak = max(vpeak, smax)
+                s_kmin[i] = min(s_kmin[i], kap)
+                s_ksum[i] += kap
+                s_count[i] += 1
+                if not sp_ok:
+                    s_speed[i] = False
+                if cr:
+                    s_cross[i] = True
+                if not reach:
+                    s_reach[i] = False
+            last_kappa, last_det = kap, det
+        s_peak[i] = max(s_peak[i], vpeak)
+        # new state
+        det_s[i] = last_det
+        for m in range(3):
+            zeta[i, m] = z[m]
+            zd[i, m] = v1[m]
+            dd = math.sqrt(d2o[m])
+            margin[i, m] = min(dd - c[ADIFF], c[LSUM] - dd)
+        kappa_s[i] = last_kappa
+        peak = 0.0
+        for j in range(6):
+            ratio_s[i, j] = min(ract[j], cap)
+            peak = max(peak, ract[j])
+        peak = min(peak, cap)
+        step_idx[i] += 1
+        if record:
+            jj = min(step_idx[i], zh.shape[1] - 1)
+            for m in range(3):
+                zh[i, jj, m] = z[m]
+                vh[i, jj, m] = v1[m]
+        terminated = stroke_exit or unreachable
+        truncated = (not terminated) and step_idx[i] * dt >= Ti - 1e-9
+        kmin = 0.0 if crossing else kmin_step
+        low = max(0.0, 1.0 - kmin / c[RIGTHR])
+        excess = max(0.0, peak - 1.0)
+        dv2 = 0.0
+        for m in range(3):
+            dvm = (v1[m] - v0[m]) / vmax
+            dv2 += dvm * dvm
+        terms0 = c[W0] * kmin
+        terms1 = -c[W0 + 1] * low
+        terms2 = -c[W0 + 2] * excess
+        terms3 = -c[W0 + 3] * peak * peak
+        terms4 = -c[W0 + 4] * min(max((zmax_use - 0.9) / 0.1, 0.0), 2.0)
+        terms5 = -c[W0 + 5] * min(max((speed_use - 0.9) / 0.1, 0.0), 2.0)
+        terms6 = -c[W0 + 6] * (dv2 / 3.0)
+        terms7 = -c[W0 + 7] * (1.0 if terminated else 0.0)
+        O[i, 0] = terms0 + terms1 + terms2 + terms3 + terms4 + terms5 + terms6 + terms7
+        O[i, 1], O[i, 2], O[i, 3], O[i, 4] = terminated, truncated, stroke_exit, unreachable
+        O[i, 5], O[i, 6], O[i, 7], O[i, 8] = terms0, terms1, terms2, terms3
+        O[i, 9], O[i, 10], O[i, 11], O[i, 12] = terms4, terms5, terms6, terms7
+        O[i, 13], O[i, 14], O[i, 15] = excess + low, excess, low
+        O[i, 16], O[i, 17], O[i, 18] = peak, kmin, crossing
+        O[i, 19], O[i, 20], O[i, 21] = clipped, clipped_total[i], step_idx[i] * dt
+
+
+@njit(cache=True, fastmath=_FM)
+def observation_nb(c, preview, pose_scale, preview_scale, margin_scale, lo, hi,
+                   zeta, zd, step_idx, X0, dX, T, kappa_s, margin, ratio_s, obs):
+    """The observation table of the env's docstring into ``obs`` (n, 32) float32."""
+    n, P = zeta.shape[0], preview.shape[0]
+    Xp = np.empty((P, 3))
+    v = np.empty(obs.shape[1])
+    dt = c[DT]
+    for i in range(n):
+        t = step_idx[i] * dt
+        for k in range(P):
+            tau = min(max((t + preview[k]) / T[i], 0.0), 1.0)
+            sq = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+            for m in range(3):
+                Xp[k, m] = X0[i, m] + sq * dX[i, m]
+        for m in range(3):
+            v[m] = zeta[i, m] / c[ZMAX]
+            v[3 + m] = zd[i, m] / c[VMAX]
+            v[6 + m] = Xp[0, m] / pose_scale[m]
+        j = 9
+        for k in range(1, P):
+            for m in range(3):
+                v[j] = (Xp[k, m] - Xp[0, m]) / preview_scale[m]
+                j += 1
+        v[j] = min(t / T[i], 1.0)
+        v[j + 1] = kappa_s[i]
+        for m in range(3):
+            v[j + 2 + m] = margin[i, m] / margin_scale
+        for m in range(6):
+            v[j + 5 + m] = ratio_s[i, m]
+        for q in range(obs.shape[1]):
+            x = v[q]
+            if x != x:
+                x = 0.0
+            obs[i, q] = np.float32(min(max(x, lo[q]), hi[q]))
