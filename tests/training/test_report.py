@@ -192,6 +192,10 @@ def test_findings_verdicts_follow_the_thresholds():
     results[("ddp", "line-singular")] = dict(results[("ddp", "rotate-singular")], feasible=True)
     assert judge_findings(results)[2].verdict == "partly reproduces"
     assert judge_findings({})[0].verdict == "not tested"
+    results[("truncated", "random")] = [results[("truncated", "rotate-singular")],
+                                        dict(results[("truncated", "rotate-singular")], min_rigidity=0.5)]
+    f1 = judge_findings(results)[0]
+    assert f1.heldout == (1, 2) and "holds on 1 of 2" in f1.sentence()
 
 
 def test_document_renders_the_same_content_twice(tmp_path):

@@ -162,6 +162,10 @@ def write_documents(folder, robot, methods, tasks, entries, unavailable, *, dist
         files.append("heldout.png")
     results = {(e.method.name, e.task.task_id): e.record for e in entries
                if e.task.task_id in BENCHMARK_TASKS and not e.error}
+    for m in methods:
+        recs = [e.record for e in heldout if e.method is m and not e.error]
+        if recs:
+            results[(m.name, "random")] = recs
     findings = judge_findings(results)
 
     blocks = [Heading("pkm-env comparison report: redundancy resolution of the 3PRRR", 1)]

@@ -32,6 +32,8 @@ class Finding:
     def __init__(self, title: str, claim: str, method: str):
         self.title, self.claim, self.method = title, claim, method
         self.per_task: dict[str, tuple[bool | None, str]] = {}
+        #: (tasks where the statement holds, tasks) on the held-out suite, or None
+        self.heldout: tuple[int, int] | None = None
 
     @property
     def verdict(self) -> str:
@@ -47,7 +49,10 @@ class Finding:
         """One sentence: verdict, then the numbers per task."""
         parts = [f"{task}: {why}" for task, (_, why) in self.per_task.items()]
         detail = "; ".join(parts) if parts else f"no result for method '{self.method}'"
-        return f"**{self.title}** ({self.claim}): **{self.verdict}**. {detail}."
+        extra = ""
+        if self.heldout is not None:
+            extra = f" On the held-out random tasks the same statement holds on {self.heldout[0]} of {self.heldout[1]}."
+        return f"**{self.title}** ({self.claim}): **{self.verdict}**. {detail}.{extra}"
 
 
 def why_infeasible(s: dict) -> str:
@@ -89,43 +94,53 @@ def _err(s: dict) -> str:
     return f"final error under the disturbance {mm:.3g} mm / {deg:.3g} deg"
 
 
+def _check_truncated(s: dict):
+    within = s["peak_effort_ratio"] <= 1.0
+    soft = s["min_rigidity"] < RIGID_MIN
+    prec = _precise(s)
+    ok = (within and soft and prec is False) if prec is not None else (None if within and soft else False)
+    return ok, f"{_feas(s)}, min rigidity {s['min_rigidity']:.3g}, {_err(s)}"
+
+
+def _check_ikr(s: dict):
+    ok = s["min_rigidity"] >= RIGID_MIN and s["peak_zeta_force_ratio"] > 1.0 and _precise(s) is not False
+    return ok, (f"min rigidity {s['min_rigidity']:.3g}, peak zeta force {s['peak_zeta_force_ratio']:.3g} x its "
+                f"limit, {_err(s)}")
+
+
+def _check_global(s: dict):
+    ok = s["min_rigidity"] >= RIGID_MIN and bool(s["feasible"]) and _precise(s) is not False
+    return ok, f"{_feas(s)}, min rigidity {s['min_rigidity']:.3g}, {_err(s)}"
+
+
 def judge_findings(results: dict) -> list[Finding]:
-    """Judge the three findings.
+    """Judge the three findings (plus the ``ddp-effort`` variant when it ran).
 
     results : dict ``(method, task_id) -> record`` where a record holds the score keys of
-    :data:`pkm_env.scores.SCORE_KEYS` plus ``peak_zeta_force_ratio`` (max over time of ``|F_i| / 500 N``)
-    and ``peak_theta_torque_ratio``. Only the benchmark tasks present in ``results`` are judged.
+    :data:`pkm_env.scores.SCORE_KEYS` plus ``peak_zeta_force_ratio`` (max over time of ``|F_i| / 500 N``).
+    The verdict comes from the benchmark tasks; records of ``random`` tasks (key ``(method, "random", seed)``
+    or a list under ``(method, "random")``) only add how often the same statement holds on them.
     """
-    tasks = sorted({t for (_, t) in results if t in ("rotate-singular", "line-singular")})
-    f1 = Finding("Truncated optimisation",
-                 "feasible efforts, but loses rigidity and fails under the disturbance", "truncated")
-    f2 = Finding("High-gain inverse kinematic resolution",
-                 "keeps rigidity, but exceeds the prismatic actuators' force limit", "ikr")
-    f3 = Finding("Global optimisation (DDP)", "keeps rigidity and stays within the limits", "ddp")
-    f4 = Finding("Global optimisation with the limits as penalties (`ddp-effort`, this project's variant)",
-                 "keeps rigidity and stays within the limits", "ddp-effort")
-    for task in tasks:
-        s = results.get(("truncated", task))
-        if s is not None:
-            within = s["peak_effort_ratio"] <= 1.0
-            soft = s["min_rigidity"] < RIGID_MIN
-            prec = _precise(s)
-            ok = within and soft and (prec is False)
-            f1.per_task[task] = (ok if prec is not None else (None if within and soft else False),
-                                 f"{_feas(s)}, min rigidity {s['min_rigidity']:.3g}, {_err(s)}")
-        s = results.get(("ikr", task))
-        if s is not None:
-            rigid = s["min_rigidity"] >= RIGID_MIN
-            over = s["peak_zeta_force_ratio"] > 1.0
-            prec = _precise(s)
-            ok = rigid and over and prec is not False
-            f2.per_task[task] = (ok, f"min rigidity {s['min_rigidity']:.3g}, peak zeta force "
-                                     f"{s['peak_zeta_force_ratio']:.3g} x its limit, {_err(s)}")
-        for name, f in (("ddp", f3), ("ddp-effort", f4)):
-            s = results.get((name, task))
+    specs = [
+        (Finding("Truncated optimisation", "feasible efforts, but loses rigidity and fails under the disturbance",
+                 "truncated"), _check_truncated),
+        (Finding("High-gain inverse kinematic resolution",
+                 "keeps rigidity, but exceeds the prismatic actuators' force limit", "ikr"), _check_ikr),
+        (Finding("Global optimisation (DDP)", "keeps rigidity and stays within the limits", "ddp"), _check_global),
+        (Finding("Global optimisation with the limits as penalties (`ddp-effort`, this project's variant)",
+                 "keeps rigidity and stays within the limits", "ddp-effort"), _check_global),
+    ]
+    tasks = sorted({k[1] for k in results if k[1] in ("rotate-singular", "line-singular")})
+    out = []
+    for f, check in specs:
+        for task in tasks:
+            s = results.get((f.method, task))
             if s is not None:
-                rigid = s["min_rigidity"] >= RIGID_MIN
-                prec = _precise(s)
-                ok = rigid and bool(s["feasible"]) and prec is not False
-                f.per_task[task] = (ok, f"{_feas(s)}, min rigidity {s['min_rigidity']:.3g}, {_err(s)}")
-    return [f1, f2, f3] + ([f4] if f4.per_task else [])
+                f.per_task[task] = check(s)
+        heldout = results.get((f.method, "random"), [])
+        if heldout:
+            oks = [check(s)[0] for s in heldout]
+            f.heldout = (sum(1 for v in oks if v), len(oks))
+        if f.method != "ddp-effort" or f.per_task:
+            out.append(f)
+    return out
