@@ -119,3 +119,17 @@ def test_simulate_disturbed_rejects_mismatched_shapes(robot):
         simulate_disturbed(robot, t, X, Xd, Xdd, z[:-1], zd, zdd)
     with pytest.raises(pkm_env.InvalidInputError, match="moment"):
         simulate_disturbed(robot, t, X, Xd, Xdd, z, zd, zdd, moment=float("inf"))
+
+
+def test_disturbance_study_does_not_depend_on_the_plan_sampling(robot):
+    task = make_task("rotate-singular")
+    out = []
+    for n in (1501, 2001):                                   # 1 ms and 0.75 ms spacing
+        t = np.linspace(0.0, task.duration, n)
+        X, Xd, Xdd = task.pose(t)
+        z = np.broadcast_to(task.start_zeta + np.array([0.0, 0.04, -0.03]), (n, 3))
+        res = simulate_disturbed(robot, t, X, Xd, Xdd, z, np.zeros_like(z), np.zeros_like(z))
+        assert res.completed and res.t[-1] == pytest.approx(task.duration)
+        out.append(res.as_dict())
+    for k in DISTURBED_KEYS:
+        assert out[1][k] == pytest.approx(out[0][k], rel=1e-4)
