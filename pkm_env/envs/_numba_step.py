@@ -24,7 +24,7 @@ CAP = 28
 _FM = {"contract", "arcp", "afn", "nsz"}
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True, fastmath=_FM, inline="always")
 def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o, ut, ub, nu, cc, rz, rt, s_,
             uagv, rhov):
     """One sample: fills eff (6), td (3), d2o (3); returns (reachable, kappa, detR)."""

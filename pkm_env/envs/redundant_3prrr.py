@@ -158,7 +158,10 @@ class Redundant3PRRR(gym.Env):
     - Truncation: the end of the path, after `ceil(duration / dt)` steps (150 for the two benchmark
       tasks). The env truncates itself; the registered `max_episode_steps=300` (the longest `random`
       task) only bounds it. The final `info["episode_scores"]` holds the SPEC section 6 scores of the
-      motion performed (`pkm_env.scores.score_motion` on its 1 ms record for `episode_scores="exact"`).
+      motion performed: `"exact"` calls `pkm_env.scores.score_motion` on its 1 ms record (`motion()`;
+      about 15 ms per episode); the default `"fast"` takes running maxima, minima and sums over the 1 ms
+      sub-samples the env evaluates anyway (the same definitions; equal to `score_motion` to 1e-7,
+      tested). `disturbed_*` are NaN unless `"exact"` with `disturbance=True`. No scores on termination.
 
     ## Arguments
     `gymnasium.make("pkm_env/Redundant3PRRR-v0", **kwargs)` with:
@@ -170,8 +173,8 @@ class Redundant3PRRR(gym.Env):
     | `dt` | `0.01` | s | control period, a multiple of 1 ms |
     | `rigidity_threshold` | `0.15` | 1 | kappa_inv below which the rigidity cost grows |
     | `reward_weights` | `None` | - | dict overriding some of the default weights above |
-    | `episode_scores` | `"exact"` | - | `"exact"` (score_motion), `"fast"` (running, same definitions), None |
-    | `disturbance` | `False` | - | also simulate the disturbance study in exact scores (slow) |
+    | `episode_scores` | `"fast"` | - | `"fast"` (running, same definitions), `"exact"` (score_motion), None |
+    | `disturbance` | `False` | - | with `"exact"`: also simulate the disturbance study (slow) |
     | `crosscheck` | `None` | - | `"pymunk"`: drive the pymunk model along the motion each step (slow) |
     | `render_mode` | `None` | - | `"rgb_array"` or `"human"` |
 
@@ -182,7 +185,7 @@ class Redundant3PRRR(gym.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
 
     def __init__(self, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
-                 reward_weights=None, episode_scores="exact", disturbance=False, crosscheck=None,
+                 reward_weights=None, episode_scores="fast", disturbance=False, crosscheck=None,
                  render_mode=None):
         check_common(task, episode_scores, crosscheck, rigidity_threshold, render_mode, self.metadata)
         self.robot = Robot(robot_params)

@@ -38,9 +38,9 @@ class Redundant3PRRRVectorEnv(VectorEnv):
     task, robot_params, dt, rigidity_threshold, reward_weights, disturbance
         As for the single env (same defaults).
     episode_scores : {"fast", "exact", None}
-        Default ``"fast"``: the SPEC scores from running maxima/minima over the sub-samples the env
-        evaluates anyway (equal to ``score_motion`` on the same motion, tested); ``"exact"`` calls
-        ``score_motion`` per completed episode (a few ms each).
+        As for the single env: ``"fast"`` (default) takes the SPEC scores from running maxima/minima over
+        the sub-samples the env evaluates anyway (equal to ``score_motion`` on the same motion, tested);
+        ``"exact"`` calls ``score_motion`` per completed episode (about 15 ms each).
     autoreset_mode : {"next_step", "same_step"} or gymnasium.vector.AutoresetMode
         ``next_step`` (Gymnasium's default) or ``same_step`` (what the SB3 adapter uses).
     max_episode_steps : int, optional

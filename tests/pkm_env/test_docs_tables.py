@@ -52,14 +52,12 @@ def test_argument_table_matches_signature():
     actual = {k: p.default for k, p in params.items() if k != "self"}
     assert list(documented) == list(actual)
     assert documented == actual
-    # the vector env shares every argument and default except episode_scores (documented there)
+    # the vector env shares every argument and default (it has no crosscheck)
     vparams = inspect.signature(Redundant3PRRRVectorEnv.__init__).parameters
     for k, v in actual.items():
-        if k in ("episode_scores", "crosscheck"):
-            continue
-        assert vparams[k].default == v, k
-    assert vparams["episode_scores"].default == "fast"
-    assert "episode_scores : {\"fast\"" in inspect.getdoc(Redundant3PRRRVectorEnv)
+        if k != "crosscheck":
+            assert vparams[k].default == v, k
+    assert "crosscheck" not in vparams
 
 
 def test_reward_table_matches_weights():

@@ -93,7 +93,7 @@ def test_registration_idempotent_and_spec():
 
 # ------------------------------------------------------------------ motion and physics
 def test_zeta_motion_is_smooth_and_efforts_are_inverse_dynamics():
-    env = Redundant3PRRR(task="line-singular")
+    env = Redundant3PRRR(task="line-singular", episode_scores="exact")       # records the motion
     robot = env.robot
     env.reset(seed=0)
     actions = smooth_actions(40, 3)
@@ -136,7 +136,7 @@ def test_reward_terms_and_cost():
 
 
 def test_truncation_at_path_end_and_exact_scores():
-    env = Redundant3PRRR(task="rotate-singular")
+    env = Redundant3PRRR(task="rotate-singular", episode_scores="exact")
     out = run_episode(env, np.zeros((400, 3), np.float32), seed=0)
     assert len(out) - 1 == 150
     _, _, te, tr, info = out[-1]
@@ -144,7 +144,9 @@ def test_truncation_at_path_end_and_exact_scores():
     t, zeta, zd, zdd = env.motion()
     assert t[-1] == pytest.approx(1.5) and np.all(zd == 0)
     ref = score_motion(env.robot, env.task, t, zeta, zd, zdd, disturbance=False).as_dict()
-    assert set(info["episode_scores"]) == set(ref)
+    assert info["episode_scores"] == pytest.approx(ref, nan_ok=True)
+    with pytest.raises(InvalidInputError, match="exact"):
+        Redundant3PRRR().motion()
 
 
 def reconstruct(task, start_zeta, actions, vmax, dt=0.01):
