@@ -58,18 +58,18 @@ def _save(fig, path) -> None:
     _pyplot().close(fig)
 
 
-def zeta0_det_grid(robot, alpha: float, half_width: float = 0.35, n: int = 211):
+def zeta0_det_grid(robot, alpha: float, half_width: float = 0.35, n: int = 211, center=(0.0, 0.0)):
     """``det(A_hat)`` of the plain 3RRR (zeta = 0) over an x, y grid at orientation ``alpha``.
 
-    alpha : float [rad]; half_width : float [m], the grid spans +-half_width in x and y.
+    alpha : float [rad]; half_width : float [m], the grid spans +-half_width in x and y around ``center``.
     Returns ``x`` (n,), ``y`` (n,) [m] and ``det`` (n, n) [m^5] indexed ``[iy, ix]`` (NaN where a chain
     cannot close), plus ``kappa`` (n, n), kappa_inv (NaN where unreachable).
     """
     from pkm_env import kinematics as kin
 
     p = robot.params
-    x = np.linspace(-half_width, half_width, n)
-    y = np.linspace(-half_width, half_width, n)
+    x = center[0] + np.linspace(-half_width, half_width, n)
+    y = center[1] + np.linspace(-half_width, half_width, n)
     xx, yy = np.meshgrid(x, y)
     X = np.stack([xx, yy, np.full_like(xx, alpha)], axis=-1)
     zeta = np.zeros(3)
@@ -125,6 +125,13 @@ def workspace_figure(path, robot, task, X_path, poses, *, title: str = "") -> No
     if np.nanmin(det) < 0 < np.nanmax(det):
         ax.contour(x, y, np.ma.masked_invalid(det), levels=[0.0], colors="black", linewidths=1.5,
                    linestyles="--")
+        # a finer grid around the path: the locus has islands of a few mm that the coarse grid misses
+        lo, hi = X_path[:, :2].min(axis=0), X_path[:, :2].max(axis=0)
+        xf, yf, detf, _ = zeta0_det_grid(robot, alpha_mid, half_width=0.5 * float(np.max(hi - lo)) + 0.02, n=161,
+                                         center=0.5 * (lo + hi))
+        if np.nanmin(detf) < 0 < np.nanmax(detf):
+            ax.contour(xf, yf, np.ma.masked_invalid(detf), levels=[0.0], colors="black", linewidths=1.0,
+                       linestyles="--")
         ax.plot([], [], "k--", lw=1.5, label=rf"3RRR singularity locus, $\alpha$ = {np.rad2deg(alpha_mid):.0f}°")
     # where the path itself is singular for the 3RRR: a sign change of det(A_hat) along it at zeta = 0
     from pkm_env import kinematics as kin
