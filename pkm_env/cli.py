@@ -16,6 +16,8 @@ __all__ = ["main", "COMMANDS"]
 #: sub-command name -> (module path, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
     "info": ("pkm_env.commands.info", "print the robot's parameters and the benchmark paths' rigidity"),
+    "evaluate": ("pkm_env.commands.evaluate", "plan a task with a planner (or a saved policy) and print its scores"),
+    "plan": ("pkm_env.commands.plan", "write a planner's motion to an npz file (and an EPOS2 CSV)"),
     "demos": ("pkm_env.commands.demos", "record planner rollouts through the env as a Minari dataset"),
     "train": ("pkm_env.commands.train", "train a policy (bc, ppo, sac) into a policy folder"),
     "crosscheck": ("pkm_env.commands.crosscheck", "compare the analytic model with pymunk (and MuJoCo) as a table"),

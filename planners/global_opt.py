@@ -49,7 +49,7 @@ def _setup(robot, task, reference, node_samples, ikr_gain):
     # warm start: the IKR accelerations averaged over each DDP interval
     csum = np.concatenate([np.zeros((1, 3)), np.cumsum(reference["zetaddot"][:-1], axis=0)])
     u0 = (csum[nodes[1:]] - csum[nodes[:-1]]) / counts[:, None]
-    x0 = np.concatenate([task.start_zeta, reference["zetadot"][0]])
+    x0 = np.concatenate([task.start_zeta, np.zeros(3)])          # from rest, as the robot starts
     return reference, t, counts, dt, ref_nodes, u0, x0
 
 

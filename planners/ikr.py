@@ -11,7 +11,9 @@ dropped at a stroke end, zeta is clipped to the stroke), so ``w_stroke`` default
 the stroke would push the start (often at a stroke end, e.g. on ``line-singular``) away at once.
 The gradient is a central finite difference (one batched evaluation of 6 points).
 The ODE is integrated from ``task.start_zeta`` with Heun's method on ``substeps`` sub-steps per 1 ms;
-the plan is the piecewise-constant-acceleration motion through the integrated ``zetadot`` samples.
+the rate is limited so that no step leaves the stroke. The plan is the integrated ``zeta`` at 1 ms with
+``zetadot`` and ``zetaddot`` from central differences of it (the motion the ODE describes, rate
+discontinuities at the stroke ends included).
 
 A high gain ``k`` makes zeta follow the instantaneous optimum of phi (the paper's reference for the
 global optimisation) and demands large accelerations: with the 430 kg reflected drive mass, ~1000 N.
@@ -23,12 +25,13 @@ import time
 
 import numpy as np
 
-from ._common import PLAN_DT, zoh_rollout
+from ._common import PLAN_DT
 
 __all__ = ["plan_ikr", "phi", "DEFAULTS"]
 
 DEFAULTS = {"gain": 20.0, "w_stroke": 0.0, "d_stroke": 0.03, "w_reach": 1.0, "d_reach": 0.02,
-            "fd_step": 1e-5, "substeps": 1, "ramp_s": 0.05}
+            "fd_step": 1e-5, "substeps": 1, "ramp_s": 0.05,
+            "max_rate": 1.0}
 _OFFSETS = np.concatenate([np.eye(3), -np.eye(3)])
 
 
@@ -82,7 +85,8 @@ def _ramp(t, ramp_s):
 def plan_ikr(robot, task, *, gain: float = DEFAULTS["gain"], w_stroke: float = DEFAULTS["w_stroke"],
              d_stroke: float = DEFAULTS["d_stroke"], w_reach: float = DEFAULTS["w_reach"],
              d_reach: float = DEFAULTS["d_reach"], fd_step: float = DEFAULTS["fd_step"],
-             substeps: int = DEFAULTS["substeps"], ramp_s: float = DEFAULTS["ramp_s"], zeta0=None):
+             substeps: int = DEFAULTS["substeps"], ramp_s: float = DEFAULTS["ramp_s"],
+             max_rate: float = DEFAULTS["max_rate"], zeta0=None):
     """Integrate ``zetadot = gain * grad phi`` along ``task``; returns a dict of the plan's fields.
 
     Parameters
@@ -97,13 +101,16 @@ def plan_ikr(robot, task, *, gain: float = DEFAULTS["gain"], w_stroke: float = D
         Heun sub-steps per 1 ms sample interval.
     ramp_s : float
         [s] the gain rises smoothly from 0 over this time, so that the motion starts at rest.
+    max_rate : float
+        [m/s] cap on each |zetadot_i| of the flow (a numerical safeguard against the reach barrier's steep
+        gradient times a high gain; 1 m/s is ~6 times the speed limit, so the reference still exceeds it).
     zeta0 : (3,) array_like, optional
         [m] start; default ``task.start_zeta``.
 
     """
     from . import _require_positive
 
-    _require_positive(gain=gain, d_stroke=d_stroke, d_reach=d_reach, fd_step=fd_step)
+    _require_positive(gain=gain, d_stroke=d_stroke, d_reach=d_reach, fd_step=fd_step, max_rate=max_rate)
     if int(substeps) < 1:
         raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")
     t0 = time.perf_counter()
@@ -113,26 +120,31 @@ def plan_ikr(robot, task, *, gain: float = DEFAULTS["gain"], w_stroke: float = D
     n = t.size
     h = (t[1] - t[0]) / int(substeps)
     z = np.array(task.start_zeta if zeta0 is None else zeta0, dtype=float)
-    zd = np.zeros((n, 3))
     zmax = p.zeta_max
     Xs = task.pose(np.arange((n - 1) * int(substeps) + 1) * h)[0]
-    k1 = gain * _ramp(0.0, ramp_s) * _grad(p, Xs[0], z, fd_step, opts)
-    zd[0] = k1
+
+    def rate(j, zz):
+        # the projected gradient flow, limited so that a step of h cannot leave the stroke
+        v = gain * _ramp(j * h, ramp_s) * _grad(p, Xs[j], zz, fd_step, opts)
+        v = np.clip(v, -max_rate, max_rate)
+        return np.clip(v, (-zmax - zz) / h, (zmax - zz) / h)
+
+    zs = np.empty((n, 3))
+    zs[0] = z
     j = 0
     for i in range(1, n):
         for _ in range(int(substeps)):
-            k2 = gain * _ramp((j + 1) * h, ramp_s) * _grad(p, Xs[j + 1], np.clip(z + h * k1, -zmax, zmax),
-                                                          fd_step, opts)
+            k1 = rate(j, z)
+            k2 = rate(j + 1, np.clip(z + h * k1, -zmax, zmax))
             z = np.clip(z + 0.5 * h * (k1 + k2), -zmax, zmax)
             j += 1
-            k1 = gain * _ramp(j * h, ramp_s) * _grad(p, Xs[j], z, fd_step, opts)
-        zd[i] = k1
-    # the motion with constant zetaddot per interval through these zetadot samples
-    u = np.diff(zd, axis=0) / np.diff(t)[:, None]
-    zeta, zetadot = zoh_rollout(task.start_zeta if zeta0 is None else zeta0, zd[0], u, t[1] - t[0])
-    zetaddot = np.concatenate([u, u[-1:]])
-    drift = float(np.max(np.abs(zeta[-1] - z)))
+        zs[i] = z
+    # the plan: the integrated positions, their rates and accelerations by central differences
+    zeta = zs
+    zetadot = np.gradient(zs, t, axis=0)
+    zetaddot = np.gradient(zetadot, t, axis=0)
     return dict(t=t, zeta=zeta, zetadot=zetadot, zetaddot=zetaddot, nit=(n - 1) * int(substeps),
                 success=True, message="integrated", planning_time_s=time.perf_counter() - t0,
-                settings=dict(gain=gain, substeps=int(substeps), fd_step=fd_step, ramp_s=ramp_s, **opts),
-                diagnostics={"ode_vs_plan_final_gap_m": drift})
+                settings=dict(gain=gain, substeps=int(substeps), fd_step=fd_step, ramp_s=ramp_s, max_rate=max_rate,
+                              **opts),
+                diagnostics={"final_rate_m_s": np.abs(zetadot[-1]).tolist()})

@@ -1,0 +1,34 @@
+"""Shared pieces of ``pkm evaluate`` and ``pkm plan``: task options, the no-overwrite rule, the npz."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+
+from ..errors import InvalidInputError
+
+
+def add_task_options(parser) -> None:
+    """``--task`` and ``--seed``."""
+    from ..tasks import TASK_IDS
+
+    parser.add_argument("--task", required=True, help=f"task id: {', '.join(TASK_IDS)}")
+    parser.add_argument("--seed", type=int, default=None, help="seed of a 'random' task (required for it)")
+
+
+def check_writable(path, force: bool, what: str) -> None:
+    """Refuse to overwrite an existing file unless ``force``."""
+    if path and os.path.exists(path) and not force:
+        raise InvalidInputError(f"{what} {path!r} exists; pass --force to overwrite it")
+
+
+def save_plan_npz(path, task, plan) -> None:
+    """Write ``t, zeta, zetadot, zetaddot`` and the task's ``X, Xdot, Xddot`` at the same ``t`` (exact name)."""
+    X, Xd, Xdd = task.pose(plan.t)
+    meta = {"planner": plan.planner, "task": task.as_dict(), "settings": plan.settings,
+            "planning_time_s": plan.planning_time_s, "success": plan.success, "message": plan.message}
+    with open(path, "wb") as fh:
+        np.savez(fh, t=plan.t, zeta=plan.zeta, zetadot=plan.zetadot, zetaddot=plan.zetaddot, X=X, Xdot=Xd,
+                 Xddot=Xdd, meta=np.array(json.dumps(meta, default=float)))
