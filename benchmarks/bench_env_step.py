@@ -2,7 +2,7 @@
 
 Run by hand (never as a test), on one core:
 
-    taskset -c 0 python benchmarks/bench_env_step.py [--seconds 3] [--task rotate-singular] [--json]
+    taskset -c 0 python benchmarks/bench_env_step.py [--seconds 3] [--task rotate-singular] [--json] [--cpu-time]
 
 Targets (issue 7): single env >= 10,000 steps/s; native vector env >= 500,000 env-steps/s at 1024 envs
 and >= 30x SyncVectorEnv(64). Actions are seeded uniform draws in [-0.3, 0.3] (the episodes then run to
@@ -21,15 +21,17 @@ from gymnasium.vector import SyncVectorEnv
 from pkm_env.envs.redundant_3prrr import Redundant3PRRR
 from pkm_env.envs.vector import Redundant3PRRRVectorEnv
 
+CLOCK = time.perf_counter
+
 
 def _timed(step, seconds):
     step()                                             # warm-up
-    n, t0 = 0, time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
+    n, t0, w0 = 0, CLOCK(), time.perf_counter()
+    while time.perf_counter() - w0 < seconds:
         for _ in range(20):
             step()
         n += 20
-    return n / (time.perf_counter() - t0)
+    return n / (CLOCK() - t0)
 
 
 def bench_single(task, seconds, **kw):
@@ -62,9 +64,13 @@ def main(argv=None):
     ap.add_argument("--seconds", type=float, default=3.0, help="timing window per figure [s]")
     ap.add_argument("--task", default="rotate-singular")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--cpu-time", action="store_true",
+                    help="divide by this process's CPU time instead of wall time (on a shared machine)")
     args = ap.parse_args(argv)
+    global CLOCK
+    CLOCK = time.process_time if args.cpu_time else time.perf_counter
     s, task = args.seconds, args.task
-    res = {}
+    res = {"backend": Redundant3PRRR()._core.backend, "clock": "cpu" if args.cpu_time else "wall"}
     res["single_exact_scores"] = bench_single(task, s, episode_scores="exact")
     res["single_fast_scores"] = bench_single(task, s, episode_scores="fast")
     res["single_no_scores"] = bench_single(task, s, episode_scores=None)
@@ -78,6 +84,9 @@ def main(argv=None):
         print(json.dumps(res, indent=1))
     else:
         for key, v in res.items():
+            if isinstance(v, str):
+                print(f"{key:28s} {v:>14s}")
+                continue
             unit = "x" if "over" in key else "env-steps/s"
             print(f"{key:28s} {v:14,.1f} {unit}")
     return res

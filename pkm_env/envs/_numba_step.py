@@ -1,7 +1,8 @@
 """The control step of :class:`pkm_env.envs._core.Core` compiled with numba (optional ``fast`` extra).
 
-Line for line the numpy code of ``_core.Core._step_numpy`` and ``_kernel.evaluate`` (same equations,
-same order of the sums), fused into one loop over envs and sub-samples so that a step costs a few
+The numpy code of ``_core.Core._step_numpy`` and ``_kernel.evaluate`` (same equations, same order of
+the sums; a few divisions replaced by multiplications with a reciprocal), fused into one loop over envs
+and sub-samples so that a step costs a few
 microseconds instead of a few hundred numpy calls. ``tests/pkm_env/test_env_api.py`` checks that both
 backends give the same observations, rewards and infos. Import fails cleanly without numba; the core
 then uses numpy.
@@ -24,12 +25,13 @@ CAP = 28
 _FM = {"contract", "arcp", "afn", "nsz"}
 
 
-@njit(cache=True, fastmath=_FM, inline="always")
+@njit(cache=True, fastmath=_FM, error_model="numpy", inline="always")
 def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o, ut, ub, nu, cc, rz, rt, s_,
             uagv, rhov):
     """One sample: fills eff (6), td (3), d2o (3); returns (reachable, kappa, detR)."""
     l2, l3, h = c[L2], c[L3], c[H]
     inv_l3 = 1.0 / l3
+    inv_l2 = 1.0 / l2
     ea = complex(math.cos(X[2]), math.sin(X[2]))
     p = complex(X[0], X[1])
     for m in range(3):
@@ -62,7 +64,8 @@ def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o
         cut, cub = u_t.conjugate(), u_b.conjugate()
         tb = u_t * cub
         s = -tb.imag
-        inv_l2s, inv_l3s = 1.0 / (l2 * s), 1.0 / (l3 * s)
+        inv_s = 1.0 / s
+        inv_l2s, inv_l3s = inv_s * inv_l2, inv_s * inv_l3
         w = pd - (h * Xd[2]) * uag - zd[m] * ug[m]
         thd = (cub * w).real * inv_l2s
         bed = -(cut * w).real * inv_l3s
@@ -99,8 +102,9 @@ def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o
             mu1 = val
         else:
             mu2 = val
+    inv_det = 1.0 / det
     for m in range(3):
-        mu = (mu0 if m == 0 else (mu1 if m == 1 else mu2)) / det
+        mu = (mu0 if m == 0 else (mu1 if m == 1 else mu2)) * inv_det
         lam = (mu + 1j * nu[m]) * ub[m]
         eff[3 + m] = rz[m] + (lam.conjugate() * ug[m]).real
         eff[m] = rt[m] - l2 * (lam.conjugate() * ut[m]).imag
@@ -118,7 +122,8 @@ def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o
     b0, b1, b2 = d0 - q, d1 - q, d2_ - q
     p2 = (b0 * b0 + b1 * b1 + b2 * b2) + 2.0 * (o0 * o0 + o1 * o1 + o2 * o2)
     pp = math.sqrt(max(p2 / 6.0, 1e-300))
-    b0, b1, b2, o0, o1, o2 = b0 / pp, b1 / pp, b2 / pp, o0 / pp, o1 / pp, o2 / pp
+    ipp = 1.0 / pp
+    b0, b1, b2, o0, o1, o2 = b0 * ipp, b1 * ipp, b2 * ipp, o0 * ipp, o1 * ipp, o2 * ipp
     r = 0.5 * (b0 * (b1 * b2 - o1 * o1) - o0 * (o0 * b2 - o1 * o2) + o2 * (o0 * o1 - b1 * o2))
     e_max = q + 2.0 * pp * math.cos(math.acos(min(max(r, -1.0), 1.0)) / 3.0)
     s_rest = 3.0 * q - e_max
@@ -133,7 +138,7 @@ def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o
     return True, kappa, detR
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True, fastmath=_FM, error_model="numpy")
 def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
             zeta, zd, step_idx, X0, dX, T, kappa_s, det_s, margin, ratio_s, L0, clipped_total,
             s_peak, s_kmin, s_ksum, s_count, s_stroke, s_speed, s_cross, s_reach,
@@ -170,6 +175,8 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
             r0max = max(r0max, ract[j])
         t0 = step_idx[i] * dt
         Ti = T[i]
+        iT = 1.0 / Ti
+        iT2 = iT * iT
         kmin_step = np.inf
         crossing = False
         stroke_exit = False
@@ -185,14 +192,15 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
             for m in range(3):
                 z[m] = zeta[i, m] + v0[m] * s + acc[m] * (s * s * 0.5)
                 zdv[m] = v0[m] + acc[m] * s
-            tau = min(max(t / Ti, 0.0), 1.0)
-            sq = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-            ds = 30.0 * tau**2 * (1.0 - tau) ** 2
-            dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
+            tau = min(max(t * iT, 0.0), 1.0)
+            tau2, omt = tau * tau, 1.0 - tau
+            sq = tau2 * tau * (10.0 - 15.0 * tau + 6.0 * tau2)
+            ds = 30.0 * tau2 * (omt * omt)
+            dds = 60.0 * tau * omt * (1.0 - 2.0 * tau)
             for m in range(3):
                 X[m] = X0[i, m] + sq * dX[i, m]
-                Xd[m] = (ds / Ti) * dX[i, m]
-                Xdd[m] = (dds / Ti**2) * dX[i, m]
+                Xd[m] = (ds * iT) * dX[i, m]
+                Xdd[m] = (dds * iT2) * dX[i, m]
             reach, kap, det = _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zdv, acc, eff, td, d2o,
                                       ut, ub, nu, cc, rz, rt, s_, uagv, rhov)
             valid = t <= Ti + 1e-9
@@ -280,7 +288,7 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
         O[i, 19], O[i, 20], O[i, 21] = clipped, clipped_total[i], step_idx[i] * dt
 
 
-@njit(cache=True, fastmath=_FM)
+@njit(cache=True, fastmath=_FM, error_model="numpy")
 def observation_nb(c, preview, pose_scale, preview_scale, margin_scale, lo, hi,
                    zeta, zd, step_idx, X0, dX, T, kappa_s, margin, ratio_s, obs):
     """The observation table of the env's docstring into ``obs`` (n, 32) float32."""
