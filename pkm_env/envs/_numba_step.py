@@ -26,19 +26,57 @@ _FM = {"contract", "arcp", "afn", "nsz"}
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy", inline="always")
-def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o, ut, ub, nu, cc, rz, rt, s_,
-            uagv, rhov):
-    """One sample: fills eff (6), td (3), d2o (3); returns (reachable, kappa, detR)."""
+def _chain(c, ugm, sigm, uag, rho, d2, pd, pdd, Xd2, Xdd2, zdm, zddm):
+    """One chain: eqs. (4)-(5), its rates and accelerations, and its terms of eq. (18) (as ``_kernel``)."""
     l2, l3, h = c[L2], c[L3], c[H]
-    inv_l3 = 1.0 / l3
-    inv_l2 = 1.0 / l2
+    inv_l2, inv_l3 = 1.0 / l2, 1.0 / l3
+    e3 = d2 + c[KE3]
+    disc = c[FOURL2SQ] * d2 - e3 * e3
+    u_t = rho * (e3 + sigm * math.sqrt(disc)) * (1.0 / (d2 * (2.0 * l2)))
+    u_b = (rho - l2 * u_t) * inv_l3
+    cut, cub = u_t.conjugate(), u_b.conjugate()
+    tb = u_t * cub
+    s = -tb.imag
+    inv_s = 1.0 / s
+    inv_l2s, inv_l3s = inv_s * inv_l2, inv_s * inv_l3
+    w = pd - (h * Xd2) * uag - zdm * ugm
+    thd = (cub * w).real * inv_l2s
+    bed = -(cut * w).real * inv_l3s
+    td2, bd2 = thd * thd, bed * bed
+    w2 = pdd - (h * complex(Xdd2, Xd2 * Xd2)) * uag - zddm * ugm + (l2 * td2) * u_t + (l3 * bd2) * u_b
+    tdd = (cub * w2).real * inv_l2s
+    bdd = -(cut * w2).real * inv_l3s
+    gt, gb = ugm * cut, ugm * cub
+    m_zt, m_zb, m_tb = c[K2] * gt.imag, c[K3] * gb.imag, c[K4] * tb.real
+    rz = c[MZZ] * zddm + m_zt * tdd + m_zb * bdd - c[K2] * td2 * gt.real - c[K3] * bd2 * gb.real
+    rt = m_zt * zddm + c[MTT] * tdd + m_tb * bdd - c[K4] * bd2 * s
+    r_b = m_zb * zddm + m_tb * tdd + c[MBB] * bdd + c[K4] * td2 * s
+    nu = -r_b * inv_l3
+    ab = u_b * uag.conjugate()
+    return u_t, u_b, thd, s, rz, rt, nu, ab.real, ab.imag
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy", inline="always")
+def _cof(h, ua, ca, ub_, cb):
+    """Cofactor ``a x b`` of two columns ``(u(beta), -h c)`` of ``A^T / l3``: (xy complex, z)."""
+    return 1j * ((-h * ca) * ub_ - (-h * cb) * ua), (ua.conjugate() * ub_).imag
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy", inline="always")
+def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o):
+    """One sample: fills eff (6), td (3), d2o (3); returns (reachable, kappa, detR)."""
+    l2, h = c[L2], c[H]
     ea = complex(math.cos(X[2]), math.sin(X[2]))
     p = complex(X[0], X[1])
-    for m in range(3):
-        uag = ea * ug[m]
-        rho = (p - origin[m]) + (1j * h) * uag - z[m] * ug[m]
-        uagv[m], rhov[m] = uag, rho
-        d2o[m] = rho.real * rho.real + rho.imag * rho.imag
+    uag0, uag1, uag2 = ea * ug[0], ea * ug[1], ea * ug[2]
+    ih = 1j * h
+    rho0 = (p - origin[0]) + ih * uag0 - z[0] * ug[0]
+    rho1 = (p - origin[1]) + ih * uag1 - z[1] * ug[1]
+    rho2 = (p - origin[2]) + ih * uag2 - z[2] * ug[2]
+    d0_ = rho0.real * rho0.real + rho0.imag * rho0.imag
+    d1_ = rho1.real * rho1.real + rho1.imag * rho1.imag
+    d2s = rho2.real * rho2.real + rho2.imag * rho2.imag
+    d2o[0], d2o[1], d2o[2] = d0_, d1_, d2s
     reach = True
     for m in range(3):
         e3 = d2o[m] + c[KE3]
@@ -52,74 +90,43 @@ def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o
         return False, np.nan, np.nan
     pd = complex(Xd[0], Xd[1])
     pdd = complex(Xdd[0], Xdd[1])
-    sxy = 0j
-    sa = 0.0
-    for m in range(3):
-        uag, rho = uagv[m], rhov[m]
-        d2 = d2o[m]
-        e3 = d2 + c[KE3]
-        disc = c[FOURL2SQ] * d2 - e3 * e3
-        u_t = rho * (e3 + sig[m] * math.sqrt(disc)) * (1.0 / (d2 * (2.0 * l2)))
-        u_b = (rho - l2 * u_t) * inv_l3
-        cut, cub = u_t.conjugate(), u_b.conjugate()
-        tb = u_t * cub
-        s = -tb.imag
-        inv_s = 1.0 / s
-        inv_l2s, inv_l3s = inv_s * inv_l2, inv_s * inv_l3
-        w = pd - (h * Xd[2]) * uag - zd[m] * ug[m]
-        thd = (cub * w).real * inv_l2s
-        bed = -(cut * w).real * inv_l3s
-        td2, bd2 = thd * thd, bed * bed
-        w2 = (pdd - (h * complex(Xdd[2], Xd[2] ** 2)) * uag - zdd[m] * ug[m] + (l2 * td2) * u_t
-              + (l3 * bd2) * u_b)
-        tdd = (cub * w2).real * inv_l2s
-        bdd = -(cut * w2).real * inv_l3s
-        gt, gb = ug[m] * cut, ug[m] * cub
-        m_zt, m_zb, m_tb = c[K2] * gt.imag, c[K3] * gb.imag, c[K4] * tb.real
-        rz[m] = c[MZZ] * zdd[m] + m_zt * tdd + m_zb * bdd - c[K2] * td2 * gt.real - c[K3] * bd2 * gb.real
-        rt[m] = m_zt * zdd[m] + c[MTT] * tdd + m_tb * bdd - c[K4] * bd2 * s
-        r_b = m_zb * zdd[m] + m_tb * tdd + c[MBB] * bdd + c[K4] * td2 * s
-        nu[m] = -r_b * inv_l3
-        ab = u_b * uag.conjugate()
-        cc[m] = ab.real
-        sxy += u_b * nu[m]
-        sa += ab.imag * nu[m]
-        ut[m], ub[m], td[m], s_[m] = u_t, u_b, thd, s
-    rhs_xy = -c[MN] * pdd + 1j * sxy
-    rhs_a = -c[IN] * Xdd[2] + h * sa
-    det = 0.0
-    mu0 = mu1 = mu2 = 0.0
-    for m in range(3):
-        m1, m2 = (m + 1) % 3, (m + 2) % 3
-        cof_xy = 1j * ((-h * cc[m1]) * ub[m2] - (-h * cc[m2]) * ub[m1])
-        cof_z = (ub[m1].conjugate() * ub[m2]).imag
-        if m == 0:
-            det = (ub[0].conjugate() * cof_xy).real + (-h * cc[0]) * cof_z
-        val = -((rhs_xy.conjugate() * cof_xy).real + rhs_a * cof_z)
-        if m == 0:
-            mu0 = val
-        elif m == 1:
-            mu1 = val
-        else:
-            mu2 = val
+    ut0, ub0, td0, s0, rz0, rt0, nu0, c0, a0 = _chain(c, ug[0], sig[0], uag0, rho0, d0_, pd, pdd, Xd[2], Xdd[2],
+                                                      zd[0], zdd[0])
+    ut1, ub1, td1, s1, rz1, rt1, nu1, c1, a1 = _chain(c, ug[1], sig[1], uag1, rho1, d1_, pd, pdd, Xd[2], Xdd[2],
+                                                      zd[1], zdd[1])
+    ut2, ub2, td2, s2, rz2, rt2, nu2, c2, a2 = _chain(c, ug[2], sig[2], uag2, rho2, d2s, pd, pdd, Xd[2], Xdd[2],
+                                                      zd[2], zdd[2])
+    td[0], td[1], td[2] = td0, td1, td2
+    rhs_xy = -c[MN] * pdd + 1j * ((ub0 * nu0 + ub1 * nu1) + ub2 * nu2)
+    rhs_a = -c[IN] * Xdd[2] + h * ((a0 * nu0 + a1 * nu1) + a2 * nu2)
+    cx0, cz0 = _cof(h, ub1, c1, ub2, c2)
+    cx1, cz1 = _cof(h, ub2, c2, ub0, c0)
+    cx2, cz2 = _cof(h, ub0, c0, ub1, c1)
+    det = (ub0.conjugate() * cx0).real + (-h * c0) * cz0
     inv_det = 1.0 / det
-    for m in range(3):
-        mu = (mu0 if m == 0 else (mu1 if m == 1 else mu2)) * inv_det
-        lam = (mu + 1j * nu[m]) * ub[m]
-        eff[3 + m] = rz[m] + (lam.conjugate() * ug[m]).real
-        eff[m] = rt[m] - l2 * (lam.conjugate() * ut[m]).imag
+    rc = rhs_xy.conjugate()
+    mu0 = -((rc * cx0).real + rhs_a * cz0) * inv_det
+    mu1 = -((rc * cx1).real + rhs_a * cz1) * inv_det
+    mu2 = -((rc * cx2).real + rhs_a * cz2) * inv_det
+    lam0, lam1, lam2 = (mu0 + 1j * nu0) * ub0, (mu1 + 1j * nu1) * ub1, (mu2 + 1j * nu2) * ub2
+    eff[3] = rz0 + (lam0.conjugate() * ug[0]).real
+    eff[4] = rz1 + (lam1.conjugate() * ug[1]).real
+    eff[5] = rz2 + (lam2.conjugate() * ug[2]).real
+    eff[0] = rt0 - l2 * (lam0.conjugate() * ut0).imag
+    eff[1] = rt1 - l2 * (lam1.conjugate() * ut1).imag
+    eff[2] = rt2 - l2 * (lam2.conjugate() * ut2).imag
     if c[FRIC] != 0.0:
         for m in range(3):
             eff[m] = (eff[m] + coul[m] * np.sign(td[m])) + visc[m] * td[m]
             eff[3 + m] = (eff[3 + m] + coul[3 + m] * np.sign(zd[m])) + visc[3 + m] * zd[m]
     # rigidity: eigenvalues of S = R R^T with rows [u(beta_i), -c_i]
-    d0, d1, d2_ = 1.0 + cc[0] * cc[0], 1.0 + cc[1] * cc[1], 1.0 + cc[2] * cc[2]
-    o0 = (ub[0].conjugate() * ub[1]).real + cc[0] * cc[1]
-    o1 = (ub[1].conjugate() * ub[2]).real + cc[1] * cc[2]
-    o2 = (ub[2].conjugate() * ub[0]).real + cc[2] * cc[0]
+    g0, g1, g2 = 1.0 + c0 * c0, 1.0 + c1 * c1, 1.0 + c2 * c2
+    o0 = (ub0.conjugate() * ub1).real + c0 * c1
+    o1 = (ub1.conjugate() * ub2).real + c1 * c2
+    o2 = (ub2.conjugate() * ub0).real + c2 * c0
     detR = det / h
-    q = (d0 + d1 + d2_) / 3.0
-    b0, b1, b2 = d0 - q, d1 - q, d2_ - q
+    q = (g0 + g1 + g2) / 3.0
+    b0, b1, b2 = g0 - q, g1 - q, g2 - q
     p2 = (b0 * b0 + b1 * b1 + b2 * b2) + 2.0 * (o0 * o0 + o1 * o1 + o2 * o2)
     pp = math.sqrt(max(p2 / 6.0, 1e-300))
     ipp = 1.0 / pp
@@ -131,8 +138,8 @@ def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o
     e_mid = 0.5 * (s_rest + math.sqrt(max(s_rest * s_rest - 4.0 * prod, 0.0)))
     e_min = prod / max(e_mid, 1e-300)
     kappa = math.sqrt(max(e_min, 0.0) / e_max)
-    norms = math.sqrt(d0 * d1 * d2_)
-    if abs(detR) < 1e-9 * norms or abs(s_[0]) < 1e-9 or abs(s_[1]) < 1e-9 or abs(s_[2]) < 1e-9:
+    norms = math.sqrt(g0 * g1 * g2)
+    if abs(detR) < 1e-9 * norms or abs(s0) < 1e-9 or abs(s1) < 1e-9 or abs(s2) < 1e-9:
         for j in range(6):
             eff[j] = np.inf
     return True, kappa, detR
@@ -146,9 +153,6 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
     """Advance all envs; writes the state in place and the step's outputs in ``O`` (n, 26)."""
     n, K = action.shape[0], offsets.shape[0]
     eff, td, d2o = np.empty(6), np.empty(3), np.empty(3)
-    ut, ub = np.empty(3, np.complex128), np.empty(3, np.complex128)
-    uagv, rhov = np.empty(3, np.complex128), np.empty(3, np.complex128)
-    nu, cc, rz, rt, s_ = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     X, Xd, Xdd = np.empty(3), np.empty(3), np.empty(3)
     z, zdv, acc, v0, v1 = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     ract = np.empty(6)
@@ -201,8 +205,7 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
                 X[m] = X0[i, m] + sq * dX[i, m]
                 Xd[m] = (ds * iT) * dX[i, m]
                 Xdd[m] = (dds * iT2) * dX[i, m]
-            reach, kap, det = _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zdv, acc, eff, td, d2o,
-                                      ut, ub, nu, cc, rz, rt, s_, uagv, rhov)
+            reach, kap, det = _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zdv, acc, eff, td, d2o)
             valid = t <= Ti + 1e-9
             smax = 0.0
             for j in range(6):
