@@ -10,7 +10,7 @@ def configure(parser) -> None:
     """Add the options of ``pkm report``."""
     parser.add_argument("--out", default="report", help="output folder (default: ./report)")
     parser.add_argument("--quick", action="store_true",
-                        help="benchmark tasks only (no held-out random suite): about a minute")
+                        help="benchmark tasks only (no held-out random suite): under a minute")
     parser.add_argument("--force", action="store_true",
                         help="write into an existing non-empty folder that pkm report did not create")
     parser.add_argument("--heldout", type=int, default=None, metavar="N",
@@ -45,9 +45,15 @@ def run(args) -> int:
         raise InvalidInputError(f"--jobs must be >= 1, got {args.jobs}")
     jobs = args.jobs if args.jobs is not None else max(1, min(4, len(os.sched_getaffinity(0))))
     methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
+    command = "pkm report" + "".join(
+        f" {flag}" + (f" {value}" if value is not True else "")
+        for flag, value in (("--out", args.out), ("--quick", args.quick), ("--force", args.force),
+                            ("--heldout", args.heldout), ("--methods", args.methods), ("--jobs", args.jobs),
+                            ("--no-disturbance", args.no_disturbance))
+        if value not in (None, False))
     res = build_report(args.out, quick=args.quick, force=args.force, methods=methods, heldout_seeds=seeds,
                        disturbance=False if args.no_disturbance else None, progress=not args.no_progress,
-                       jobs=jobs)
+                       jobs=jobs, command=command)
     for f in res.findings:
         print(f"- {f.title}: {f.verdict}")
     print(f"report written to {res.folder}/report.md and report.html ({len(res.files)} files, "

@@ -214,7 +214,7 @@ def _write_tables(folder: Path, entries) -> list[str]:
 
 def build_report(out="report", *, quick: bool = False, force: bool = False, methods=None, task_ids=None,
                  heldout_seeds=None, disturbance: bool | None = None, progress: bool = True, zoo_dir=None,
-                 robot=None, include_fixed: bool = True, jobs: int = 1) -> ReportResult:
+                 robot=None, include_fixed: bool = True, jobs: int = 1, command: str | None = None) -> ReportResult:
     """Build the comparison report into the folder ``out``.
 
     Parameters
@@ -244,6 +244,8 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
     jobs : int
         Worker processes for the tasks (1: all in this process). The numbers do not depend on it; the
         planning times do when the workers share cores.
+    command : str, optional
+        The command line to print in the report's "Reproduce" section (default: built from ``quick``).
 
     Returns
     -------
@@ -284,7 +286,7 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
     files = _write_tables(folder, entries)
     findings, doc_files = write_documents(folder, robot, meths, tasks, entries, unavailable,
                                           disturbance=disturbance, quick=quick, progress=progress,
-                                          t_start=t_start)
+                                          t_start=t_start, command=command, jobs=jobs)
     files += doc_files
     elapsed = time.perf_counter() - t_start
     _write_marker(folder, files)

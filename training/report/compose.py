@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import time
 
 import numpy as np
@@ -144,7 +145,8 @@ def _task_figures(folder, robot, tid, entries, disturbance: bool):
 
 
 def write_documents(folder, robot, methods, tasks, entries, unavailable, *, disturbance: bool, quick: bool,
-                    progress: bool = True, t_start: float | None = None):
+                    progress: bool = True, t_start: float | None = None, command: str | None = None,
+                    jobs: int = 1):
     """Draw the figures and write ``report.md`` and ``report.html``; returns ``(findings, files)``."""
     from .build import BENCHMARK_TASKS
 
@@ -214,9 +216,12 @@ def write_documents(folder, robot, methods, tasks, entries, unavailable, *, dist
                                             "infinite values left out of the boxes, counted in the table)."))
     blocks.append(Heading("Reproduce"))
     elapsed = time.perf_counter() - t_start if t_start is not None else math.nan
-    blocks.append(Paragraph(f"`pkm report{' --quick' if quick else ''}` wrote this folder in {elapsed:.0f} s "
-                            "(figures included). Files: `report.md`, `report.html` (figures embedded), the PNGs, "
-                            "`scores.json` and `scores.csv` (every record, per task and seed). See "
+    command = command or f"pkm report{' --quick' if quick else ''}"
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    blocks.append(Paragraph(f"`{command}` wrote this folder in {elapsed:.0f} s of wall time with {jobs} worker "
+                            f"process(es) on {cpus} usable CPU(s), figures included. Files: `report.md`, "
+                            "`report.html` (figures embedded), the PNGs, `scores.json` and `scores.csv` "
+                            "(every record, per task and seed). See "
                             "`docs/report.md`."))
     (folder / "report.md").write_text(to_markdown(blocks))
     (folder / "report.html").write_text(to_html(blocks, folder, title="pkm-env comparison report"))
