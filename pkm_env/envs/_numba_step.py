@@ -21,8 +21,9 @@ __all__ = ["step_nb", "observation_nb"]
 L2, L3, H, KE3, FOURL2SQ, K2, K3, K4, MZZ, MTT, MBB, MN, IN, ZMAX, VMAX, DT, RIGTHR, ADIFF, LSUM, FRIC = range(20)
 W0 = 20          # 8 reward weights from here
 CAP = 28
-#: fast-math flags that keep NaN and inf semantics (the step tests x != x and uses inf)
-_FM = {"contract", "arcp", "afn", "nsz"}
+#: fast-math flags that keep NaN and inf semantics (the step tests x != x and uses inf); reassociation
+#: changes round-off only (tested against the numpy backend)
+_FM = {"contract", "arcp", "afn", "nsz", "reassoc"}
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy", inline="always")
