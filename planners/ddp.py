@@ -238,11 +238,12 @@ def _backward(model, data, mu, scale):
         Qux = data.Lux[k] + VF.T @ Fx
         Quu_r = Quu + mu * scale * eye
         try:
-            L = np.linalg.cholesky(Quu_r)
+            np.linalg.cholesky(Quu_r)                 # positive definiteness test
         except np.linalg.LinAlgError:
             return None
-        kk = -np.linalg.solve(L.T, np.linalg.solve(L, Qu))
-        KK = -np.linalg.solve(L.T, np.linalg.solve(L, Qux))
+        Qinv = np.linalg.inv(Quu_r)
+        kk = -Qinv @ Qu
+        KK = -Qinv @ Qux
         k_ff[k], K_fb[k] = kk, KK
         d1 += kk @ Qu
         d2 += 0.5 * kk @ Quu @ kk

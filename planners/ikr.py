@@ -35,6 +35,12 @@ DEFAULTS = {"gain": 20.0, "w_stroke": 0.0, "d_stroke": 0.03, "w_reach": 1.0, "d_
 _OFFSETS = np.concatenate([np.eye(3), -np.eye(3)])
 
 
+def _cross(u, v):
+    """Row-wise cross product of (G, 3) arrays (np.cross is slow for small arrays)."""
+    return np.stack([u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1], u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+                     u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]], axis=-1)
+
+
 def phi(params, X, zeta, *, w_stroke=1.0, d_stroke=0.03, w_reach=1.0, d_reach=0.02):
     """Quality of the redundant joints ``zeta`` (G, 3) [m] at one pose ``X`` (3,): (G,) dimensionless.
 
@@ -58,7 +64,7 @@ def phi(params, X, zeta, *, w_stroke=1.0, d_stroke=0.03, w_reach=1.0, d_reach=0.
     beta = np.arctan2(ry - p.l2 * np.sin(theta), rx - p.l2 * np.cos(theta))
     rows = np.stack([np.cos(beta), np.sin(beta), -np.cos(beta - ag)], axis=-1)  # (G, 3 rows, 3) A_hat / l3
     a, b, c = rows[:, 0], rows[:, 1], rows[:, 2]
-    bc, ca, ab = np.cross(b, c), np.cross(c, a), np.cross(a, b)
+    bc, ca, ab = _cross(b, c), _cross(c, a), _cross(a, b)
     det = np.sum(a * bc, axis=-1)
     adj2 = np.sum(bc * bc + ca * ca + ab * ab, axis=-1)
     rigid = 3.0 * np.abs(det) / np.sqrt(np.sum(rows * rows, axis=(-1, -2)) * adj2)
