@@ -18,7 +18,7 @@ __all__ = ["FIGURE_SIZES_PX", "DPI", "method_style", "workspace_figure", "effort
 FIGURE_SIZES_PX = {
     "workspace": (800, 800),
     "efforts": (1200, 700),
-    "zeta": (1200, 450),
+    "zeta": (1200, 650),
     "rigidity": (900, 500),
     "disturbance": (1200, 500),
     "heldout": (1200, 450),
@@ -211,26 +211,38 @@ def efforts_figure(path, motions, limits, *, title: str = "") -> None:
 
 
 def zeta_figure(path, t, zeta, t_ref, zeta_ref, *, others=(), zeta_max=None, title: str = "") -> None:
-    """zeta(t) of the global optimisation against its IKR reference (paper Fig. 5), one panel per axis.
+    """zeta(t) of the global optimisation against its IKR reference (paper Fig. 5), one column per axis.
 
-    t (N,), t_ref (M,) [s]; zeta (N, 3), zeta_ref (M, 3) [m] (plotted in mm);
+    Top row: zeta_i(t) [mm]; bottom row: the difference to the reference [mm] (the compromise the
+    optimisation makes for lower accelerations), the reference interpolated onto ``t``.
+    t (N,), t_ref (M,) [s]; zeta (N, 3), zeta_ref (M, 3) [m] or None;
     others : list of ``(name, label, t, zeta)`` drawn thin; zeta_max : [m] stroke limit lines.
     """
-    fig, axes = _figure("zeta", 1, 3, sharex=True)
+    fig, axes = _figure("zeta", 2, 3, sharex=True, height_ratios=[2, 1])
+    zeta = np.asarray(zeta, float)
     for i in range(3):
-        ax = axes[0, i]
-        if zeta_ref is not None:
-            ax.plot(t_ref, 1e3 * np.asarray(zeta_ref)[:, i], "k--", lw=1.4, label="reference (high-gain IKR)")
-        ax.plot(t, 1e3 * np.asarray(zeta)[:, i], lw=2.0, label="global optimisation (ddp)", **method_style("ddp"))
+        ax, dax = axes[0, i], axes[1, i]
+        ax.plot(t, 1e3 * zeta[:, i], lw=2.6, label="global optimisation (ddp)", **method_style("ddp"))
         for j, (name, label, tt, zz) in enumerate(others):
             ax.plot(tt, 1e3 * np.asarray(zz)[:, i], lw=1.0, alpha=0.8, label=label, **method_style(name, j))
+        if zeta_ref is not None:
+            zr = np.asarray(zeta_ref, float)[:, i]
+            ax.plot(t_ref, 1e3 * zr, "k--", lw=1.3, label="reference (high-gain IKR)", zorder=5)
+            dax.plot(t, 1e3 * (zeta[:, i] - np.interp(t, t_ref, zr)), lw=1.5, label="ddp - reference",
+                     **method_style("ddp"))
+            for j, (name, label, tt, zz) in enumerate(others):
+                dax.plot(tt, 1e3 * (np.asarray(zz)[:, i] - np.interp(tt, t_ref, zr)), lw=1.0, alpha=0.8,
+                         **method_style(name, j))
+        dax.axhline(0.0, color="k", lw=0.8)
         if zeta_max is not None:
             for s in (-1, 1):
                 ax.axhline(s * 1e3 * zeta_max, color="0.5", ls=":", lw=1.0)
-        ax.set_xlabel("t [s]")
+        dax.set_xlabel("t [s]")
         ax.set_ylabel(rf"$\zeta_{i + 1}$ [mm]")
+        dax.set_ylabel("minus reference [mm]")
         ax.set_title(f"({'ABC'[i]}) " + rf"$\zeta_{i + 1}$")
         ax.grid(alpha=0.3)
+        dax.grid(alpha=0.3)
     fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncol=4, fontsize=8)
     fig.suptitle(title or "Reference and final zeta of the global optimisation")
     _save(fig, path)
