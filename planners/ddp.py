@@ -102,8 +102,14 @@ class StageModel:
 
     # ---------------------------------------------------------------------- cost
     def _efforts(self, xs, us):
-        t = self.t[:-1]
-        return efforts_along(self.robot, self.task, t, xs[:-1, :3], xs[:-1, 3:], us)
+        """Efforts (N, 6) at the nodes 0..N-1 (inf where a chain cannot close)."""
+        if not hasattr(self, "_poses"):
+            self._poses = self.task.pose(self.t[:-1])
+        X, Xd, Xdd = self._poses
+        z = xs[:-1, :3]
+        if np.all(self.robot.reachability_margin(X, z) >= 0.0):
+            return self.robot.inverse_dynamics(X, Xd, Xdd, z, xs[:-1, 3:], us)
+        return efforts_along(self.robot, self.task, self.t[:-1], z, xs[:-1, 3:], us)
 
     def calc(self, data: StageData, xs, us) -> float:
         """Total cost of the trajectory ``xs`` (N + 1, 6), ``us`` (N, 3); stored in ``data.cost``."""
@@ -160,21 +166,20 @@ class StageModel:
             data.Luu += np.einsum("kj,kju,kjv->kuv", act, Ju, Ju)
             data.Lux += np.einsum("kj,kju,kjx->kux", act, Ju, Jx)
 
-    def _effort_jacobians(self, xs, us, hx=1e-6, hu=1e-3):
-        """Central differences of the effort ratios w.r.t. x and u, batched over the horizon."""
+    def _effort_jacobians(self, xs, us, hx=1e-7, hu=1e-2):
+        """Effort-ratio Jacobians w.r.t. x (forward differences) and u (exact: efforts are affine in u)."""
         x0, u0 = xs[:-1], us
+        f0 = self._efforts(xs, u0)
         Jx = np.empty((self.N, 6, 6))
         Ju = np.empty((self.N, 6, 3))
         for i in range(6):
             d = np.zeros(6)
             d[i] = hx
-            fp = self._efforts(np.vstack([x0 + d, xs[-1:]]), u0)
-            fm = self._efforts(np.vstack([x0 - d, xs[-1:]]), u0)
-            Jx[:, :, i] = (fp - fm) / (2 * hx)
+            Jx[:, :, i] = (self._efforts(np.vstack([x0 + d, xs[-1:]]), u0) - f0) / hx
         for i in range(3):
             d = np.zeros(3)
             d[i] = hu
-            Ju[:, :, i] = (self._efforts(xs, u0 + d) - self._efforts(xs, u0 - d)) / (2 * hu)
+            Ju[:, :, i] = (self._efforts(xs, u0 + d) - f0) / hu
         return Jx / self.effort_limits[:, None], Ju / self.effort_limits[:, None]
 
     # ------------------------------------------------------------ gradient of J(u)

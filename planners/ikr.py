@@ -21,6 +21,7 @@ global optimisation) and demands large accelerations: with the 430 kg reflected 
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -33,6 +34,12 @@ DEFAULTS = {"gain": 20.0, "w_stroke": 0.0, "d_stroke": 0.03, "w_reach": 1.0, "d_
             "fd_step": 1e-5, "substeps": 1, "ramp_s": 0.05,
             "max_rate": 1.0}
 _OFFSETS = np.concatenate([np.eye(3), -np.eye(3)])
+
+
+@functools.lru_cache(maxsize=16)
+def _constants(params):
+    """Arrays derived from the parameters, computed once per robot."""
+    return params.gamma_array, params.guide_origins, params.guide_directions, params.sigma_array
 
 
 def _cross(u, v):
@@ -51,8 +58,8 @@ def phi(params, X, zeta, *, w_stroke=1.0, d_stroke=0.03, w_reach=1.0, d_reach=0.
     p = params
     X = np.asarray(X, dtype=float)
     zeta = np.asarray(zeta, dtype=float)
-    ag = X[2] + p.gamma_array
-    org, dirs = p.guide_origins, p.guide_directions
+    gamma, org, dirs, sigma = _constants(p)
+    ag = X[2] + gamma
     rx = X[0] - p.h * np.sin(ag) - org[:, 0] - zeta * dirs[:, 0]             # (G, 3) C_i - A_i
     ry = X[1] + p.h * np.cos(ag) - org[:, 1] - zeta * dirs[:, 1]
     d2 = rx * rx + ry * ry
@@ -60,7 +67,7 @@ def phi(params, X, zeta, *, w_stroke=1.0, d_stroke=0.03, w_reach=1.0, d_reach=0.
     margin = np.minimum(d - abs(p.l2 - p.l3), p.l2 + p.l3 - d)
     e3 = d2 + p.l2**2 - p.l3**2
     disc = np.maximum(4.0 * p.l2**2 * d2 - e3 * e3, 0.0)
-    theta = np.arctan2(ry, rx) + p.sigma_array * np.arctan2(np.sqrt(disc), e3)
+    theta = np.arctan2(ry, rx) + sigma * np.arctan2(np.sqrt(disc), e3)
     beta = np.arctan2(ry - p.l2 * np.sin(theta), rx - p.l2 * np.cos(theta))
     rows = np.stack([np.cos(beta), np.sin(beta), -np.cos(beta - ag)], axis=-1)  # (G, 3 rows, 3) A_hat / l3
     a, b, c = rows[:, 0], rows[:, 1], rows[:, 2]
