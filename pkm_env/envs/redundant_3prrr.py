@@ -11,19 +11,47 @@ from ..robot import Robot
 from ..tasks import HELDOUT_SEEDS, TASK_IDS, Task, make_task
 from . import _core
 
-__all__ = ["Redundant3PRRR", "draw_training_seed", "select_task"]
+__all__ = ["Redundant3PRRR", "draw_training_seed", "select_task", "TaskCache"]
 
 EPISODE_SCORE_MODES = ("exact", "fast", None)
 CROSSCHECK_MODES = (None, "pymunk")
 
 
-def draw_training_seed(rng: np.random.Generator) -> int:
-    """A ``random``-task seed from ``rng``, never in :data:`pkm_env.tasks.HELDOUT_SEEDS`."""
-    s = int(rng.integers(0, 2**31 - 1 - len(HELDOUT_SEEDS)))
+def draw_training_seed(rng: np.random.Generator, pool: int | None = None) -> int:
+    """A ``random``-task seed from ``rng``, never in :data:`pkm_env.tasks.HELDOUT_SEEDS`.
+
+    ``pool``: draw from the first ``pool`` such seeds (0, 1, ...) instead of from 2**31 of them.
+    """
+    s = int(rng.integers(0, 2**31 - 1 - len(HELDOUT_SEEDS) if pool is None else pool))
     return s + len(HELDOUT_SEEDS) if s >= HELDOUT_SEEDS.start else s
 
 
-def select_task(spec, options, rng: np.random.Generator, robot: Robot) -> Task:
+class TaskCache:
+    """Tasks built so far, by (id, seed): building a ``random`` task (its start search) takes ~0.1 s."""
+
+    def __init__(self, robot: Robot, size: int):
+        self.robot, self.size, self.tasks = robot, size, {}
+
+    def get(self, task_id: str, seed) -> Task:
+        """The task, built once."""
+        key = (task_id, seed)
+        task = self.tasks.get(key)
+        if task is None:
+            task = make_task(task_id, seed=seed, robot=self.robot)
+            if len(self.tasks) < self.size:
+                self.tasks[key] = task
+        return task
+
+
+def check_pool(task_pool):
+    """Validate ``task_pool`` (None or an int >= 1)."""
+    if task_pool is not None and not (isinstance(task_pool, (int, np.integer)) and not isinstance(task_pool, bool)
+                                      and task_pool >= 1):
+        raise InvalidInputError(f"task_pool must be None or an integer >= 1, got {task_pool!r}")
+    return None if task_pool is None else int(task_pool)
+
+
+def select_task(spec, options, rng: np.random.Generator, cache: TaskCache, pool: int | None = None) -> Task:
     """The task of an episode from the constructor's ``task`` and ``reset(options=...)``."""
     options = {} if options is None else dict(options)
     unknown = set(options) - {"task", "task_seed"}
@@ -36,8 +64,8 @@ def select_task(spec, options, rng: np.random.Generator, robot: Robot) -> Task:
         raise InvalidInputError(f"task: unknown task id {spec!r}; valid: {', '.join(TASK_IDS)} or a Task")
     if spec == "random":
         seed = options.get("task_seed")
-        return make_task("random", seed=draw_training_seed(rng) if seed is None else seed, robot=robot)
-    return make_task(spec, robot=robot)
+        return cache.get("random", draw_training_seed(rng, pool) if seed is None else seed)
+    return cache.get(spec, None)
 
 
 def check_common(task, episode_scores, crosscheck, rigidity_threshold, render_mode, metadata):
@@ -149,7 +177,9 @@ class Redundant3PRRR(gym.Env):
 
     ## Starting State
     The task's `start_zeta` (SPEC section 5: the most rigid zeta at `X(0)` on the better branch), at
-    rest. `task="random"` draws a task seed from `self.np_random` outside the held-out seeds 10000-10099;
+    rest. `task="random"` draws a task seed from `self.np_random` outside the held-out seeds 10000-10099
+    (from the first `task_pool` of them if given: building a `random` task, its start search, takes about
+    0.1 s, so a pool makes resets cheap once every task has been seen);
     `reset(options={"task": id_or_Task, "task_seed": s})` picks the task of one episode.
 
     ## Episode End
@@ -175,6 +205,7 @@ class Redundant3PRRR(gym.Env):
     | `reward_weights` | `None` | - | dict overriding some of the default weights above |
     | `episode_scores` | `"fast"` | - | `"fast"` (running, same definitions), `"exact"` (score_motion), None |
     | `disturbance` | `False` | - | with `"exact"`: also simulate the disturbance study (slow) |
+    | `task_pool` | `None` | - | int N: `random` tasks from the first N training seeds, each built once |
     | `crosscheck` | `None` | - | `"pymunk"`: drive the pymunk model along the motion each step (slow) |
     | `render_mode` | `None` | - | `"rgb_array"` or `"human"` |
 
@@ -185,10 +216,12 @@ class Redundant3PRRR(gym.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
 
     def __init__(self, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
-                 reward_weights=None, episode_scores="fast", disturbance=False, crosscheck=None,
+                 reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None, crosscheck=None,
                  render_mode=None):
         check_common(task, episode_scores, crosscheck, rigidity_threshold, render_mode, self.metadata)
+        self.task_pool = check_pool(task_pool)
         self.robot = Robot(robot_params)
+        self._tasks = TaskCache(self.robot, self.task_pool or 4)
         self.task_spec = task
         self.episode_scores = episode_scores
         self.disturbance = bool(disturbance)
@@ -216,7 +249,7 @@ class Redundant3PRRR(gym.Env):
     def reset(self, *, seed=None, options=None):
         """Start an episode at the task's start configuration; see the class docstring."""
         super().reset(seed=seed)
-        task = select_task(self.task_spec, options, self.np_random, self.robot)
+        task = select_task(self.task_spec, options, self.np_random, self._tasks, self.task_pool)
         self._core.reset(self._idx0, [task])
         if self._crosscheck is not None:
             self._crosscheck.reset(0)

@@ -21,7 +21,7 @@ from gymnasium.vector.utils import batch_space
 from ..errors import InvalidInputError
 from ..robot import Robot
 from . import _core
-from .redundant_3prrr import check_common, select_task
+from .redundant_3prrr import TaskCache, check_common, check_pool, select_task
 
 __all__ = ["Redundant3PRRRVectorEnv"]
 
@@ -35,8 +35,9 @@ class Redundant3PRRRVectorEnv(VectorEnv):
     ----------
     num_envs : int
         Number of environments (>= 1).
-    task, robot_params, dt, rigidity_threshold, reward_weights, disturbance
-        As for the single env (same defaults).
+    task, robot_params, dt, rigidity_threshold, reward_weights, disturbance, task_pool
+        As for the single env (same defaults). Use ``task_pool`` with ``task="random"``: each new
+        ``random`` task costs ~0.1 s to build (its start search), once per seed with a pool.
     episode_scores : {"fast", "exact", None}
         As for the single env: ``"fast"`` (default) takes the SPEC scores from running maxima/minima over
         the sub-samples the env evaluates anyway (equal to ``score_motion`` on the same motion, tested);
@@ -53,8 +54,8 @@ class Redundant3PRRRVectorEnv(VectorEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs=1, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
-                 reward_weights=None, episode_scores="fast", disturbance=False, autoreset_mode="next_step",
-                 max_episode_steps=None, render_mode=None):
+                 reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None,
+                 autoreset_mode="next_step", max_episode_steps=None, render_mode=None):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise InvalidInputError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         check_common(task, episode_scores, None, rigidity_threshold, render_mode, self.metadata)
@@ -65,7 +66,9 @@ class Redundant3PRRRVectorEnv(VectorEnv):
                                                   and max_episode_steps >= 1):
             raise InvalidInputError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
         self.num_envs = int(num_envs)
+        self.task_pool = check_pool(task_pool)
         self.robot = Robot(robot_params)
+        self._tasks = TaskCache(self.robot, self.task_pool or 4)
         self.task_spec = task
         self.episode_scores = episode_scores
         self.disturbance = bool(disturbance)
@@ -105,7 +108,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         return self._core.observation(), self._reset_info(np.ones(n, dtype=bool))
 
     def _reset_envs(self, idx, options=None):
-        tasks = [select_task(self.task_spec, options, self._rngs[i], self.robot) for i in idx]
+        tasks = [select_task(self.task_spec, options, self._rngs[i], self._tasks, self.task_pool) for i in idx]
         self._core.reset(idx, tasks)
 
     def _reset_info(self, mask):

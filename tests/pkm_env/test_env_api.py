@@ -237,6 +237,13 @@ def test_reset_options_and_training_seeds():
     task = make_task("line-singular")
     _, info = env.reset(options={"task": task})
     assert env.task is task
+    pooled = Redundant3PRRR(task="random", task_pool=3)
+    pooled.reset(seed=0)
+    tasks = {pooled.reset()[1]["task_seed"]: pooled.task for _ in range(12)}
+    assert set(tasks) <= {0, 1, 2}
+    assert pooled.task is pooled._tasks.get("random", pooled.task.seed)       # built once, then reused
+    with pytest.raises(InvalidInputError, match="task_pool"):
+        Redundant3PRRR(task_pool=0)
 
 
 # ------------------------------------------------------------------ determinism, state, pickle
