@@ -42,12 +42,6 @@ def _constants(params):
     return params.gamma_array, params.guide_origins, params.guide_directions, params.sigma_array
 
 
-def _cross(u, v):
-    """Row-wise cross product of (G, 3) arrays (np.cross is slow for small arrays)."""
-    return np.stack([u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1], u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
-                     u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]], axis=-1)
-
-
 def phi(params, X, zeta, *, w_stroke=1.0, d_stroke=0.03, w_reach=1.0, d_reach=0.02):
     """Quality of the redundant joints ``zeta`` (G, 3) [m] at one pose ``X`` (3,): (G,) dimensionless.
 
@@ -69,12 +63,17 @@ def phi(params, X, zeta, *, w_stroke=1.0, d_stroke=0.03, w_reach=1.0, d_reach=0.
     disc = np.maximum(4.0 * p.l2**2 * d2 - e3 * e3, 0.0)
     theta = np.arctan2(ry, rx) + sigma * np.arctan2(np.sqrt(disc), e3)
     beta = np.arctan2(ry - p.l2 * np.sin(theta), rx - p.l2 * np.cos(theta))
-    rows = np.stack([np.cos(beta), np.sin(beta), -np.cos(beta - ag)], axis=-1)  # (G, 3 rows, 3) A_hat / l3
-    a, b, c = rows[:, 0], rows[:, 1], rows[:, 2]
-    bc, ca, ab = _cross(b, c), _cross(c, a), _cross(a, b)
-    det = np.sum(a * bc, axis=-1)
-    adj2 = np.sum(bc * bc + ca * ca + ab * ab, axis=-1)
-    rigid = 3.0 * np.abs(det) / np.sqrt(np.sum(rows * rows, axis=(-1, -2)) * adj2)
+    # rows of A_hat / l3, one per chain: (cos b_i, sin b_i, w_i), w_i = -cos(b_i - alpha - gamma_i)
+    cb, sb, w = np.cos(beta), np.sin(beta), -np.cos(beta - ag)
+    a0, a1, a2 = cb[:, 0], sb[:, 0], w[:, 0]
+    b0, b1, b2 = cb[:, 1], sb[:, 1], w[:, 1]
+    c0, c1, c2 = cb[:, 2], sb[:, 2], w[:, 2]
+    bc = (b1 * c2 - b2 * c1, b2 * c0 - b0 * c2, b0 * c1 - b1 * c0)          # columns of adj(A_hat / l3)
+    ca = (c1 * a2 - c2 * a1, c2 * a0 - c0 * a2, c0 * a1 - c1 * a0)
+    ab = (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
+    det = a0 * bc[0] + a1 * bc[1] + a2 * bc[2]
+    adj2 = sum(v * v for v in bc + ca + ab)
+    rigid = 3.0 * np.abs(det) / np.sqrt((3.0 + np.sum(w * w, axis=-1)) * adj2)
     rigid = np.where(np.all(margin >= 0.0, axis=-1), rigid, 0.0)
     s = np.maximum((np.abs(zeta) - (p.zeta_max - d_stroke)) / d_stroke, 0.0)
     r = np.maximum((d_reach - margin) / d_reach, 0.0)

@@ -71,3 +71,20 @@ def test_ikr_gain_trades_rigidity(robot):
     s_lo = score_motion(robot, task, lo.t, lo.zeta, lo.zetadot, lo.zetaddot, disturbance=False)
     s_hi = score_motion(robot, task, hi.t, hi.zeta, hi.zetadot, hi.zetaddot, disturbance=False)
     assert s_hi.min_rigidity > s_lo.min_rigidity + 0.1
+
+
+def test_ikr_phi_rigidity_term_is_the_frobenius_condition(robot, rng):
+    """phi's rigidity term against numpy: 3 / (|A_hat|_F |A_hat^-1|_F); and its penalties' signs."""
+    from planners.ikr import phi
+
+    X = np.array([0.02, -0.01, -0.5])
+    Z = rng.uniform(-0.3, 0.3, (3000, 3))
+    Z = Z[robot.is_reachable(X, Z)]
+    v = phi(robot.params, X, Z, w_stroke=0.0, w_reach=0.0)
+    A, _ = robot.velocity_matrices(X, Z)
+    A_hat = A * np.array([1.0, 1.0, 1.0 / robot.params.h])
+    cond_f = np.linalg.norm(A_hat, axis=(-1, -2)) * np.linalg.norm(np.linalg.inv(A_hat), axis=(-1, -2))
+    np.testing.assert_allclose(v, 3.0 / cond_f, atol=1e-12)
+    assert np.all(v <= 1.0 + 1e-12) and np.all(v >= robot.rigidity(X, Z) - 1e-12)   # kappa <= 3/cond_F <= 1
+    full = phi(robot.params, X, Z)
+    assert np.all(full <= v + 1e-15)                 # the barrier terms only subtract
