@@ -136,3 +136,18 @@ def test_sb3_adapter():
     with pytest.raises(InvalidInputError, match="same_step"):
         from pkm_env.envs.sb3 import SB3VecEnvAdapter
         SB3VecEnvAdapter(Redundant3PRRRVectorEnv(2))
+
+
+def test_sb3_ppo_learns_through_the_adapter():
+    """A smoke run: SB3's PPO accepts the adapter and collects complete episodes (150 steps) through it."""
+    sb3 = pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    from pkm_env.envs.sb3 import make_sb3_vec_env
+
+    venv = VecMonitor(make_sb3_vec_env(4, task="rotate-singular"), info_keywords=("cost",))
+    model = sb3.PPO("MlpPolicy", venv, n_steps=160, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(640)
+    assert model.num_timesteps == 640
+    assert len(model.ep_info_buffer) >= 4 and all(e["l"] <= 150 for e in model.ep_info_buffer)
+    assert all("cost" in e for e in model.ep_info_buffer)
