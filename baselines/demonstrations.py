@@ -181,8 +181,9 @@ class Transitions:
     """A dataset flattened over episodes (N transitions).
 
     observations (N, D), actions (N, A) executed, labels (N, A) expert actions (= actions if absent),
-    rewards (N,), episode_starts (N,) bool, terminations (N,) bool, episode_ids (N,) int, and
-    scores: one dict of the final SPEC scores per episode.
+    rewards (N,), episode_starts (N,) bool, terminations (N,) bool, episode_ids (N,) int,
+    scores: one dict of the final SPEC scores per episode, and tasks: ``(task_id, seed)`` per episode (from
+    the episodes' reset options).
     """
 
     observations: np.ndarray
@@ -194,6 +195,7 @@ class Transitions:
     episode_ids: np.ndarray
     scores: list
     n_episodes: int
+    tasks: list | None = None
 
 
 def load_transitions(path, *, env=None, observation_space=None, action_space=None) -> Transitions:
@@ -228,8 +230,17 @@ def load_transitions(path, *, env=None, observation_space=None, action_space=Non
         ids.append(np.full(n, ep.id))
         scores.append({k[len("score_"):]: float(np.asarray(v)[-1]) for k, v in ep.infos.items()
                        if k.startswith("score_")})
+    tasks = []
+    try:
+        for md in ds.storage.get_episode_metadata([int(e.id) for e in episodes]):
+            opt = md.get("options") or {}
+            seed = opt.get("task_seed")
+            tasks.append((str(opt.get("task", "")), None if seed is None else int(seed)))
+    except Exception:  # older/foreign datasets without reset options
+        tasks = None
     return Transitions(np.concatenate(obs), np.concatenate(act), np.concatenate(lab), np.concatenate(rew),
-                       np.concatenate(start), np.concatenate(term), np.concatenate(ids), scores, len(episodes))
+                       np.concatenate(start), np.concatenate(term), np.concatenate(ids), scores, len(episodes),
+                       tasks)
 
 
 #: random-task seeds that demonstrations never use: the held-out and the validation tasks

@@ -32,7 +32,8 @@ __all__ = ["FORMAT", "SB3_CLASSES", "SavedPolicy", "NumpyActor", "load_policy", 
 #: the format tag written into ``meta.json``
 FORMAT = "pkm-policy-1"
 #: algorithm name -> SB3 class name of the saved model
-SB3_CLASSES = {"bc": "PPO", "bc+ppo": "PPO", "ppo": "PPO", "sac": "SAC", "bc-sac": "SAC"}
+SB3_CLASSES = {"bc": "PPO", "bc+ppo": "PPO", "bc+dagger": "PPO", "bc+dagger+ppo": "PPO", "ppo": "PPO",
+               "sac": "SAC"}
 _REQUIRED = ("policy.zip", "obs_norm.npz", "meta.json")
 
 

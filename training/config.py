@@ -4,7 +4,8 @@ Supported value forms, as in rl-zoo3: ``!!float 1e5`` numbers, ``lin_3e-4`` (a l
 value to 0), and strings holding ``dict(...)`` (``policy_kwargs``, ``normalize``) which are evaluated with
 only ``dict`` and ``torch.nn`` in scope. Keys that are not the SB3 class's constructor arguments are
 ours: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``, ``env_kwargs``, ``eval_freq``,
-``eval_episodes``, ``checkpoint_freq`` and the ``bc_*`` / ``dataset`` keys of behaviour cloning.
+``eval_episodes``, ``checkpoint_freq``, the ``bc_*`` / ``dataset`` keys of behaviour cloning and the
+``dagger_*`` keys of its DAgger rounds.
 """
 
 from __future__ import annotations
@@ -19,7 +20,8 @@ __all__ = ["ENV_ID", "load_config", "linear_schedule", "OUR_KEYS"]
 ENV_ID = "pkm_env/Redundant3PRRR-v0"
 OUR_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "eval_freq", "eval_episodes",
             "checkpoint_freq", "dataset", "bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_weight_decay",
-            "bc_validation_fraction", "bc_value_coef", "bc_normalize", "init_policy", "log_std_after_bc")
+            "bc_validation_fraction", "bc_value_coef", "bc_normalize", "bc_ignore_obs", "dagger_iterations",
+            "dagger_epochs", "dagger_tracking_time_s", "dagger_beta")
 
 
 def linear_schedule(initial: float):
@@ -62,6 +64,7 @@ def load_config(path, env_id: str = ENV_ID) -> dict:
         if isinstance(v, str) and v.startswith("lin_"):
             hp[key] = linear_schedule(float(v[4:]))
     for key in ("n_timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "bc_epochs",
+                "dagger_iterations", "dagger_epochs",
                 "bc_batch_size", "buffer_size", "learning_starts", "batch_size", "n_steps"):
         if key in hp and hp[key] is not None:
             hp[key] = int(float(hp[key]))

@@ -148,6 +148,11 @@ def _bc_stage(model, hp: dict, dataset, seed: int, out: Path, logger, progress: 
         normalizer = ObsNormalizer.identity(tr.observations.shape[1])
     else:
         raise InvalidInputError(f"bc_normalize must be 'identity' or 'fit', got {mode!r}")
+    ignore = list(hp.get("bc_ignore_obs") or [])
+    if ignore:                               # observation indices the policy must not use: zero weight
+        var = normalizer.var.copy()
+        var[ignore] = 1e12
+        normalizer = ObsNormalizer(normalizer.mean, var, normalizer.clip, normalizer.epsilon)
     returns = discounted_returns(tr.rewards, tr.episode_starts, hp.get("gamma", 0.99))
     bar = None
     if progress:
@@ -173,6 +178,39 @@ def _bc_stage(model, hp: dict, dataset, seed: int, out: Path, logger, progress: 
         bar.close()
     (out / "bc_curve.json").write_text(json.dumps(res.as_dict(), indent=2) + "\n")
     return normalizer, res, tr
+
+
+def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwargs: dict, logger,
+                  progress: bool) -> dict:
+    import gymnasium as gym
+
+    from baselines.dagger import dagger
+
+    env = gym.make(ENV_ID, **({k: v for k, v in env_kwargs.items() if k != "task"} | {"episode_scores": None}))
+    n = int(hp["dagger_iterations"])
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n, desc="DAgger", unit="round")
+
+    def report(it, completed, n_transitions):
+        logger.record("dagger/completed", completed)
+        logger.record("dagger/transitions", n_transitions)
+        logger.dump(1000 + it)
+        if bar is not None:
+            bar.set_postfix(completed=f"{completed:.2f}", transitions=n_transitions)
+            bar.update(1)
+
+    res = dagger(model, normalizer, tr, env, iterations=n, tau=float(hp.get("dagger_tracking_time_s", 0.1)),
+                 epochs=int(hp.get("dagger_epochs", 8)), beta=float(hp.get("dagger_beta", 0.0)),
+                 batch_size=int(hp.get("bc_batch_size", 256)), learning_rate=float(hp.get("bc_learning_rate", 1e-3)),
+                 seed=seed, progress=report)
+    if bar is not None:
+        bar.close()
+    env.close()
+    (out / "dagger_curve.json").write_text(json.dumps(res.as_dict(), indent=2) + "\n")
+    return res.as_dict()
 
 
 def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset=None,
@@ -251,6 +289,9 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     bc_result = None
     if algo == "bc":
         normalizer, bc_result, tr = _bc_stage(model, hp, dataset, seed, out, logger, progress)
+        if int(hp.get("dagger_iterations", 0) or 0) > 0:
+            meta["dagger"] = _dagger_stage(model, normalizer, tr, hp, seed, out, env_kwargs, logger, progress)
+            meta["algo"] = "bc+dagger" if total == 0 else "bc+dagger+ppo"
         meta["dataset"] = {"path": str(dataset), "episodes": tr.n_episodes, "transitions": int(len(tr.actions))}
         meta["bc"] = {"final_train_loss": bc_result.train_loss[-1], "final_validation_loss":
                       bc_result.validation_loss[-1], "epochs": bc_result.epochs}

@@ -1,0 +1,159 @@
+"""DAgger with a tracking expert built from the demonstrations themselves (no replanning).
+
+Plain behaviour cloning drifts: a small action error moves zeta off the expert's path, into states the
+demonstrations never show, and the clone fails there (covariate shift). DAgger (Ross et al. 2011) rolls the
+clone out, asks the expert for the right action at the states it visits, aggregates, and refits.
+
+Asking a planner about an arbitrary state would mean replanning from it. Instead, the expert here is the
+demonstration's own motion plus a first-order tracking law, :class:`TrackingExpert`: at step ``k`` of a
+demonstrated task, with the state ``zeta_k`` and the previous command ``zetadot_k``,
+
+``a_k = [v_ref(t_{k+1}) + (zeta_ref(t_{k+1}) - zeta_k - dt (zetadot_k + v_ref(t_{k+1})) / 2) / tau] / v_max``
+
+(the label of :class:`~baselines.planner_policy.PlannerPolicy` with ``tracking_time_s = tau``), where the
+reference ``zeta_ref, v_ref`` is read from the clean demonstration's observations (the replayed plan, within
+0.1 mm of it). The env is deterministic, so re-running a task reproduces its path.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .behaviour_cloning import behaviour_cloning
+from .normalization import ObsNormalizer
+
+__all__ = ["TrackingExpert", "DAggerResult", "tracking_experts", "dagger"]
+
+
+class TrackingExpert:
+    """Labels for any state along one demonstrated task (see the module docstring).
+
+    zeta_ref, v_ref : (N+1, 3) ndarray [m], [m/s] at the control instants t_k = k dt.
+    dt [s], tau [s] (> dt), zeta_max [m] and v_max [m/s]: the env's scales.
+    """
+
+    def __init__(self, zeta_ref, v_ref, *, dt: float, tau: float, zeta_max: float, v_max: float):
+        if not tau > dt:
+            raise ValueError(f"tau must exceed dt = {dt} s, got {tau!r}")
+        self.zeta_ref, self.v_ref = np.asarray(zeta_ref, float), np.asarray(v_ref, float)
+        self.dt, self.tau, self.zeta_max, self.v_max = dt, tau, zeta_max, v_max
+
+    @classmethod
+    def from_observations(cls, observations, *, dt: float, tau: float, zeta_max: float, v_max: float):
+        """From a clean demonstration's observations (N+1, 32): zeta = obs[:, 0:3] zeta_max, v = obs[:, 3:6] v_max."""
+        obs = np.asarray(observations, float)
+        return cls(obs[:, 0:3] * zeta_max, obs[:, 3:6] * v_max, dt=dt, tau=tau, zeta_max=zeta_max, v_max=v_max)
+
+    def __len__(self) -> int:
+        return self.zeta_ref.shape[0] - 1
+
+    def label(self, k: int, obs) -> np.ndarray:
+        """The expert action (3,) float32 at step ``k`` for the observation ``obs`` (32,)."""
+        k1 = min(k + 1, len(self))
+        zeta = np.asarray(obs[0:3], float) * self.zeta_max
+        zd = np.asarray(obs[3:6], float) * self.v_max
+        v1 = self.v_ref[k1]
+        pred = zeta + 0.5 * self.dt * (zd + v1)
+        v = v1 + (self.zeta_ref[k1] - pred) / self.tau
+        return np.clip(v / self.v_max, -1.0, 1.0).astype(np.float32)
+
+
+def tracking_experts(transitions, *, dt: float, tau: float, zeta_max: float, v_max: float) -> dict:
+    """``{(task_id, seed): TrackingExpert}`` from the clean episodes of :class:`Transitions` (needs tasks)."""
+    if transitions.tasks is None:
+        raise ValueError("the dataset's episodes carry no task options; DAgger needs (task_id, seed) per episode")
+    out = {}
+    starts = np.flatnonzero(transitions.episode_starts)
+    ends = list(starts[1:]) + [len(transitions.episode_starts)]
+    for e, (a, b) in enumerate(zip(starts, ends)):
+        task = transitions.tasks[e]
+        if task in out or not np.array_equal(transitions.actions[a:b], transitions.labels[a:b]):
+            continue                                  # noisy copies: the clean episode is the reference
+        obs = transitions.observations[a:b]
+        # the last observation is not stored with the transitions: extend by the final command
+        last = obs[-1].copy()
+        last[0:3] += dt * 0.5 * (obs[-1, 3:6] + transitions.actions[b - 1]) * v_max / zeta_max
+        last[3:6] = transitions.actions[b - 1]
+        out[task] = TrackingExpert.from_observations(np.vstack([obs, last]), dt=dt, tau=tau, zeta_max=zeta_max,
+                                                     v_max=v_max)
+    return out
+
+
+@dataclass
+class DAggerResult:
+    """Per iteration: the share of rollouts that reached the end of the path, transitions added, BC losses."""
+
+    completed: list = field(default_factory=list)
+    added: list = field(default_factory=list)
+    train_loss: list = field(default_factory=list)
+    validation_loss: list = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        """JSON-friendly copy."""
+        return {"completed": self.completed, "added": self.added, "train_loss": self.train_loss,
+                "validation_loss": self.validation_loss}
+
+
+def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: int = 3, tau: float = 0.1,
+           epochs: int = 10, beta: float = 0.0, batch_size: int = 256, learning_rate: float = 1e-3,
+           seed: int = 0, progress=None) -> DAggerResult:
+    """Run ``iterations`` DAgger rounds on the demonstrated tasks, refitting ``model`` (in place).
+
+    Parameters
+    ----------
+    model : SB3 model, already behaviour-cloned on ``transitions``.
+    normalizer : ObsNormalizer of the policy.
+    transitions : Transitions (with ``tasks``).
+    env : gymnasium.Env, a ``pkm_env/Redundant3PRRR-v0`` (``episode_scores=None`` is fastest).
+    iterations, epochs : DAgger rounds and BC epochs per round (on the aggregated data).
+    tau : float
+        [s] time constant of the tracking expert.
+    beta : float
+        Probability per step of executing the expert's action instead of the clone's (0: pure clone).
+    batch_size, learning_rate, seed : BC settings.
+    progress : callable, optional
+        ``progress(iteration, completed_share, n_transitions)``.
+
+    """
+    from .policies import SavedPolicy
+
+    base = env.unwrapped
+    p = base.robot.params
+    experts = tracking_experts(transitions, dt=base.dt, tau=tau, zeta_max=p.zeta_max, v_max=p.zeta_speed_limit)
+    obs_all, lab_all = [transitions.observations], [transitions.labels]
+    rng = np.random.default_rng(seed)
+    policy = SavedPolicy(model, normalizer, {"name": "dagger"}, ".")
+    result = DAggerResult()
+    for it in range(iterations):
+        policy.fast = None
+        from .policies import NumpyActor
+
+        policy.fast = NumpyActor.build(model)
+        new_obs, new_lab, done = [], [], 0
+        for (task_id, task_seed), expert in experts.items():
+            options = {"task": task_id} | ({"task_seed": task_seed} if task_seed is not None else {})
+            obs, _ = env.reset(seed=0, options=options)
+            for k in range(len(expert)):
+                label = expert.label(k, obs)
+                new_obs.append(obs)
+                new_lab.append(label)
+                act = label if (beta > 0 and rng.random() < beta) else policy.predict(obs)[0]
+                obs, _, terminated, truncated, _ = env.step(act)
+                if terminated:
+                    break
+                if truncated:
+                    done += 1
+                    break
+        obs_all.append(np.asarray(new_obs, np.float32))
+        lab_all.append(np.asarray(new_lab, np.float32))
+        result.completed.append(done / max(len(experts), 1))
+        result.added.append(len(new_obs))
+        res = behaviour_cloning(model, np.concatenate(obs_all), np.concatenate(lab_all), normalizer=normalizer,
+                                epochs=epochs, batch_size=batch_size, learning_rate=learning_rate, seed=seed + it + 1)
+        result.train_loss.append(res.train_loss[-1])
+        result.validation_loss.append(res.validation_loss[-1])
+        if progress is not None:
+            progress(it, result.completed[-1], sum(len(o) for o in obs_all))
+    return result

@@ -1,0 +1,56 @@
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+from stable_baselines3 import PPO  # noqa: E402
+
+from baselines.behaviour_cloning import behaviour_cloning  # noqa: E402
+from baselines.dagger import TrackingExpert, dagger, tracking_experts  # noqa: E402
+from baselines.demonstrations import Transitions  # noqa: E402
+from baselines.normalization import ObsNormalizer  # noqa: E402
+
+
+def _transitions(episodes):
+    obs = np.concatenate([e.observations[:-1] for e in episodes])
+    act = np.concatenate([e.actions for e in episodes])
+    lab = np.concatenate([e.labels for e in episodes])
+    starts = np.concatenate([np.arange(len(e)) == 0 for e in episodes])
+    n = len(obs)
+    return Transitions(obs, act, lab, np.zeros(n), starts, np.zeros(n, bool),
+                       np.concatenate([np.full(len(e), i) for i, e in enumerate(episodes)]), [{}] * len(episodes),
+                       len(episodes), [(e.task_id, e.seed) for e in episodes])
+
+
+def test_tracking_expert_reproduces_the_demonstration_and_corrects_offsets(env, expert_episodes):
+    _, episodes = expert_episodes
+    clean = episodes[0]
+    p = env.unwrapped.robot.params
+    ex = TrackingExpert.from_observations(clean.observations, dt=0.01, tau=0.1, zeta_max=p.zeta_max,
+                                          v_max=p.zeta_speed_limit)
+    labels = np.array([ex.label(k, clean.observations[k]) for k in range(len(clean))])
+    # on the reference the label is the demonstrated command (to float32 round-off of the observations)
+    np.testing.assert_allclose(labels, clean.actions, atol=2e-4)
+    # 1 mm too far along +zeta: the label commands a lower velocity, by 1 mm / tau / v_max
+    k = 70
+    obs = clean.observations[k].copy()
+    obs[0:3] += 1e-3 / p.zeta_max
+    diff = ex.label(k, obs) - labels[k]
+    np.testing.assert_allclose(diff, -1e-3 / 0.1 / p.zeta_speed_limit, rtol=1e-3)
+    # the experts built from transitions: one per task, from its clean episode only
+    experts = tracking_experts(_transitions(episodes), dt=0.01, tau=0.1, zeta_max=p.zeta_max,
+                               v_max=p.zeta_speed_limit)
+    assert list(experts) == [("rotate-singular", None)]
+    np.testing.assert_allclose(experts[("rotate-singular", None)].zeta_ref[:-1], ex.zeta_ref[:-1])
+
+
+def test_dagger_round_adds_the_visited_states(env, expert_episodes):
+    _, episodes = expert_episodes
+    tr = _transitions(episodes[:1])
+    model = PPO("MlpPolicy", env, seed=0, device="cpu", policy_kwargs=dict(net_arch=[32, 32]))
+    norm = ObsNormalizer.identity(32)
+    behaviour_cloning(model, tr.observations, tr.labels, normalizer=norm, epochs=5, batch_size=64, seed=0)
+    res = dagger(model, norm, tr, env, iterations=2, epochs=3, batch_size=64)
+    assert len(res.completed) == 2 and all(0.0 <= c <= 1.0 for c in res.completed)
+    assert all(1 <= a <= len(episodes[0]) for a in res.added)
+    with pytest.raises(ValueError, match="tau"):
+        TrackingExpert(np.zeros((3, 3)), np.zeros((3, 3)), dt=0.01, tau=0.01, zeta_max=0.3, v_max=0.17)
