@@ -66,34 +66,56 @@ def plan_truncated(robot, task, *, n_samples: int = 76, reach_margin: float = 2e
     zmax, vlim = p.zeta_max, p.speed_limit_array[3:]
     lim = p.effort_limit_array
 
-    cache = {}
+    def evaluate_batch(V):
+        """Effort ratios (m, n, 6), reach margins (m, n, 3) and det(A_hat) (m, n) for end values V (m, 6)."""
+        V = np.atleast_2d(V)
+        m = V.shape[0]
+        s, ds, dds = quintic(ts / T)
+        d = V[:, None, 3:6] - V[:, None, :3]                                     # (m, 1, 3)
+        z = (V[:, None, :3] + s[:, None] * d).reshape(-1, 3)
+        zd = ((ds / T)[:, None] * d).reshape(-1, 3)
+        zdd = ((dds / T**2)[:, None] * d).reshape(-1, 3)
+        Xb = np.tile(X, (m, 1))
+        tb = np.tile(ts, m)
+        eff = efforts_along(robot, task, tb, z, zd, zdd) / lim
+        eff = np.where(np.isfinite(eff), eff, _BIG)
+        margin = robot.reachability_margin(Xb, z)
+        ok = np.all(margin >= 0.0, axis=-1)
+        det = np.zeros(z.shape[0])
+        if np.any(ok):
+            det[ok] = robot.det_A_hat(Xb[ok], z[ok])
+        return eff.reshape(m, -1, 6), margin.reshape(m, -1, 3), det.reshape(m, -1)
 
-    def evaluate(v):
-        key = v[:6].tobytes()
-        if key not in cache:
-            z, zd, zdd = quintic_motion(task, ts, v[:3], v[3:6])
-            eff = efforts_along(robot, task, ts, z, zd, zdd) / lim
-            eff = np.where(np.isfinite(eff), eff, _BIG)
-            margin = robot.reachability_margin(X, z)
-            theta, beta = robot.inverse_kinematics(X, z, on_unreachable="nan")
-            ok = np.all(np.isfinite(theta), axis=-1)
-            det = np.zeros(len(ts))
-            if np.any(ok):
-                det[ok] = robot.det_A_hat(X[ok], z[ok])
-            cache.clear()
-            cache[key] = (eff, margin, det)
-        return cache[key]
+    def constraints_batch(V):
+        V = np.atleast_2d(V)
+        eff, margin, det = evaluate_batch(V[:, :6])
+        g = V[:, 6:7]
+        d0 = np.where(det[:, :1] != 0, det[:, :1], 1.0)
+        parts = [g - eff.reshape(len(V), -1), g + eff.reshape(len(V), -1),
+                 (margin.reshape(len(V), -1) - reach_margin) * 100.0, det / d0]
+        if speed_limit:
+            rate = 1.875 * (V[:, 3:6] - V[:, :3]) / T
+            parts += [1.0 - rate / vlim, 1.0 + rate / vlim]
+        return np.concatenate(parts, axis=1)
 
     def constraints(v):
-        eff, margin, det = evaluate(v)
-        g = v[6]
-        d0 = det[0] if det[0] != 0 else 1.0
-        parts = [(g - eff).ravel(), (g + eff).ravel(), (margin - reach_margin).ravel() * 100.0,
-                 det * d0 / (d0 * d0) ]
-        if speed_limit:
-            rate = 1.875 * (v[3:6] - v[:3]) / T
-            parts += [1.0 - rate / vlim, 1.0 + rate / vlim]
-        return np.concatenate(parts)
+        return constraints_batch(v)[0]
+
+    def constraints_jac(v, h=1e-7):
+        """Forward differences in the six zeta values, batched in one evaluation; exact in g."""
+        V = np.tile(v, (7, 1))
+        V[1:, :6] += h * np.eye(6)
+        c = constraints_batch(V)
+        jac = np.empty((c.shape[1], 7))
+        jac[:, :6] = ((c[1:] - c[0]) / h).T
+        n_eff = 2 * len(ts) * 6
+        jac[:, 6] = 0.0
+        jac[:n_eff, 6] = 1.0
+        return jac
+
+    def evaluate(v):
+        eff, margin, det = evaluate_batch(np.asarray(v)[None, :6])
+        return eff[0], margin[0], det[0]
 
     if starts is None:
         from pkm_env.tasks import _grid, rigidity_grid
@@ -109,7 +131,7 @@ def plan_truncated(robot, task, *, n_samples: int = 76, reach_margin: float = 2e
         eff0, _, _ = evaluate(np.concatenate([s0, [0.0]]))
         v0 = np.concatenate([s0, [float(np.max(np.abs(eff0)))]])
         res = minimize(lambda v: v[6], v0, jac=lambda v: np.eye(7)[6], method="SLSQP", bounds=bounds,
-                       constraints=[{"type": "ineq", "fun": constraints}],
+                       constraints=[{"type": "ineq", "fun": constraints, "jac": constraints_jac}],
                        options={"maxiter": int(maxiter), "ftol": ftol})
         nit += int(res.nit)
         feas = bool(np.min(constraints(res.x)) >= -1e-6)
