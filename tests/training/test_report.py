@@ -245,3 +245,16 @@ def test_zoo_folders_are_discovered_and_broken_ones_reported(tmp_path):
     methods, unavailable = available_methods(["fixed", "policy:a-policy"], zoo_dir=tmp_path / "zoo")
     assert [m.name for m in methods] == ["fixed"]
     assert unavailable and unavailable[0][0] == "policy:a-policy" and "policy.zip" in unavailable[0][1]
+
+
+def test_bad_input_is_refused_before_any_folder_is_made(tmp_path):
+    out = tmp_path / "never"
+    with pytest.raises(pkm_env.errors.InvalidInputError, match="valid: truncated, ikr"):
+        build_report(out, quick=True, methods=["nonsense"], progress=False)
+    with pytest.raises(pkm_env.errors.InvalidInputError, match="jobs"):
+        build_report(out, quick=True, methods=["fixed"], jobs=0, progress=False)
+    with pytest.raises(pkm_env.errors.InvalidInputError, match="benchmark task"):
+        build_report(out, quick=True, methods=["fixed"], task_ids=["random"], progress=False)
+    assert not out.exists()
+    assert pkm_env.cli.main(["report", "--out", str(out), "--methods", "nonsense", "--no-progress"]) == 2
+    assert not out.exists()

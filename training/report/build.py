@@ -259,7 +259,6 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
     from .methods import available_methods
 
     t_start = time.perf_counter()
-    folder = prepare_folder(out, force=force)
     robot = robot if robot is not None else pkm_env.Robot()
     unavailable = []
     if disturbance is None:
@@ -282,6 +281,7 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
         raise InvalidInputError(f"no method to run; unavailable: {unavailable}")
     if not (isinstance(jobs, int) and jobs >= 1):
         raise InvalidInputError(f"jobs must be an integer >= 1, got {jobs!r}")
+    folder = prepare_folder(out, force=force)       # only once the inputs are known to be good
     entries = run_entries(robot, meths, tasks, disturbance=disturbance, progress=progress, jobs=jobs)
     files = _write_tables(folder, entries)
     findings, doc_files = write_documents(folder, robot, meths, tasks, entries, unavailable,

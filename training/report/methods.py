@@ -269,9 +269,12 @@ def available_methods(names=None, *, zoo_dir=None, include_fixed: bool = True):
         methods.append(FixedMethod())
     if names is not None:
         known = {m.name for m in methods} | {u[0] for u in unavailable}
-        for n in names:
-            if n not in known:
-                unavailable.append((n, "no such method"))
+        unknown = [n for n in names if n not in known]
+        if unknown:
+            from pkm_env.errors import InvalidInputError
+
+            valid = planner_names + ["fixed"] + [f"policy:{p.name}" for p in zoo_folders(zoo_dir)]
+            raise InvalidInputError(f"methods: unknown {', '.join(map(repr, unknown))}; valid: {', '.join(valid)}")
     return methods, unavailable
 
 
