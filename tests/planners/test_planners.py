@@ -88,3 +88,14 @@ def test_ikr_phi_rigidity_term_is_the_frobenius_condition(robot, rng):
     assert np.all(v <= 1.0 + 1e-12) and np.all(v >= robot.rigidity(X, Z) - 1e-12)   # kappa <= 3/cond_F <= 1
     full = phi(robot.params, X, Z)
     assert np.all(full <= v + 1e-15)                 # the barrier terms only subtract
+
+
+@pytest.mark.parametrize("name", ["ikr", "ddp", "ddp-effort"])
+def test_random_task(name):
+    robot = pkm_env.Robot()
+    task = pkm_env.make_task("random", seed=2, robot=robot)
+    res = planners.plan(name, robot, task)
+    assert res.success and res.seed == 2 and np.max(np.abs(res.zeta)) <= robot.params.zeta_max
+    s = score_motion(robot, task, res.t, res.zeta, res.zetadot, res.zetaddot, disturbance=False)
+    if name == "ddp-effort":
+        assert s.feasible
