@@ -151,3 +151,20 @@ def test_sb3_ppo_learns_through_the_adapter():
     assert model.num_timesteps == 640
     assert len(model.ep_info_buffer) >= 4 and all(e["l"] <= 150 for e in model.ep_info_buffer)
     assert all("cost" in e for e in model.ep_info_buffer)
+
+
+def test_vector_exact_scores_equal_fast_scores():
+    acts = actions_for(150, 2, 4) * 0.3
+    infos = {}
+    for mode in ("exact", "fast"):
+        env = Redundant3PRRRVectorEnv(2, task="rotate-singular", episode_scores=mode)
+        env.reset(seed=0)
+        for a in acts:
+            *_, info = env.step(a)
+        assert info["_episode_scores"].all()
+        infos[mode] = info["episode_scores"]
+    for key, v in infos["exact"].items():
+        if key.startswith("_") or key.startswith("disturbed"):
+            continue
+        np.testing.assert_allclose(infos["fast"][key].astype(float), v.astype(float), rtol=1e-7, atol=1e-8,
+                                   err_msg=key)
