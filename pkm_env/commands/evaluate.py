@@ -13,7 +13,7 @@ import os
 
 def configure(parser) -> None:
     """Add the options of ``pkm evaluate``."""
-    from ._planning import add_task_options
+    from ._planning import add_option_argument, add_task_options
 
     parser.add_argument("--planner", required=True,
                         help="truncated, ikr, ddp, ddp-effort, or the path of a saved policy folder")
@@ -24,6 +24,7 @@ def configure(parser) -> None:
     parser.add_argument("--force", action="store_true", help="overwrite an existing --save-plan file")
     parser.add_argument("--no-disturbance", action="store_true",
                         help="skip the disturbance simulation (disturbed_* become NaN)")
+    add_option_argument(parser)
 
 
 def _keys():
@@ -38,7 +39,7 @@ def run(args) -> int:
     from ..errors import InvalidInputError
     from ..scores import score_motion
     from ..tasks import make_task
-    from ._planning import check_writable, save_plan_npz
+    from ._planning import check_writable, parse_options, save_plan_npz
 
     check_writable(args.save_plan, args.force, "--save-plan file")
     import planners
@@ -47,7 +48,7 @@ def run(args) -> int:
     if args.planner in planners.PLANNERS:
         robot = Robot()
         task = make_task(args.task, seed=args.seed, robot=robot)
-        plan = planners.plan(args.planner, robot, task)
+        plan = planners.plan(args.planner, robot, task, **parse_options(args.option))
         scores = score_motion(robot, task, plan.t, plan.zeta, plan.zetadot, plan.zetaddot, disturbance=disturbance)
         out = dict(scores.as_dict(), planning_time_s=float(plan.planning_time_s))
         if args.save_plan:

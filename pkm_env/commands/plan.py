@@ -5,7 +5,7 @@ from __future__ import annotations
 
 def configure(parser) -> None:
     """Add the options of ``pkm plan``."""
-    from ._planning import add_task_options
+    from ._planning import add_option_argument, add_task_options
 
     parser.add_argument("--planner", required=True, help="truncated, ikr, ddp or ddp-effort")
     add_task_options(parser)
@@ -17,13 +17,14 @@ def configure(parser) -> None:
     parser.add_argument("--motor-units", action="store_true",
                         help="EPOS2 CSV in quadcounts and motor rpm instead of SI joint units")
     parser.add_argument("--force", action="store_true", help="overwrite existing output files")
+    add_option_argument(parser)
 
 
 def run(args) -> int:
     """Plan and write the files; prints one line per file."""
     from .. import Robot
     from ..tasks import make_task
-    from ._planning import check_writable, save_plan_npz
+    from ._planning import check_writable, parse_options, save_plan_npz
 
     check_writable(args.out, args.force, "--out file")
     check_writable(args.epos2_csv, args.force, "--epos2-csv file")
@@ -37,7 +38,7 @@ def run(args) -> int:
 
         if not 1 <= args.period_ms <= 255:
             raise InvalidInputError(f"--period-ms must be from 1 to 255 ms, got {args.period_ms}")
-    plan = planners.plan(args.planner, robot, task)
+    plan = planners.plan(args.planner, robot, task, **parse_options(args.option))
     save_plan_npz(args.out, task, plan)
     print(f"{args.out}: {args.planner} plan of {task.task_id} ({plan.t.size} samples, "
           f"{plan.planning_time_s:.2f} s, {'success' if plan.success else 'NOT successful: ' + plan.message})")

@@ -45,6 +45,8 @@ def test_evaluate_json_and_save_plan(tmp_path, capsys):
     (["--planner", "ikr", "--task", "nope"], "rotate-singular, line-singular, random"),
     (["--planner", "nope", "--task", "rotate-singular"], "truncated, ikr, ddp, ddp-effort"),
     (["--planner", "ikr", "--task", "random"], "seed"),
+    (["--planner", "ikr", "--task", "rotate-singular", "--option", "gian=2"], "unknown option"),
+    (["--planner", "ikr", "--task", "rotate-singular", "--option", "gain"], "KEY=VALUE"),
 ])
 def test_evaluate_errors(capsys, argv, message):
     assert main(["evaluate", *argv, "--no-disturbance"]) == 2
