@@ -17,6 +17,8 @@ def configure(parser) -> None:
                         help="only the first N held-out random tasks (default: all 100)")
     parser.add_argument("--methods", default=None, metavar="A,B",
                         help="comma-separated method names (planners, fixed, policy:<zoo folder>); default all")
+    parser.add_argument("--zoo", default=None, metavar="DIR",
+                        help="folder of policy folders to include (default: training/zoo)")
     parser.add_argument("--jobs", type=int, default=None, metavar="N",
                         help="worker processes (default: the usable CPUs, at most 4); numbers do not depend on it")
     parser.add_argument("--no-disturbance", action="store_true", help="skip the disturbed forward simulations")
@@ -48,12 +50,12 @@ def run(args) -> int:
     command = "pkm report" + "".join(
         f" {flag}" + (f" {value}" if value is not True else "")
         for flag, value in (("--out", args.out), ("--quick", args.quick), ("--force", args.force),
-                            ("--heldout", args.heldout), ("--methods", args.methods), ("--jobs", args.jobs),
+                            ("--heldout", args.heldout), ("--methods", args.methods), ("--zoo", args.zoo), ("--jobs", args.jobs),
                             ("--no-disturbance", args.no_disturbance))
         if value not in (None, False))
     res = build_report(args.out, quick=args.quick, force=args.force, methods=methods, heldout_seeds=seeds,
                        disturbance=False if args.no_disturbance else None, progress=not args.no_progress,
-                       jobs=jobs, command=command)
+                       jobs=jobs, command=command, zoo_dir=args.zoo)
     for f in res.findings:
         print(f"- {f.title}: {f.verdict}")
     print(f"report written to {res.folder}/report.md and report.html ({len(res.files)} files, "

@@ -258,3 +258,20 @@ def test_bad_input_is_refused_before_any_folder_is_made(tmp_path):
     assert not out.exists()
     assert pkm_env.cli.main(["report", "--out", str(out), "--methods", "nonsense", "--no-progress"]) == 2
     assert not out.exists()
+
+
+def test_sharing_the_ikr_reference_gives_the_ddp_plan_it_would_make_alone():
+    import planners
+
+    from training.report.methods import PlannerMethod
+
+    robot = pkm_env.Robot()
+    task = make_task("rotate-singular")
+    shared = {}
+    ikr = PlannerMethod("ikr").run(robot, task, shared)
+    ddp = PlannerMethod("ddp").run(robot, task, shared)
+    alone = planners.plan("ddp", robot, task)
+    np.testing.assert_array_equal(ddp.zeta, alone.zeta)
+    np.testing.assert_array_equal(ddp.zetaddot, alone.zetaddot)
+    assert ddp.compute_time_s >= ikr.compute_time_s             # the reference's planning time is counted
+    np.testing.assert_array_equal(ddp.reference[1], ikr.zeta)   # and it is the reference drawn in Fig. 5
