@@ -50,7 +50,8 @@ def run(args) -> int:
     command = "pkm report" + "".join(
         f" {flag}" + (f" {value}" if value is not True else "")
         for flag, value in (("--out", args.out), ("--quick", args.quick), ("--force", args.force),
-                            ("--heldout", args.heldout), ("--methods", args.methods), ("--zoo", args.zoo), ("--jobs", args.jobs),
+                            ("--heldout", args.heldout), ("--methods", args.methods), ("--zoo", args.zoo),
+                            ("--jobs", args.jobs),
                             ("--no-disturbance", args.no_disturbance))
         if value not in (None, False))
     res = build_report(args.out, quick=args.quick, force=args.force, methods=methods, heldout_seeds=seeds,

@@ -262,7 +262,6 @@ def test_bad_input_is_refused_before_any_folder_is_made(tmp_path):
 
 def test_sharing_the_ikr_reference_gives_the_ddp_plan_it_would_make_alone():
     import planners
-
     from training.report.methods import PlannerMethod
 
     robot = pkm_env.Robot()
