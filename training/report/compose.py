@@ -223,6 +223,13 @@ def write_documents(folder, robot, methods, tasks, entries, unavailable, *, dist
                             "`report.html` (figures embedded), the PNGs, `scores.json` and `scores.csv` "
                             "(every record, per task and seed). See "
                             "`docs/report.md`."))
+    if heldout:
+        blocks.append(Heading("Appendix: every held-out task"))
+        rows = tuple((f"random #{e.task.seed}", e.method.label) + tuple(fmt(e.record[k]) for k, _ in SUMMARY_COLUMNS)
+                     for e in sorted(heldout, key=lambda e: e.task.seed))
+        blocks.append(Table(("task", "method") + tuple(c for _, c in SUMMARY_COLUMNS), rows,
+                            caption="The summary columns for every method and held-out task (all the scores: "
+                                    "`scores.csv`)."))
     (folder / "report.md").write_text(to_markdown(blocks))
     (folder / "report.html").write_text(to_html(blocks, folder, title="pkm-env comparison report"))
     return findings, files + ["report.md", "report.html"]
