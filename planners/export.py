@@ -108,7 +108,7 @@ def write_epos2_csv(path, robot, task, plan, *, period_ms: int = 10, motor_units
             row = [f"{pts['t'][i]:.6f}"]
             for k in range(6):
                 p = pts["position"][i, k]
-                row += [str(p) if motor_units else f"{p:.9g}", f"{pts['velocity'][i, k]:.9g}",
+                row += [str(p) if motor_units else f"{p + 0.0:.9g}", f"{pts['velocity'][i, k] + 0.0:.9g}",
                         str(int(pts["time_step_ms"][i]))]
             w.writerow(row)
     return int(pts["t"].size)
