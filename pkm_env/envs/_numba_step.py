@@ -139,8 +139,8 @@ def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o
     e_mid = 0.5 * (s_rest + math.sqrt(max(s_rest * s_rest - 4.0 * prod, 0.0)))
     e_min = prod / max(e_mid, 1e-300)
     kappa = math.sqrt(max(e_min, 0.0) / e_max)
-    norms = math.sqrt(g0 * g1 * g2)
-    if abs(detR) < 1e-9 * norms or abs(s0) < 1e-9 or abs(s1) < 1e-9 or abs(s2) < 1e-9:
+    # |detR| < 1e-9 sqrt(g0 g1 g2), squared (no square root)
+    if detR * detR < 1e-18 * (g0 * g1 * g2) or abs(s0) < 1e-9 or abs(s1) < 1e-9 or abs(s2) < 1e-9:
         for j in range(6):
             eff[j] = np.inf
     return True, kappa, detR
