@@ -86,7 +86,7 @@ def _violation(robot, task, model, xs, us):
                 stroke=float(max(np.max(np.abs(xs[:, :3])) / p.zeta_max - 1, 0)))
 
 
-def ddp_vs_ipopt(robot):
+def ddp_vs_ipopt(robot, hard_rho=1.0):
     from planners.ddp import StageModel, rollout, solve
     from planners.global_opt import _setup, plan_ddp
     from planners.ipopt_reference import solve_ipopt
@@ -123,11 +123,11 @@ def ddp_vs_ipopt(robot):
                          ipopt_violation=_violation(robot, task, model, ip["xs"], ip["us"]), status=ip["status"]))
         # (c) the hard-limit problem (IPOPT only: limits at 1 as constraints), from the ddp-effort plan's
         # controls; the DDP column is the tracking + acceleration cost of that plan (penalties excluded)
-        hard = StageModel(m0.dt, m0.reference, robot=robot, task=task, rho=1.0)
+        hard = StageModel(m0.dt, m0.reference, robot=robot, task=task, rho=hard_rho)
         u_eff = _node_controls(eff, m0)
         x_eff = rollout(m0, x0, u_eff)
         ih = solve_ipopt(hard, x0, us0=u_eff, hard_limits=True)
-        rows.append(dict(task=tid, problem="hard limits (IPOPT) vs the ddp-effort plan",
+        rows.append(dict(task=tid, problem=f"hard limits at {hard_rho:g} (IPOPT) vs the ddp-effort plan",
                          ddp_cost=_plain_cost(model, x_eff, u_eff),
                          ipopt_cost=ih["cost"], ddp_nit=d.nit, ipopt_nit=ih["iterations"], ddp_s=t_ddp,
                          ipopt_setup_s=ih["setup_time_s"], ipopt_solve_s=ih["solve_time_s"],
@@ -168,13 +168,14 @@ def main():
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--skip-ipopt", action="store_true")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--hard-rho", type=float, default=1.0, help="fraction of each limit in the hard-limit problem")
     args = ap.parse_args()
     robot = pkm_env.Robot()
     out = {"findings": findings(robot)}
     print_findings(out["findings"])
     out["timings"] = timings(robot, args.repeat)
     if not args.skip_ipopt:
-        out["ddp_vs_ipopt"] = ddp_vs_ipopt(robot)
+        out["ddp_vs_ipopt"] = ddp_vs_ipopt(robot, args.hard_rho)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=1, default=float)
