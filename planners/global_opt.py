@@ -93,6 +93,10 @@ def _penalised(robot, task, base, terms, weights, *, w_track, w_acc, w_terminal,
                            w_effort=w.get("effort", 0.0), w_speed=w.get("speed", 0.0),
                            w_stroke=w.get("stroke", 0.0), rho=rho)
         r = solve(model, x0, us, max_iter=int(max_iter), tol=tol)
+        if not np.isfinite(r.initial_cost) and internals.get("u_ikr") is not None:
+            # the last iterate leaves the reachable set (infinite efforts): restart from the IKR controls
+            r = solve(model, x0, internals["u_ikr"], max_iter=int(max_iter), tol=tol)
+            log[-1]["restarted_from_ikr"] = True
         nit += r.nit
         if np.isfinite(r.cost):
             us = r.us
@@ -142,7 +146,7 @@ def plan_ddp(robot, task, *, w_track: float = DDP_DEFAULTS["w_track"], w_acc: fl
                        cost_history=[float(c) for c in res.history])
     out = dict(t=t, zeta=zeta, zetadot=zetadot, zetaddot=zetaddot, nit=res.nit, success=res.converged,
                message=res.message, settings=settings, diagnostics=diagnostics,
-               _internals=dict(model=model, x0=x0, result=res, reference=ref))
+               _internals=dict(model=model, x0=x0, result=res, reference=ref, u_ikr=u0))
     if keep_stroke and np.max(np.abs(zeta)) > robot.params.zeta_max:
         pen = _penalised(robot, task, out, ("stroke",), {"stroke": w_stroke}, w_track=w_track, w_acc=w_acc,
                          w_terminal=w_terminal, w_terminal_speed=w_terminal_speed, node_samples=node_samples,
