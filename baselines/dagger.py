@@ -5,14 +5,14 @@ demonstrations never show, and the clone fails there (covariate shift). DAgger (
 clone out, asks the expert for the right action at the states it visits, aggregates, and refits.
 
 Asking a planner about an arbitrary state would mean replanning from it. Instead, the expert here is the
-demonstration's own motion plus a first-order tracking law, :class:`TrackingExpert`: at step ``k`` of a
-demonstrated task, with the state ``zeta_k`` and the previous command ``zetadot_k``,
+demonstration's own motion plus a critically damped tracking law, :class:`TrackingExpert`: at step ``k``
+of a demonstrated task, with the state ``zeta_k`` and the previous command ``v0 = zetadot_k``,
 
-``a_k = [v_ref(t_{k+1}) + (zeta_ref(t_{k+1}) - zeta_k - dt (zetadot_k + v_ref(t_{k+1})) / 2) / tau] / v_max``
+``v1 = v0 + dt (a_ref_k + 2 omega (v_ref_k - v0) + omega^2 (zeta_ref_k - zeta_k))``, ``omega = 2 / tau``,
 
-(the label of :class:`~baselines.planner_policy.PlannerPolicy` with ``tracking_time_s = tau``), where the
-reference ``zeta_ref, v_ref`` is read from the clean demonstration's observations (the replayed plan, within
-0.1 mm of it). The env is deterministic, so re-running a task reproduces its path.
+where the reference ``zeta_ref, v_ref`` (and ``a_ref`` from its differences) is read from the clean
+demonstration's observations (the replayed plan, within 0.1 mm of it). On the reference the label is the
+demonstrated command. The env is deterministic, so re-running a task reproduces its path.
 """
 
 from __future__ import annotations
@@ -50,14 +50,21 @@ class TrackingExpert:
         return self.zeta_ref.shape[0] - 1
 
     def label(self, k: int, obs) -> np.ndarray:
-        """The expert action (3,) float32 at step ``k`` for the observation ``obs`` (32,)."""
-        k1 = min(k + 1, len(self))
+        """The expert action (3,) float32 at step ``k`` for the observation ``obs`` (32,).
+
+        A critically damped second-order tracking law with natural frequency ``omega = 2 / tau``: the
+        reference's acceleration plus PD feedback on the velocity and position errors,
+        ``v1 = v0 + dt (a_ref + 2 omega (v_ref_k - v0) + omega^2 (zeta_ref_k - zeta))``, so that the
+        commanded velocity changes smoothly (a first-order law on position alone would demand a velocity
+        jump, i.e. a large force on the 430 kg drive mass, whenever ``v0`` is off the reference).
+        """
+        k0 = min(k, len(self) - 1)
         zeta = np.asarray(obs[0:3], float) * self.zeta_max
-        zd = np.asarray(obs[3:6], float) * self.v_max
-        v1 = self.v_ref[k1]
-        pred = zeta + 0.5 * self.dt * (zd + v1)
-        v = v1 + (self.zeta_ref[k1] - pred) / self.tau
-        return np.clip(v / self.v_max, -1.0, 1.0).astype(np.float32)
+        v0 = np.asarray(obs[3:6], float) * self.v_max
+        a_ref = (self.v_ref[k0 + 1] - self.v_ref[k0]) / self.dt
+        w = 2.0 / self.tau
+        acc = a_ref + 2.0 * w * (self.v_ref[k0] - v0) + w * w * (self.zeta_ref[k0] - zeta)
+        return np.clip((v0 + self.dt * acc) / self.v_max, -1.0, 1.0).astype(np.float32)
 
 
 def tracking_experts(transitions, *, dt: float, tau: float, zeta_max: float, v_max: float) -> dict:

@@ -193,6 +193,13 @@ class SavedPolicy:
         self.action_space = model.action_space
         self.name = meta.get("name", self.path.name)
         self.fast = NumpyActor.build(model)
+        guard = meta.get("stroke_guard")
+        if guard:
+            from .safety import StrokeGuard
+
+            self.guard = StrokeGuard(**guard)
+        else:
+            self.guard = None
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
         """Action for raw observation(s), SB3-style.
@@ -208,8 +215,11 @@ class SavedPolicy:
                                   f"{self.observation_space.shape}, got {obs.shape}")
         z = self.normalizer.normalize(obs)
         if deterministic and self.fast is not None:
-            return self.fast(z), None
-        action, _ = self.model.predict(z, deterministic=deterministic)
+            action = self.fast(z)
+        else:
+            action, _ = self.model.predict(z, deterministic=deterministic)
+        if self.guard is not None:
+            action = self.guard(obs, action)
         return np.asarray(action, dtype=np.float32), None
 
     def reset(self, task=None) -> None:

@@ -106,19 +106,30 @@ def evaluate_task(env, policy, task_id: str, seed: int | None = None) -> dict:
 
 
 def summarise(entries: list) -> dict:
-    """Aggregate per-task entries: per group (``random``, each benchmark id) rates and means."""
+    """Aggregate per-task entries: per group (``random``, each benchmark id) rates and means.
+
+    ``mean_min_rigidity`` and ``mean_mean_rigidity`` count a terminated episode as 0 (it did not do the
+    task); ``mean_min_rigidity_of_successes`` averages over the successful episodes only.
+    """
     groups: dict[str, list] = {}
     for e in entries:
         groups.setdefault(e["task_id"], []).append(e)
     out = {}
     for g, es in groups.items():
-        def mean(k, es=es):
-            v = [float(e[k]) for e in es if k in e and e[k] is not None and math.isfinite(float(e[k]))]
+        def mean(k, es=es, zero_if_failed=False):
+            if zero_if_failed:       # a terminated or unscored episode counts as rigidity 0
+                v = [float(e[k]) if (not e["terminated"] and e.get(k) is not None and math.isfinite(float(e[k])))
+                     else 0.0 for e in es]
+            else:
+                v = [float(e[k]) for e in es if k in e and e[k] is not None and math.isfinite(float(e[k]))]
             return float(np.mean(v)) if v else math.nan
         out[g] = {"n": len(es), "success_rate": float(np.mean([e["success"] for e in es])),
                   "feasible_rate": float(np.mean([bool(e.get("feasible", False)) for e in es])),
                   "terminated_rate": float(np.mean([e["terminated"] for e in es])),
-                  "mean_min_rigidity": mean("min_rigidity"), "mean_mean_rigidity": mean("mean_rigidity"),
+                  "mean_min_rigidity": mean("min_rigidity", zero_if_failed=True),
+                  "mean_mean_rigidity": mean("mean_rigidity", zero_if_failed=True),
+                  "mean_min_rigidity_of_successes": float(np.mean([e["min_rigidity"] for e in es if e["success"]]))
+                  if any(e["success"] for e in es) else math.nan,
                   "mean_peak_effort_ratio": mean("peak_effort_ratio"),
                   "median_peak_effort_ratio": float(np.median([e.get("peak_effort_ratio", math.inf) for e in es])),
                   "mean_compute_s_per_task": mean("compute_s"),

@@ -30,12 +30,18 @@ def test_tracking_expert_reproduces_the_demonstration_and_corrects_offsets(env, 
     labels = np.array([ex.label(k, clean.observations[k]) for k in range(len(clean))])
     # on the reference the label is the demonstrated command (to float32 round-off of the observations)
     np.testing.assert_allclose(labels, clean.actions, atol=2e-4)
-    # 1 mm too far along +zeta: the label commands a lower velocity, by 1 mm / tau / v_max
+    # 1 mm too far along +zeta: the label commands a lower velocity, by dt omega^2 1 mm / v_max
     k = 70
     obs = clean.observations[k].copy()
     obs[0:3] += 1e-3 / p.zeta_max
     diff = ex.label(k, obs) - labels[k]
-    np.testing.assert_allclose(diff, -1e-3 / 0.1 / p.zeta_speed_limit, rtol=1e-3)
+    w = 2.0 / 0.1
+    np.testing.assert_allclose(diff, -0.01 * w * w * 1e-3 / p.zeta_speed_limit, rtol=1e-3)
+    # 0.01 m/s too slow: the label removes only a fraction 2 omega dt of the deficit per step (smoothly)
+    obs = clean.observations[k].copy()
+    obs[3:6] -= 0.01 / p.zeta_speed_limit
+    diff = ex.label(k, obs) - labels[k]
+    np.testing.assert_allclose(diff, -0.01 * (1 - 2 * w * 0.01) / p.zeta_speed_limit, rtol=1e-3)
     # the experts built from transitions: one per task, from its clean episode only
     experts = tracking_experts(_transitions(episodes), dt=0.01, tau=0.1, zeta_max=p.zeta_max,
                                v_max=p.zeta_speed_limit)
