@@ -167,7 +167,8 @@ def plan_ddp_effort(robot, task, *, w_track: float = DDP_DEFAULTS["w_track"], w_
                     node_samples: int = DDP_DEFAULTS["node_samples"], ikr_gain: float = DDP_DEFAULTS["ikr_gain"],
                     max_iter: int = DDP_DEFAULTS["max_iter"], tol: float = DDP_DEFAULTS["tol"],
                     w_effort: float = 1e3, w_speed: float = 1e3, w_stroke: float = 1e3, rho: float = 0.97,
-                    growth: float = 10.0, max_outer: int = 6, reference=None):
+                    growth: float = 10.0, max_outer: int = 6, inner_tol: float = 1e-7, inner_max_iter: int = 60,
+                    reference=None):
     """DDP with penalties on effort, zeta speed and stroke excess, raised until the 1 ms limits hold.
 
     Parameters
@@ -180,12 +181,16 @@ def plan_ddp_effort(robot, task, *, w_track: float = DDP_DEFAULTS["w_track"], w_
         Factor applied to a violated term's weight in each outer iteration.
     max_outer : int
         Outer iterations at most; ``success`` is False if the limits still fail after them.
+    inner_tol, inner_max_iter :
+        Stopping test (expected decrease relative to the cost) and iteration cap of each penalised DDP
+        solve; the limits are judged at 1 ms after each, so these only trade time for cost.
     Other parameters as :func:`plan_ddp`.
 
     """
     from . import _require_positive
 
-    _require_positive(w_effort=w_effort, w_speed=w_speed, w_stroke=w_stroke, rho=rho, growth=growth)
+    _require_positive(w_effort=w_effort, w_speed=w_speed, w_stroke=w_stroke, rho=rho, growth=growth,
+                      inner_tol=inner_tol, inner_max_iter=inner_max_iter)
     t0 = time.perf_counter()
     base = plan_ddp(robot, task, w_track=w_track, w_acc=w_acc, w_terminal=w_terminal,
                     w_terminal_speed=w_terminal_speed, node_samples=node_samples, ikr_gain=ikr_gain,
@@ -193,7 +198,7 @@ def plan_ddp_effort(robot, task, *, w_track: float = DDP_DEFAULTS["w_track"], w_
     pen = _penalised(robot, task, base, ("effort", "speed", "stroke"),
                      {"effort": w_effort, "speed": w_speed, "stroke": w_stroke}, w_track=w_track, w_acc=w_acc,
                      w_terminal=w_terminal, w_terminal_speed=w_terminal_speed, node_samples=node_samples,
-                     max_iter=max_iter, tol=tol, rho=rho, growth=growth, max_outer=max_outer)
+                     max_iter=inner_max_iter, tol=inner_tol, rho=rho, growth=growth, max_outer=max_outer)
     msg = "limits respected at 1 ms" if pen["ok"] else "limits still violated after the outer loop"
     costs = [e["cost"] for e in pen["log"] if "cost" in e]
     diag = dict(base["diagnostics"], outer_log=pen["log"], final_weights=pen["weights"],
@@ -202,5 +207,6 @@ def plan_ddp_effort(robot, task, *, w_track: float = DDP_DEFAULTS["w_track"], w_
                 nit=base["nit"] + pen["nit"], success=pen["ok"], message=msg,
                 planning_time_s=time.perf_counter() - t0,
                 settings=dict(base["settings"], w_effort=w_effort, w_speed=w_speed, w_stroke=w_stroke, rho=rho,
-                              growth=growth, max_outer=int(max_outer)),
+                              growth=growth, max_outer=int(max_outer), inner_tol=inner_tol,
+                              inner_max_iter=int(inner_max_iter)),
                 diagnostics=diag)
