@@ -273,17 +273,22 @@ def disturbance_figure(path, curves, *, moment: float, missing=(), title: str = 
     """
     fig, axes = _figure("disturbance", 1, 2, sharex=True)
     floor = 1e-6
+    above = [False, False]
     for j, (name, label, t, e_mm, e_deg, completed) in enumerate(curves):
         t = np.asarray(t, float)
         if not completed and t.size:
             label = f"{label} (lost at t = {t[-1]:.3g} s)"
         for k, e in enumerate((e_mm, e_deg)):
             e = np.maximum(np.nan_to_num(np.asarray(e, float), nan=np.inf), floor)
+            above[k] |= bool(np.any(e > floor))
             style = method_style(name, j)
             axes[0, k].semilogy(t, e, lw=1.4, label=label, **style)
             if not completed and t.size:
                 axes[0, k].plot(t[-1:], e[-1:], "x", ms=10, mew=2.5, **style)
     for k, what in enumerate(("position error [mm]", "orientation error [deg]")):
+        if curves and not above[k]:
+            axes[0, k].text(0.5, 0.6, f"every error <= {floor:g} (round-off level)", ha="center",
+                            transform=axes[0, k].transAxes, color="0.3")
         axes[0, k].set_xlabel("t [s]")
         axes[0, k].set_ylabel(what)
         axes[0, k].grid(alpha=0.3, which="both")
