@@ -104,10 +104,21 @@ def _task_figures(folder, robot, tid, entries, disturbance: bool):
                  (f"end ({shown.method.label})", X_path[-1], shown.motion.zeta[-1])]
     else:
         poses = [("start (start_zeta)", X_path[0], task.start_zeta)]
+    tr = by.get("truncated")
+    res = tr.scores.disturbance_result if tr is not None else None
+    traj = getattr(res, "trajectory", None)
+    if traj is not None and len(traj.t):
+        from pkm_env.dynamics import THETA_IDX, X_IDX, ZETA_IDX
+
+        q = np.asarray(traj.q[-1])
+        lost = "" if getattr(res, "completed", True) else ", lost"
+        poses.append((f"truncated under {robot.params.disturbance_moment:+.1f} N m, t = {traj.t[-1]:.3g} s{lost}",
+                      q[X_IDX], q[ZETA_IDX], q[THETA_IDX]))
     name = f"workspace_{tid}.png"
     F.workspace_figure(folder / name, robot, task, X_path, poses, title=f"Workspace and path: {tid}")
     out.append((name, f"{tid}: guides, the 3RRR's (zeta = 0) singularity locus det(A_hat) = 0 at the path's "
-                      "mid orientation, the end-effector path and the robot at its start and end (paper Fig. 3a)."))
+                      "mid orientation, the end-effector path and the robot at its start and end (paper Fig. 3a); "
+                      "dashed: the truncated plan's simulated state at the end of its disturbed run (Fig. 3b)."))
     name = f"efforts_{tid}.png"
     F.efforts_figure(folder / name, [(e.method.name, e.method.label, e.scores.t, e.scores.efforts) for e in es],
                      robot.params.effort_limit_array, title=f"Actuator efforts against their limits: {tid}")

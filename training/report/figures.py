@@ -84,12 +84,16 @@ def zeta0_det_grid(robot, alpha: float, half_width: float = 0.35, n: int = 211, 
     return x, y, det, kappa
 
 
-def _draw_robot(ax, robot, X, zeta, color, label, linestyle="-"):
-    """Chains A-B-C and the end-effector triangle at pose X (3,) with redundant joints zeta (3,)."""
+def _draw_robot(ax, robot, X, zeta, color, label, linestyle="-", theta=None):
+    """Chains A-B-C and the end-effector triangle at pose X (3,) with redundant joints zeta (3,).
+
+    theta (3,) [rad]: the active angles when known (a simulated state); else from inverse kinematics.
+    """
     from pkm_env import kinematics as kin
 
     p = robot.params
-    theta, _ = kin.inverse_kinematics(p, X, zeta, on_unreachable="nan")
+    if theta is None:
+        theta, _ = kin.inverse_kinematics(p, X, zeta, on_unreachable="nan")
     if not np.all(np.isfinite(theta)):
         return
     A, B, C = kin.chain_points(p, X, zeta, theta)
@@ -111,7 +115,8 @@ def workspace_figure(path, robot, task, X_path, poses, *, title: str = "") -> No
     mid-time orientation), the end-effector path, and the robot at the given poses.
 
     path : output PNG; X_path : (N, 3) [m, m, rad] the task path;
-    poses : list of ``(label, X (3,), zeta (3,))``, drawn in order (start first).
+    poses : list of ``(label, X (3,), zeta (3,))`` drawn solid in order (start first), or
+    ``(label, X, zeta, theta (3,))`` for a simulated state, drawn dashed (like the paper's Fig. 3b).
     """
     p = robot.params
     fig, axes = _figure("workspace")
@@ -157,8 +162,10 @@ def workspace_figure(path, robot, task, X_path, poses, *, title: str = "") -> No
         ax.plot(stroke[:, 0], stroke[:, 1], color="0.25", lw=4.0, solid_capstyle="butt",
                 label="guides (stroke)" if i == 0 else None)
     styles = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd"]
-    for k, (label, X, zeta) in enumerate(poses):
-        _draw_robot(ax, robot, np.asarray(X, float), np.asarray(zeta, float), styles[k % len(styles)], label)
+    for k, (label, X, zeta, *theta) in enumerate(poses):
+        th = np.asarray(theta[0], float) if theta else None
+        _draw_robot(ax, robot, np.asarray(X, float), np.asarray(zeta, float), styles[k % len(styles)], label,
+                    linestyle="--" if theta else "-", theta=th)
     ax.plot(X_path[:, 0], X_path[:, 1], color="#ff7f0e", lw=2.5, label="end-effector path", zorder=5)
     ax.plot(X_path[[0, -1], 0], X_path[[0, -1], 1], "o", color="#ff7f0e", ms=5, zorder=6)
     lim = 0.58
