@@ -61,13 +61,17 @@ class StageModel:
     rho : float
         Fraction of each limit where the penalties start (slightly below 1 leaves a margin for the
         1 ms check between nodes).
+    w_rigidity, rigidity_floor : float
+        Weight [1/s] of ``max(floor - r, 0)^2`` with ``r = 3 / cond_F(A_hat)`` (the IKR's smooth
+        rigidity, >= kappa_inv) at the nodes: keeps the plan away from singularities.
 
     """
 
     nx, nu = 6, 3
 
     def __init__(self, dt, reference, *, w_track=1e4, w_acc=1.0, w_terminal=1e3, w_terminal_speed=1e2,
-                 robot=None, task=None, w_effort=0.0, w_speed=0.0, w_stroke=0.0, rho=0.98):
+                 robot=None, task=None, w_effort=0.0, w_speed=0.0, w_stroke=0.0, rho=0.98,
+                 w_rigidity=0.0, rigidity_floor=0.0):
         self.dt = np.asarray(dt, dtype=float)
         self.reference = np.asarray(reference, dtype=float)
         self.N = self.dt.size
@@ -76,13 +80,14 @@ class StageModel:
         self.w_terminal, self.w_terminal_speed = float(w_terminal), float(w_terminal_speed)
         self.robot, self.task = robot, task
         self.w_effort, self.w_speed, self.w_stroke, self.rho = float(w_effort), float(w_speed), float(w_stroke), rho
+        self.w_rigidity, self.rigidity_floor = float(w_rigidity), float(rigidity_floor)
         if robot is not None:
             p = robot.params
             self.effort_limits = p.effort_limit_array
             self.speed_limits = p.speed_limit_array[3:]
             self.zeta_max = p.zeta_max
-        if self.w_effort > 0 and (robot is None or task is None):
-            raise ValueError("StageModel: w_effort > 0 needs robot and task")
+        if (self.w_effort > 0 or self.w_rigidity > 0) and (robot is None or task is None):
+            raise ValueError("StageModel: w_effort > 0 or w_rigidity > 0 needs robot and task")
         dt3 = self.dt[:, None, None]
         eye = np.eye(3)
         self._Fx = np.tile(np.eye(6), (self.N, 1, 1))
@@ -127,6 +132,8 @@ class StageModel:
                 data.cost = np.inf
                 return np.inf
             J += self.w_effort * np.sum(dt[:, None] * _dz(np.abs(r), self.rho) ** 2)
+        if self.w_rigidity > 0:
+            J += self.w_rigidity * np.sum(dt * _dz(self.rigidity_floor - self._rigidity(xs[:-1, :3]), 0.0) ** 2)
         data.cost = float(J)
         return data.cost
 
@@ -165,6 +172,23 @@ class StageModel:
             data.Lxx[:-1] += np.einsum("kj,kjx,kjy->kxy", act, Jx, Jx)
             data.Luu += np.einsum("kj,kju,kjv->kuv", act, Ju, Ju)
             data.Lux += np.einsum("kj,kju,kjx->kux", act, Ju, Jx)
+        if self.w_rigidity > 0:
+            z = xs[:-1, :3]
+            r0 = self._rigidity(z)
+            h = 1e-7
+            gr = np.stack([(self._rigidity(z + h * e) - r0) / h for e in np.eye(3)], axis=-1)   # (N, 3)
+            ex = _dz(self.rigidity_floor - r0, 0.0)
+            data.Lx[:-1, :3] += -2 * self.w_rigidity * dt[:, None] * ex[:, None] * gr
+            gn = 2 * self.w_rigidity * (dt * (ex > 0))[:, None, None]
+            data.Lxx[:-1, :3, :3] += gn * gr[:, :, None] * gr[:, None, :]
+
+    def _rigidity(self, z):
+        """Smooth rigidity 3 / cond_F(A_hat) (N,) at the nodes 0..N-1 for zeta ``z`` (N, 3)."""
+        from .ikr import phi
+
+        if not hasattr(self, "_poses"):
+            self._poses = self.task.pose(self.t[:-1])
+        return phi(self.robot.params, self._poses[0], z, w_stroke=0.0, w_reach=0.0)
 
     def _effort_jacobians(self, xs, us, hx=1e-7, hu=1e-2):
         """Effort-ratio Jacobians w.r.t. x (forward differences) and u (exact: efforts are affine in u)."""

@@ -20,7 +20,7 @@ from pkm_env.scores import score_motion
 from ._common import upsample_zoh
 from .ddp import StageModel, solve
 from .ikr import DEFAULTS as IKR_DEFAULTS
-from .ikr import plan_ikr
+from .ikr import phi, plan_ikr
 
 __all__ = ["plan_ddp", "plan_ddp_effort", "node_grid", "DDP_DEFAULTS"]
 
@@ -59,7 +59,7 @@ def _to_plan(t, counts, x0, us):
 
 
 def _penalised(robot, task, base, terms, weights, *, w_track, w_acc, w_terminal, w_terminal_speed,
-               node_samples, max_iter, tol, rho, growth, max_outer):
+               node_samples, max_iter, tol, rho, growth, max_outer, **model_options):
     """Outer loop: add dead-zone penalties on ``terms`` and raise the violated ones' weights."""
     internals = base["_internals"]
     model0, x0, res = internals["model"], internals["x0"], internals["result"]
@@ -91,7 +91,7 @@ def _penalised(robot, task, base, terms, weights, *, w_track, w_acc, w_terminal,
         model = StageModel(model0.dt, model0.reference, w_track=w_track, w_acc=w_acc, w_terminal=w_terminal,
                            w_terminal_speed=w_terminal_speed, robot=robot, task=task,
                            w_effort=w.get("effort", 0.0), w_speed=w.get("speed", 0.0),
-                           w_stroke=w.get("stroke", 0.0), rho=rho)
+                           w_stroke=w.get("stroke", 0.0), rho=rho, **model_options)
         r = solve(model, x0, us, max_iter=int(max_iter), tol=tol)
         if not np.isfinite(r.initial_cost) and internals.get("u_ikr") is not None:
             # the last iterate leaves the reachable set (infinite efforts): restart from the IKR controls
@@ -168,7 +168,7 @@ def plan_ddp_effort(robot, task, *, w_track: float = DDP_DEFAULTS["w_track"], w_
                     max_iter: int = DDP_DEFAULTS["max_iter"], tol: float = DDP_DEFAULTS["tol"],
                     w_effort: float = 1e3, w_speed: float = 1e3, w_stroke: float = 1e3, rho: float = 0.97,
                     growth: float = 10.0, max_outer: int = 6, inner_tol: float = 1e-7, inner_max_iter: int = 60,
-                    reference=None):
+                    w_rigidity: float = 0.0, rigidity_floor_fraction: float = 0.5, reference=None):
     """DDP with penalties on effort, zeta speed and stroke excess, raised until the 1 ms limits hold.
 
     Parameters
@@ -184,6 +184,11 @@ def plan_ddp_effort(robot, task, *, w_track: float = DDP_DEFAULTS["w_track"], w_
     inner_tol, inner_max_iter :
         Stopping test (expected decrease relative to the cost) and iteration cap of each penalised DDP
         solve; the limits are judged at 1 ms after each, so these only trade time for cost.
+    w_rigidity, rigidity_floor_fraction : float
+        Weight [1/s] of a penalty on the smooth rigidity ``3 / cond_F(A_hat)`` falling below
+        ``rigidity_floor_fraction`` times its minimum along the IKR reference. Off by default: on the
+        benchmark tasks it is inactive, and on the held-out task where ``ddp-effort`` loses rigidity
+        (seed 10026) weights of 1e5-1e7 made the limits fail without restoring rigidity.
     Other parameters as :func:`plan_ddp`.
 
     """
@@ -195,18 +200,24 @@ def plan_ddp_effort(robot, task, *, w_track: float = DDP_DEFAULTS["w_track"], w_
     base = plan_ddp(robot, task, w_track=w_track, w_acc=w_acc, w_terminal=w_terminal,
                     w_terminal_speed=w_terminal_speed, node_samples=node_samples, ikr_gain=ikr_gain,
                     max_iter=max_iter, tol=tol, keep_stroke=False, reference=reference)
+    model0 = base["_internals"]["model"]
+    ref_rigidity = model0.reference.shape[0] and float(np.min(phi(
+        robot.params, task.pose(model0.t)[0], model0.reference, w_stroke=0.0, w_reach=0.0)))
+    floor = float(rigidity_floor_fraction) * ref_rigidity
     pen = _penalised(robot, task, base, ("effort", "speed", "stroke"),
                      {"effort": w_effort, "speed": w_speed, "stroke": w_stroke}, w_track=w_track, w_acc=w_acc,
                      w_terminal=w_terminal, w_terminal_speed=w_terminal_speed, node_samples=node_samples,
-                     max_iter=inner_max_iter, tol=inner_tol, rho=rho, growth=growth, max_outer=max_outer)
+                     max_iter=inner_max_iter, tol=inner_tol, rho=rho, growth=growth, max_outer=max_outer,
+                     w_rigidity=float(w_rigidity), rigidity_floor=floor)
     msg = "limits respected at 1 ms" if pen["ok"] else "limits still violated after the outer loop"
     costs = [e["cost"] for e in pen["log"] if "cost" in e]
-    diag = dict(base["diagnostics"], outer_log=pen["log"], final_weights=pen["weights"],
+    diag = dict(base["diagnostics"], outer_log=pen["log"], final_weights=pen["weights"], rigidity_floor=floor,
                 penalised_cost=costs[-1] if costs else base["diagnostics"]["cost"])
     return dict(t=base["t"], zeta=pen["zeta"], zetadot=pen["zetadot"], zetaddot=pen["zetaddot"],
                 nit=base["nit"] + pen["nit"], success=pen["ok"], message=msg,
                 planning_time_s=time.perf_counter() - t0,
                 settings=dict(base["settings"], w_effort=w_effort, w_speed=w_speed, w_stroke=w_stroke, rho=rho,
                               growth=growth, max_outer=int(max_outer), inner_tol=inner_tol,
-                              inner_max_iter=int(inner_max_iter)),
+                              inner_max_iter=int(inner_max_iter), w_rigidity=w_rigidity,
+                              rigidity_floor_fraction=rigidity_floor_fraction),
                 diagnostics=diag)

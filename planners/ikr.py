@@ -43,7 +43,7 @@ def _constants(params):
 
 
 def phi(params, X, zeta, *, w_stroke=1.0, d_stroke=0.03, w_reach=1.0, d_reach=0.02):
-    """Quality of the redundant joints ``zeta`` (G, 3) [m] at one pose ``X`` (3,): (G,) dimensionless.
+    """Quality of the redundant joints ``zeta`` (G, 3) [m] at a pose ``X`` (3,) or (G, 3): (G,) dimensionless.
 
     The rigidity term is ``3 / cond_F(A_hat) = 3 |det A_hat| / (|A_hat|_F |adj A_hat|_F)`` in (0, 1] (1 at
     isotropy): the condition of the Jacobian in the Frobenius norm, smooth where kappa_inv has a kink at
@@ -53,9 +53,9 @@ def phi(params, X, zeta, *, w_stroke=1.0, d_stroke=0.03, w_reach=1.0, d_reach=0.
     X = np.asarray(X, dtype=float)
     zeta = np.asarray(zeta, dtype=float)
     gamma, org, dirs, sigma = _constants(p)
-    ag = X[2] + gamma
-    rx = X[0] - p.h * np.sin(ag) - org[:, 0] - zeta * dirs[:, 0]             # (G, 3) C_i - A_i
-    ry = X[1] + p.h * np.cos(ag) - org[:, 1] - zeta * dirs[:, 1]
+    ag = X[..., 2:3] + gamma                                                 # X (3,) or one per row (G, 3)
+    rx = X[..., 0:1] - p.h * np.sin(ag) - org[:, 0] - zeta * dirs[:, 0]     # (G, 3) C_i - A_i
+    ry = X[..., 1:2] + p.h * np.cos(ag) - org[:, 1] - zeta * dirs[:, 1]
     d2 = rx * rx + ry * ry
     d = np.sqrt(d2)
     margin = np.minimum(d - abs(p.l2 - p.l3), p.l2 + p.l3 - d)

@@ -36,7 +36,8 @@ def test_gradient_against_finite_differences_effort_penalty():
     """The effort / speed / stroke penalties with inverse dynamics: gradient by the adjoint vs FD."""
     robot = pkm_env.Robot()
     task = pkm_env.make_task("rotate-singular")
-    model, n = _small_model(robot, task, w_effort=1e3, w_speed=1e3, w_stroke=1e3, rho=0.02)
+    model, n = _small_model(robot, task, w_effort=1e3, w_speed=1e3, w_stroke=1e3, rho=0.02, w_rigidity=1e3,
+                            rigidity_floor=1.5)      # above any rigidity: the rigidity term is active everywhere
     model.reference = np.tile(task.start_zeta, (n + 1, 1))
     rng = np.random.default_rng(1)
     x0 = np.r_[task.start_zeta, 0.05, -0.02, 0.01]
