@@ -208,7 +208,8 @@ def write_documents(folder, robot, methods, tasks, entries, unavailable, *, dist
         f">= {RIGID_MIN}; it succeeds under the disturbance when the simulation reaches no singularity and its "
         f"final error is <= {PRECISE_MM} mm and <= {PRECISE_DEG} deg; feasible is SPEC section 6's (every "
         "|effort| <= its limit, stroke and speed limits respected, no sign change of det(A_hat)). Judged on the "
-        "benchmark tasks; the held-out suite below shows how far each method generalises."))
+        "benchmark tasks" + ("; each sentence ends with how often the same statement holds on the held-out suite."
+                             if heldout else ".")))
     blocks.append(Bullets(tuple(f.sentence() for f in findings)))
     blocks.append(Heading("Summary table"))
     blocks.append(Table(("task", "method") + tuple(c for _, c in SUMMARY_COLUMNS), summary_rows(entries, task_ids),

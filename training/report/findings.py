@@ -48,7 +48,9 @@ class Finding:
     def sentence(self) -> str:
         """One sentence: verdict, then the numbers per task."""
         parts = [f"{task}: {why}" for task, (_, why) in self.per_task.items()]
-        detail = "; ".join(parts) if parts else f"no result for method '{self.method}'"
+        if not parts:
+            return f"**{self.title}** ({self.claim}): **{self.verdict}**: no result for method `{self.method}`."
+        detail = "; ".join(parts)
         extra = ""
         if self.heldout is not None:
             extra = f" On the held-out random tasks the same statement holds on {self.heldout[0]} of {self.heldout[1]}."
