@@ -16,6 +16,8 @@ def configure(parser) -> None:
                         help="also record each task this many extra times with noise (clean run first)")
     parser.add_argument("--only-feasible", action="store_true",
                         help="keep only tasks where the expert's clean episode is feasible (filtered expert)")
+    parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                        help="planner option (repeatable), e.g. --option rho=0.85 (numbers parsed)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing output folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -23,10 +25,20 @@ def configure(parser) -> None:
 def run(args) -> int:
     """Record the demonstrations and print where they are."""
     from baselines.demonstrations import record_demonstrations
+    from pkm_env.errors import InvalidInputError
 
+    options = {}
+    for item in args.option:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise InvalidInputError(f"--option expects KEY=VALUE, got {item!r}")
+        try:
+            options[key] = int(value) if value.lstrip("-").isdigit() else float(value)
+        except ValueError:
+            options[key] = value
     path = record_demonstrations(args.expert, args.task, args.episodes, args.out, seed=args.seed,
                                  noise_std=args.noise, noisy_copies=args.noisy_copies,
-                                 only_feasible=args.only_feasible, force=args.force,
+                                 only_feasible=args.only_feasible, planner_options=options, force=args.force,
                                  progress=not args.no_progress)
     print(f"dataset written to {path}")
     return 0

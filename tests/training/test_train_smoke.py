@@ -45,6 +45,16 @@ def test_pkm_train_rl_smoke(tmp_path, algo, capsys):
     policy = load_policy(out)
     a, _ = policy.predict(np.zeros(32, np.float32))
     assert a.shape == (3,) and np.all(np.abs(a) <= 1)
+    # pkm evaluate --planner PATH reproduces the evaluation entry of that task
+    from training.evaluate import evaluate_policy
+
+    entry = evaluate_policy(policy, [("rotate-singular", None)])["tasks"][0]
+    capsys.readouterr()
+    assert main(["evaluate", "--planner", str(out), "--task", "rotate-singular", "--json", "--no-disturbance"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    for k in ("peak_effort_ratio", "feasible", "min_rigidity", "mean_rigidity", "stroke_ok", "speed_ok",
+              "singularity_crossing"):
+        assert printed[k] == pytest.approx(entry[k], rel=1e-9, nan_ok=True), k
     # never overwrite without --force
     (out / "marker").write_text("x")
     assert main(args) == 2

@@ -1,0 +1,65 @@
+"""Ship a trained policy into ``training/zoo/<name>/``: its three policy files plus the held-out ``eval.json``.
+
+``python -m training.ship runs/bc --name bc-ddp-effort [--stroke-guard] [--force]``
+
+Copies ``policy.zip``, ``obs_norm.npz`` and ``meta.json`` (adding ``name``, the ship command and, with
+``--stroke-guard``, the :class:`baselines.safety.StrokeGuard` settings that ``load_policy`` then applies),
+and writes ``eval.json`` by :func:`training.evaluate.evaluate_policy` on the ``heldout`` suite (100 random
+tasks, seeds 10000-10099, and both benchmark tasks).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from baselines.policies import load_policy, prepare_output_dir
+
+from .evaluate import evaluate_policy, suite_tasks
+
+ZOO = Path(__file__).resolve().parent / "zoo"
+GUARD = {"zeta_max": 0.30, "v_max": 0.17, "dt": 0.01, "margin_m": 0.001, "brake_acc": 0.3}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line of the module."""
+    parser = argparse.ArgumentParser(prog="python -m training.ship", description=__doc__.splitlines()[0])
+    parser.add_argument("run", help="policy folder written by pkm train")
+    parser.add_argument("--name", required=True, help="zoo folder name")
+    parser.add_argument("--stroke-guard", action="store_true", help="ship with the stroke guard on")
+    parser.add_argument("--force", action="store_true", help="replace an existing zoo folder")
+    parser.add_argument("--zoo", default=str(ZOO), help="zoo root (default training/zoo)")
+    args = parser.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(1)
+    src = Path(args.run)
+    load_policy(src)                                   # refuse a broken folder before copying
+    out = prepare_output_dir(Path(args.zoo) / args.name, force=args.force)
+    for f in ("policy.zip", "obs_norm.npz"):
+        shutil.copy2(src / f, out / f)
+    meta = json.loads((src / "meta.json").read_text())
+    meta["name"] = args.name
+    meta["trained_in"] = str(src)
+    meta["ship_command"] = "python -m training.ship " + " ".join(argv if argv is not None else sys.argv[1:])
+    if args.stroke_guard:
+        meta["stroke_guard"] = dict(GUARD)
+    else:
+        meta.pop("stroke_guard", None)
+    (out / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
+    policy = load_policy(out)
+    env_kwargs = {k: v for k, v in (meta.get("env_kwargs") or {}).items() if k != "task"}
+    result = evaluate_policy(policy, suite_tasks("heldout"), env_kwargs=env_kwargs, progress=True)
+    result.update({"policy": str(out), "suite": "heldout", "env_kwargs": env_kwargs,
+                   "command": f"python -m training.evaluate training/zoo/{args.name} --suite heldout "
+                              f"--out training/zoo/{args.name}/eval.json"})
+    (out / "eval.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
+    print(json.dumps(result["summary"], indent=2, default=float))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
