@@ -1,0 +1,32 @@
+# BC (as bc.yaml) then PPO fine-tuning for n_timesteps with the BC observation statistics frozen.
+# PPO fine-tuning for n_timesteps steps (0: none) with the BC observation statistics frozen.
+# pkm demos --expert ddp-effort --task random --episodes 400 --seed 0 --only-feasible --out runs/data/ddp-effort-random
+# pkm train --algo bc --config training/configs/bc_ppo.yaml --seed 0 --out runs/bc-ppo
+pkm_env/Redundant3PRRR-v0:
+  dataset: runs/data/ddp-effort-random
+  policy: MlpPolicy
+  policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-4.0)"
+  env_kwargs: "dict(task='random')"
+  bc_normalize: identity    # the env's observations are O(1) already; 'fit' standardises them (worse: see docs)
+  bc_ignore_obs: [26, 27, 28, 29, 30, 31]   # the last-step effort ratios: a feedback loop the clone misreads
+  bc_epochs: 30
+  bc_batch_size: 256
+  bc_learning_rate: !!float 1e-3
+  bc_weight_decay: 0.0
+  bc_validation_fraction: 0.1
+  bc_value_coef: 0.5
+  eval_episodes: 20
+  dagger_iterations: 0
+  # PPO fine-tuning (only when n_timesteps > 0)
+  n_timesteps: !!float 1e5
+  n_envs: 16
+  n_steps: 256
+  batch_size: 512
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: !!float 3e-5
+  clip_range: 0.1
+  ent_coef: 0.0
+  eval_freq: 25000
+  checkpoint_freq: 100000
