@@ -110,7 +110,7 @@ def write_dataset(out_dir, episodes: list[Episode], *, dataset_name: str, env, a
 
     if not episodes:
         raise DatasetError("no episodes to write")
-    out_dir = Path(out_dir)
+    out_dir = Path(out_dir).resolve()           # Minari mis-joins a relative MINARI_DATASETS_PATH
     out_dir.mkdir(parents=True, exist_ok=True)
     dataset_id = f"pkm/{dataset_name}-v0"
     buffers = []

@@ -55,6 +55,13 @@ def test_round_trip_gives_the_same_arrays(tmp_path, env, episodes):
                                                               ["peak_effort_ratio"])
 
 
+def test_relative_output_folder(tmp_path, env, episodes, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    path = write_dataset("rel/ds", episodes[:1], dataset_name="r", env=env, algorithm_name="s")
+    assert path == (tmp_path / "rel" / "ds" / "pkm" / "r-v0")
+    np.testing.assert_array_equal(load_transitions("rel/ds").actions, episodes[0].actions)
+
+
 def test_missing_corrupt_and_mismatched_datasets(tmp_path, env, episodes):
     with pytest.raises(DatasetError, match="does not exist"):
         load_dataset(tmp_path / "nothing")
