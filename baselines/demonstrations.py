@@ -245,10 +245,10 @@ def load_transitions(path, *, env=None, observation_space=None, action_space=Non
 
 #: random-task seeds that demonstrations never use: the held-out and the validation tasks
 def reserved_seeds() -> set:
-    """Seeds of held-out (10000-10099) and validation (9000-9019) tasks, excluded from demonstrations."""
+    """Seeds of held-out (10000-10099) and validation (9000-9099) tasks, excluded from demonstrations."""
     from pkm_env.tasks import HELDOUT_SEEDS
 
-    return set(HELDOUT_SEEDS) | set(range(9000, 9020))
+    return set(HELDOUT_SEEDS) | set(range(9000, 9100))
 
 
 def training_seeds(first: int, n: int) -> list:

@@ -4,6 +4,7 @@ A policy folder (what ``pkm train`` writes and ``training/zoo/<name>/`` ships) h
 
 ==================  ===========================================================================
 ``policy.zip``      the SB3 model (``model.save``): PPO for ``bc``/``bc+ppo``/``ppo``, SAC for ``sac``
+``policy_<i>.zip``  further members of an ensemble (``meta.json`` ``ensemble_size`` > 1): mean action
 ``obs_norm.npz``    observation normalisation (:class:`~baselines.normalization.ObsNormalizer`)
 ``meta.json``       ``format``, ``algo``, ``sb3_class``, ``env_id``, ``env_kwargs``, ``observation_shape``,
                     ``action_shape``, ``seed``, ``command``, ``training_time_s`` (and more)
@@ -68,20 +69,25 @@ def _space_dict(space) -> dict:
             "high": np.asarray(space.high, float).tolist(), "dtype": str(space.dtype)}
 
 
-def save_policy(model, normalizer: ObsNormalizer, path, *, meta: dict) -> Path:
+def save_policy(model, normalizer: ObsNormalizer, path, *, meta: dict, members: list | None = None) -> Path:
     """Write ``model`` (SB3), ``normalizer`` and ``meta`` (merged with the spaces) into the folder ``path``.
 
-    The folder must exist (see :func:`prepare_output_dir`); files in it are replaced.
+    ``members``: further SB3 models of an ensemble (saved as ``policy_1.zip``, ...; the policy acts with the
+    mean of all members' deterministic actions). The folder must exist (see :func:`prepare_output_dir`);
+    files in it are replaced.
     """
     p = Path(path)
     model.save(p / "policy.zip")
+    members = list(members or [])
+    for i, m in enumerate(members, start=1):
+        m.save(p / f"policy_{i}.zip")
     normalizer.save(p / "obs_norm.npz")
     full = {"format": FORMAT, "sb3_class": type(model).__name__,
             "observation_shape": list(model.observation_space.shape),
             "action_shape": list(model.action_space.shape),
             "observation_space": _space_dict(model.observation_space),
-            "action_space": _space_dict(model.action_space), "saved_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ",
-                                                                                         time.gmtime())}
+            "action_space": _space_dict(model.action_space), "ensemble_size": 1 + len(members),
+            "saved_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     full.update(meta)
     (p / "meta.json").write_text(json.dumps(full, indent=2, default=_json_default) + "\n")
     return p
@@ -184,8 +190,9 @@ class SavedPolicy:
 
     """
 
-    def __init__(self, model, normalizer: ObsNormalizer, meta: dict, path: Path):
+    def __init__(self, model, normalizer: ObsNormalizer, meta: dict, path: Path, members: list | None = None):
         self.model = model
+        self.members = list(members or [])
         self.normalizer = normalizer
         self.meta = meta
         self.path = Path(path)
@@ -193,6 +200,7 @@ class SavedPolicy:
         self.action_space = model.action_space
         self.name = meta.get("name", self.path.name)
         self.fast = NumpyActor.build(model)
+        self.members_fast = [NumpyActor.build(m) for m in self.members]
         guard = meta.get("stroke_guard")
         if guard:
             from .safety import StrokeGuard
@@ -214,10 +222,15 @@ class SavedPolicy:
             raise CheckpointError(f"policy {self.name!r} expects observations of shape "
                                   f"{self.observation_space.shape}, got {obs.shape}")
         z = self.normalizer.normalize(obs)
-        if deterministic and self.fast is not None:
+        if deterministic and self.fast is not None and all(f is not None for f in self.members_fast):
             action = self.fast(z)
+            if self.members:                 # an ensemble: the mean of the members' actions
+                action = np.mean([action] + [f(z) for f in self.members_fast], axis=0).astype(np.float32)
         else:
             action, _ = self.model.predict(z, deterministic=deterministic)
+            if self.members:
+                action = np.mean([action] + [m.predict(z, deterministic=deterministic)[0] for m in self.members],
+                                 axis=0)
         if self.guard is not None:
             action = self.guard(obs, action)
         return np.asarray(action, dtype=np.float32), None
@@ -273,6 +286,18 @@ def load_policy(path, *, env=None, device: str = "cpu") -> SavedPolicy:
     except Exception as exc:  # BadZipFile, KeyError, RuntimeError, pickle errors ...
         raise CheckpointError(f"{str(p / 'policy.zip')!r} could not be loaded as an SB3 {cls_name} model: "
                               f"{type(exc).__name__}: {exc}") from exc
+    members = []
+    for i in range(1, int(meta.get("ensemble_size", 1))):
+        f = p / f"policy_{i}.zip"
+        if not f.is_file():
+            raise CheckpointError(f"policy folder {str(p)!r} lacks {f.name} (ensemble_size {meta['ensemble_size']})")
+        try:
+            members.append(getattr(sb3, cls_name).load(f, device=device))
+        except Exception as exc:
+            raise CheckpointError(f"{str(f)!r} could not be loaded as an SB3 {cls_name} model: "
+                                  f"{type(exc).__name__}: {exc}") from exc
+        if members[-1].observation_space.shape != model.observation_space.shape:
+            raise CheckpointError(f"{str(f)!r}: ensemble member with other observation shape")
     normalizer = ObsNormalizer.load(p / "obs_norm.npz")
     obs_shape = tuple(model.observation_space.shape)
     if list(obs_shape) != list(meta.get("observation_shape", [])) or normalizer.mean.shape != obs_shape:
@@ -281,7 +306,7 @@ def load_policy(path, *, env=None, device: str = "cpu") -> SavedPolicy:
     if list(model.action_space.shape) != list(meta.get("action_shape", [])):
         raise CheckpointError(f"policy folder {str(p)!r} is inconsistent: model actions "
                               f"{model.action_space.shape}, meta.json {meta.get('action_shape')}")
-    policy = SavedPolicy(model, normalizer, meta, p)
+    policy = SavedPolicy(model, normalizer, meta, p, members)
     if env is not None:
         check_spaces(policy, env)
     return policy

@@ -21,7 +21,7 @@ ENV_ID = "pkm_env/Redundant3PRRR-v0"
 OUR_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "eval_freq", "eval_episodes",
             "checkpoint_freq", "dataset", "bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_weight_decay",
             "bc_validation_fraction", "bc_value_coef", "bc_normalize", "bc_ignore_obs", "dagger_iterations",
-            "dagger_epochs", "dagger_tracking_time_s", "dagger_beta")
+            "dagger_epochs", "dagger_tracking_time_s", "dagger_beta", "bc_ensemble")
 
 
 def linear_schedule(initial: float):
@@ -64,7 +64,7 @@ def load_config(path, env_id: str = ENV_ID) -> dict:
         if isinstance(v, str) and v.startswith("lin_"):
             hp[key] = linear_schedule(float(v[4:]))
     for key in ("n_timesteps", "n_envs", "eval_freq", "eval_episodes", "checkpoint_freq", "bc_epochs",
-                "dagger_iterations", "dagger_epochs",
+                "dagger_iterations", "dagger_epochs", "bc_ensemble",
                 "bc_batch_size", "buffer_size", "learning_starts", "batch_size", "n_steps"):
         if key in hp and hp[key] is not None:
             hp[key] = int(float(hp[key]))

@@ -3,7 +3,7 @@
 ``python -m training.evaluate training/zoo/bc-ddp --suite heldout --out training/zoo/bc-ddp/eval.json``
 
 Suites: ``heldout`` = the 100 held-out ``random`` tasks (seeds 10000-10099) plus ``rotate-singular`` and
-``line-singular``; ``validation`` = ``random`` seeds 9000-9019 (used during training, never for the
+``line-singular``; ``validation`` = ``random`` seeds 9000-9099 (used during training, never for the
 shipped numbers); ``benchmarks`` = the two benchmark tasks. Each task's entry holds the env's final SPEC
 scores plus ``terminated``, ``steps`` and the policy's compute: ``inference_time_s`` (all its ``predict``
 calls) and ``reset_time_s`` (planning, for a planner policy). A task's entry is reproduced by
@@ -27,7 +27,7 @@ from pkm_env.tasks import HELDOUT_SEEDS
 __all__ = ["SUITES", "suite_tasks", "make_eval_env", "evaluate_task", "evaluate_policy", "summarise",
            "resolve_policy", "policy_task_scores", "main"]
 
-VALIDATION_SEEDS = range(9000, 9020)
+VALIDATION_SEEDS = range(9000, 9100)
 SUITES = ("heldout", "validation", "benchmarks")
 
 

@@ -39,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     src = Path(args.run)
     load_policy(src)                                   # refuse a broken folder before copying
     out = prepare_output_dir(Path(args.zoo) / args.name, force=args.force)
-    for f in ("policy.zip", "obs_norm.npz"):
+    for f in ["policy.zip", "obs_norm.npz"] + sorted(x.name for x in src.glob("policy_*.zip")):
         shutil.copy2(src / f, out / f)
     meta = json.loads((src / "meta.json").read_text())
     meta["name"] = args.name

@@ -2,7 +2,7 @@
 
 ``pkm train --algo {bc,ppo,sac} --config FILE --seed S --out DIR [--force]`` calls :func:`train`. The
 folder gets the policy files of :mod:`baselines.policies` (``policy.zip``, ``obs_norm.npz``,
-``meta.json``), ``validation.json`` (the last periodic evaluation on validation seeds 9000-9019),
+``meta.json``), ``validation.json`` (the last periodic evaluation on validation seeds 9000-9099),
 ``tb/`` (TensorBoard logs), ``checkpoints/`` and ``best/`` (the best policy on the validation tasks).
 The held-out evaluation (``eval.json``) is a separate step, :mod:`training.evaluate`.
 """
@@ -69,13 +69,14 @@ class _Evaluator:
         self.tasks = suite_tasks("validation", n_tasks)
         self.best = -math.inf
         self.history = []
+        self.members = []
 
     def __call__(self, model, normalizer: ObsNormalizer, step: int, logger=None) -> dict:
         from baselines.policies import SavedPolicy
 
         from .evaluate import evaluate_policy
 
-        policy = SavedPolicy(model, normalizer, self.meta, self.out)
+        policy = SavedPolicy(model, normalizer, self.meta, self.out, self.members)
         res = evaluate_policy(policy, self.tasks, env_kwargs=self.env_kwargs)["summary"]["random"]
         res["step"] = int(step)
         self.history.append(res)
@@ -86,7 +87,7 @@ class _Evaluator:
         if key > self.best:
             self.best = key
             best = prepare_output_dir(self.out / "best", force=True)
-            save_policy(model, normalizer, best, meta=self.meta | {"validation": res})
+            save_policy(model, normalizer, best, meta=self.meta | {"validation": res}, members=self.members)
         (self.out / "validation.json").write_text(json.dumps(self.history, indent=2) + "\n")
         return res
 
@@ -178,6 +179,27 @@ def _bc_stage(model, hp: dict, dataset, seed: int, out: Path, logger, progress: 
         bar.close()
     (out / "bc_curve.json").write_text(json.dumps(res.as_dict(), indent=2) + "\n")
     return normalizer, res, tr
+
+
+def _bc_members(cls, hp: dict, venv, kwargs: dict, tr, normalizer, seed: int, progress: bool) -> list:
+    """Further behaviour-cloned models of an ensemble (``bc_ensemble`` > 1), seeds ``seed + 1, ...``."""
+    from baselines.behaviour_cloning import behaviour_cloning
+
+    k = int(hp.get("bc_ensemble", 1) or 1)
+    if k > 1 and int(hp.get("n_timesteps", 0) or 0) > 0:
+        raise InvalidInputError("bc_ensemble > 1 cannot be fine-tuned with PPO: set n_timesteps: 0")
+    members = []
+    for i in range(1, k):
+        m = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed + i, device="cpu", verbose=0, **kwargs)
+        behaviour_cloning(m, tr.observations, tr.labels, normalizer=normalizer, epochs=hp.get("bc_epochs", 30),
+                          batch_size=hp.get("bc_batch_size", 256),
+                          learning_rate=float(hp.get("bc_learning_rate", 1e-3)),
+                          weight_decay=float(hp.get("bc_weight_decay", 0.0)),
+                          validation_fraction=float(hp.get("bc_validation_fraction", 0.1)), seed=seed + i)
+        members.append(m)
+        if progress:
+            print(f"ensemble member {i + 1}/{k} cloned", flush=True)
+    return members
 
 
 def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwargs: dict, logger,
@@ -289,7 +311,11 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     bc_result = None
     if algo == "bc":
         normalizer, bc_result, tr = _bc_stage(model, hp, dataset, seed, out, logger, progress)
-        if int(hp.get("dagger_iterations", 0) or 0) > 0:
+        members = _bc_members(cls, hp, venv, kwargs, tr, normalizer, seed, progress)
+        if members:
+            evaluator.members = members
+            meta["algo"] = f"bc-ensemble{1 + len(members)}"
+        if int(hp.get("dagger_iterations", 0) or 0) > 0 and not members:
             meta["dagger"] = _dagger_stage(model, normalizer, tr, hp, seed, out, env_kwargs, logger, progress)
             meta["algo"] = "bc+dagger" if total == 0 else "bc+dagger+ppo"
         meta["dataset"] = {"path": str(dataset), "episodes": tr.n_episodes, "transitions": int(len(tr.actions))}
@@ -310,6 +336,6 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     if rl and hp.get("eval_episodes", 10):
         evaluator(model, normalizer, total, None)
     meta["validation"] = evaluator.history[-1] if evaluator.history else None
-    save_policy(model, normalizer, out, meta=meta)
+    save_policy(model, normalizer, out, meta=meta, members=evaluator.members)
     venv.close()
     return out

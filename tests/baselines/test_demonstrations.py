@@ -91,7 +91,7 @@ def test_missing_corrupt_and_mismatched_datasets(tmp_path, env, episodes):
 def test_training_seeds_avoid_heldout_and_validation():
     seeds = training_seeds(8990, 150)
     assert len(seeds) == 150 and len(set(seeds)) == 150
-    assert not set(seeds) & (set(range(10000, 10100)) | set(range(9000, 9020)))
+    assert not set(seeds) & (set(range(10000, 10100)) | set(range(9000, 9100)))
 
 
 def test_pkm_demos_writes_a_dataset_and_refuses_to_overwrite(tmp_path, capsys):

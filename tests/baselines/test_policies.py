@@ -100,3 +100,18 @@ def test_normalizer_matches_vecnormalize_arithmetic(env):
     np.testing.assert_allclose(venv.normalize_obs(obs), norm.normalize(obs), rtol=1e-6, atol=1e-6)
     back = ObsNormalizer.from_vecnormalize(venv)
     np.testing.assert_array_equal(back.mean, norm.mean)
+
+
+def test_ensemble_folder_acts_with_the_mean_action(tmp_path, env):
+    models = [PPO("MlpPolicy", env, seed=s, device="cpu", policy_kwargs=dict(net_arch=[16])) for s in range(3)]
+    norm = ObsNormalizer.identity(32)
+    out = prepare_output_dir(tmp_path / "ens")
+    save_policy(models[0], norm, out, meta={"algo": "bc-ensemble3"}, members=models[1:])
+    policy = load_policy(out, env=env)
+    assert json.loads((out / "meta.json").read_text())["ensemble_size"] == 3 and len(policy.members) == 2
+    obs = np.stack([env.observation_space.sample() for _ in range(5)])
+    mean = np.mean([m.predict(obs, deterministic=True)[0] for m in models], axis=0)
+    np.testing.assert_allclose(policy.predict(obs)[0], mean, rtol=1e-5, atol=1e-6)
+    (out / "policy_2.zip").unlink()
+    with pytest.raises(CheckpointError, match="policy_2.zip"):
+        load_policy(out)
