@@ -45,7 +45,7 @@ def suite_tasks(suite: str, n: int | None = None) -> list:
 
 
 def make_eval_env(env_kwargs: dict | None = None):
-    """A single ``pkm_env/Redundant3PRRR-v0`` with ``env_kwargs`` (without its task default)."""
+    """A single ``pkm_env/Redundant3PRRR-v0`` with ``env_kwargs`` (``episode_scores="exact"`` unless given)."""
     import gymnasium as gym
 
     from pkm_env.envs import register_envs
@@ -53,6 +53,7 @@ def make_eval_env(env_kwargs: dict | None = None):
     register_envs()
 
     kw = dict(env_kwargs or {})
+    kw.setdefault("episode_scores", "exact")     # the 1 ms record: exact scores and Episode.motion
     return gym.make("pkm_env/Redundant3PRRR-v0", **kw)
 
 

@@ -10,7 +10,7 @@ from pkm_env.scores import score_motion
 
 def test_replayed_plan_is_the_plan(robot):
     """The env's motion under the replayed ddp-effort plan equals the plan; so do its scores."""
-    env = gym.make("pkm_env/Redundant3PRRR-v0", task="rotate-singular")        # exact scores, recorded motion
+    env = gym.make("pkm_env/Redundant3PRRR-v0", task="rotate-singular", episode_scores="exact")   # 1 ms record
     policy = PlannerPolicy("ddp-effort")
     ep = run_episode(env, policy, "rotate-singular")
     p = policy.plan_result
