@@ -21,7 +21,7 @@ FIGURE_SIZES_PX = {
     "zeta": (1200, 650),
     "rigidity": (900, 500),
     "disturbance": (1200, 500),
-    "heldout": (1200, 450),
+    "heldout": (1200, 500),
 }
 DPI = 100
 _COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#7f7f7f"]
@@ -314,7 +314,8 @@ def disturbance_figure(path, curves, *, moment: float, missing=(), title: str = 
 def heldout_figure(path, methods, values, *, title: str = "") -> None:
     """Distributions over the held-out suite: peak effort ratio, min rigidity, final disturbed error.
 
-    methods : list of ``(name, label)``; values : dict name -> dict with arrays ``peak_effort_ratio``,
+    methods : list of ``(name, label)`` (the boxes are named by ``name``, without a ``policy:`` prefix);
+    values : dict name -> dict with arrays ``peak_effort_ratio``,
     ``min_rigidity``, ``disturbed_final_error_mm`` (one entry per task; NaN or inf allowed).
     """
     fig, axes = _figure("heldout", 1, 3)
@@ -330,7 +331,7 @@ def heldout_figure(path, methods, values, *, title: str = "") -> None:
             if log:
                 v = np.maximum(v, 1e-4)
             data.append(v if v.size else np.array([np.nan]))
-            labels.append(mlabel)
+            labels.append(name.removeprefix("policy:"))
             colors.append(method_style(name, j)["color"])
         bp = ax.boxplot(data, tick_labels=labels, patch_artist=True, widths=0.6)
         for patch, c in zip(bp["boxes"], colors):
@@ -342,10 +343,13 @@ def heldout_figure(path, methods, values, *, title: str = "") -> None:
             ax.axhline(1.0, color="k", ls="--", lw=1.0)
         for j, n_inf in enumerate(lost):
             if n_inf:
-                ax.text(j + 1, 1.0, f"inf: {n_inf}", transform=ax.get_xaxis_transform(), ha="center", va="bottom",
-                        fontsize=7, color="0.25")
+                ax.text(j + 1, 1.0, f"inf\n{n_inf}", transform=ax.get_xaxis_transform(), ha="center", va="bottom",
+                        fontsize=6, color="0.25")
         ax.set_ylabel(label)
-        ax.tick_params(axis="x", labelrotation=30, labelsize=8)
+        ax.tick_params(axis="x", labelrotation=45, labelsize=8)
+        for lab in ax.get_xticklabels():
+            lab.set_horizontalalignment("right")
+            lab.set_rotation_mode("anchor")
         ax.grid(alpha=0.3, axis="y")
     fig.suptitle(title or "Held-out random tasks")
     _save(fig, path)
