@@ -1,20 +1,22 @@
 # Behaviour cloning of a PPO MlpPolicy from DDP demonstrations (made by `pkm demos`), then an optional
 # PPO fine-tuning for n_timesteps steps (0: none) with the BC observation statistics frozen.
-# pkm demos --expert ddp --task random --episodes 200 --out data/ddp-random
-# pkm train --algo bc --config training/configs/bc.yaml --dataset data/ddp-random --seed 0 --out runs/bc
+# pkm demos --expert ddp-effort --task random --episodes 400 --seed 0 --only-feasible --out runs/data/ddp-effort-random
+# pkm train --algo bc --config training/configs/bc.yaml --seed 0 --out runs/bc
 pkm_env/Redundant3PRRR-v0:
-  dataset: data/ddp-random
+  dataset: runs/data/ddp-effort-random
   policy: MlpPolicy
   policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-3.0)"
   env_kwargs: "dict(task='random')"
   bc_normalize: identity    # the env's observations are O(1) already; 'fit' standardises them (worse: see docs)
-  bc_epochs: 100
+  bc_ignore_obs: [26, 27, 28, 29, 30, 31]   # the last-step effort ratios: a feedback loop the clone misreads
+  bc_epochs: 30
   bc_batch_size: 256
   bc_learning_rate: !!float 1e-3
   bc_weight_decay: 0.0
   bc_validation_fraction: 0.1
   bc_value_coef: 0.5
-  eval_episodes: 10
+  eval_episodes: 20
+  dagger_iterations: 0
   # PPO fine-tuning (only when n_timesteps > 0)
   n_timesteps: 0
   n_envs: 16
