@@ -19,8 +19,8 @@ FIGURE_SIZES_PX = {
     "workspace": (800, 800),
     "efforts": (1200, 700),
     "zeta": (1200, 650),
-    "rigidity": (900, 500),
-    "disturbance": (1200, 500),
+    "rigidity": (1100, 500),
+    "disturbance": (1200, 550),
     "heldout": (1200, 500),
 }
 DPI = 100
@@ -261,11 +261,11 @@ def rigidity_figure(path, curves, *, title: str = "") -> None:
     ax = axes[0, 0]
     for j, (name, label, t, kappa) in enumerate(curves):
         ax.plot(t, kappa, lw=1.5, label=label, **method_style(name, j))
-    ax.set_ylim(0.0, 1.0)
+    ax.set_ylim(0.0, 1.02)
     ax.set_xlabel("t [s]")
-    ax.set_ylabel(r"rigidity $\kappa^{-1} = \sigma_{min}/\sigma_{max}$ of $\hat{A}$")
+    ax.set_ylabel(r"rigidity $\kappa^{-1} = \sigma_{min}/\sigma_{max}$ of $\hat{A}$ (0: unreachable)")
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside right upper", fontsize=8)
     ax.set_title(title or "Rigidity over time")
     _save(fig, path)
 
@@ -300,7 +300,8 @@ def disturbance_figure(path, curves, *, moment: float, missing=(), title: str = 
         axes[0, k].set_ylabel(what)
         axes[0, k].grid(alpha=0.3, which="both")
     if curves:
-        axes[0, 0].legend(fontsize=8)
+        fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncol=min(len(curves), 4),
+                   fontsize=8)
     else:
         for k in range(2):
             axes[0, k].text(0.5, 0.5, "no disturbed simulation available", ha="center", transform=axes[0, k].transAxes)
