@@ -336,11 +336,16 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
         from tqdm import tqdm
 
         it = tqdm(runs, desc=f"demos {expert}/{task}", unit="episode")
-    recorded, dropped = [], set()
+    recorded, dropped, failed = [], set(), []
     for s, noise in it:
         if s in dropped:
             continue
-        ep = run_episode(env, policy, task, s, noise_std=noise, rng=rng)
+        try:
+            ep = run_episode(env, policy, task, s, noise_std=noise, rng=rng)
+        except (ValueError, ArithmeticError) as exc:   # the planner failed on this task (e.g. a NaN plan)
+            failed.append((s, f"{type(exc).__name__}: {exc}"))
+            dropped.add(s)
+            continue
         if only_feasible and noise == 0.0 and not (ep.final_info.get("episode_scores") or {}).get("feasible"):
             dropped.add(s)
             continue
@@ -355,6 +360,7 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
     path = write_dataset(out, recorded, dataset_name=f"{expert}-{task}", env=env, algorithm_name=f"planner:{expert}",
                          description=f"{expert} planner replayed through pkm_env/Redundant3PRRR-v0 on {task} tasks "
                                      f"(first seed {seed}, noise std {noise_std}, {noisy_copies} noisy copies; "
-                                     f"{len(dropped)} of {episodes} tasks dropped as infeasible)")
+                                     f"{len(dropped)} of {episodes} tasks dropped as infeasible, {len(failed)} of them "
+                                     f"because the planner failed: {failed[:5]})")
     env.close()
     return path
