@@ -107,7 +107,7 @@ _ACTIVATIONS = {"Tanh": np.tanh, "ReLU": lambda x: np.maximum(x, 0.0), "Identity
 
 
 class NumpyActor:
-    """The deterministic action of an SB3 MLP policy as a numpy forward pass (~10x faster than ``predict``).
+    """The deterministic action of an SB3 MLP policy as a float32 numpy forward pass (faster than ``predict``).
 
     Supports PPO/A2C ``ActorCriticPolicy`` (Gaussian mean, clipped to the action bounds as SB3 does) and
     SAC's actor (tanh-squashed mean, unscaled to the bounds) with flat observations; :meth:`build` returns
@@ -116,8 +116,9 @@ class NumpyActor:
 
     def __init__(self, layers, squash: bool, low, high):
         self.layers = layers          # list of (W (out, in), b (out,), activation)
+        self._layers_t = [(np.ascontiguousarray(W.T), b, act) for W, b, act in layers]
         self.squash = squash
-        self.low, self.high = np.asarray(low, np.float64), np.asarray(high, np.float64)
+        self.low, self.high = np.asarray(low, np.float32), np.asarray(high, np.float32)
 
     @classmethod
     def build(cls, model):
@@ -139,14 +140,14 @@ class NumpyActor:
                     i += 1
                 if act not in _ACTIVATIONS:
                     return None
-                out.append((m.weight.detach().cpu().numpy().astype(np.float64),
-                            m.bias.detach().cpu().numpy().astype(np.float64), act))
+                out.append((m.weight.detach().cpu().numpy().astype(np.float32),
+                            m.bias.detach().cpu().numpy().astype(np.float32), act))
                 i += 1
             return out
 
         def linear(m):
-            return (m.weight.detach().cpu().numpy().astype(np.float64), m.bias.detach().cpu().numpy()
-                    .astype(np.float64), "Identity")
+            return (m.weight.detach().cpu().numpy().astype(np.float32), m.bias.detach().cpu().numpy()
+                    .astype(np.float32), "Identity")
 
         try:
             space = model.action_space
@@ -168,9 +169,9 @@ class NumpyActor:
 
     def __call__(self, obs) -> np.ndarray:
         """(..., D) normalised observations -> (..., A) float32 actions."""
-        x = np.asarray(obs, dtype=np.float64)
-        for W, b, act in self.layers:
-            x = _ACTIVATIONS[act](x @ W.T + b)
+        x = np.asarray(obs, dtype=np.float32)          # float32 as torch: ~2x faster than float64 here
+        for Wt, b, act in self._layers_t:
+            x = _ACTIVATIONS[act](x @ Wt + b)
         if self.squash:
             x = self.low + 0.5 * (np.tanh(x) + 1.0) * (self.high - self.low)
         return np.clip(x, self.low, self.high).astype(np.float32)
