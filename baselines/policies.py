@@ -27,8 +27,8 @@ import numpy as np
 from .errors import CheckpointError, OutputExistsError, require
 from .normalization import ObsNormalizer
 
-__all__ = ["FORMAT", "SB3_CLASSES", "SavedPolicy", "NumpyActor", "load_policy", "save_policy", "prepare_output_dir",
-           "is_policy_dir"]
+__all__ = ["FORMAT", "SB3_CLASSES", "SavedPolicy", "NumpyActor", "StackedActors", "load_policy", "save_policy",
+           "prepare_output_dir", "is_policy_dir"]
 
 #: the format tag written into ``meta.json``
 FORMAT = "pkm-policy-1"
@@ -177,6 +177,46 @@ class NumpyActor:
         return np.clip(x, self.low, self.high).astype(np.float32)
 
 
+class StackedActors:
+    """The mean action of several :class:`NumpyActor` of one architecture, as batched matmuls.
+
+    Each layer's weights are stacked over the members, ``(K, in, out)``, so that an ensemble of K costs
+    about one call of a K-times wider network instead of K calls. Built by :meth:`build`, which returns
+    None if the members differ in architecture.
+    """
+
+    def __init__(self, layers, squash: bool, low, high):
+        self.layers = layers           # list of (W (K, in, out), b (K, 1, out), activation)
+        self.squash = squash
+        self.low, self.high = low, high
+
+    @classmethod
+    def build(cls, actors):
+        """From a list of NumpyActor (None if any is None or the architectures differ)."""
+        if not actors or any(a is None for a in actors):
+            return None
+        first = actors[0]
+        sig = [(Wt.shape, act) for Wt, _, act in first._layers_t]
+        if any([(Wt.shape, act) for Wt, _, act in a._layers_t] != sig or a.squash != first.squash for a in actors):
+            return None
+        layers = [(np.stack([a._layers_t[i][0] for a in actors]), np.stack([a._layers_t[i][1] for a in actors])
+                   [:, None, :], sig[i][1]) for i in range(len(sig))]
+        return cls(layers, first.squash, first.low, first.high)
+
+    def __call__(self, obs) -> np.ndarray:
+        """(D,) or (n, D) normalised observations -> mean action (3,) or (n, 3) float32."""
+        x = np.asarray(obs, dtype=np.float32)
+        single = x.ndim == 1
+        x = x.reshape(1, -1) if single else x.reshape(-1, x.shape[-1])
+        h = np.broadcast_to(x, (self.layers[0][0].shape[0],) + x.shape)          # (K, n, D)
+        for W, b, act in self.layers:
+            h = _ACTIVATIONS[act](np.matmul(h, W) + b)
+        if self.squash:
+            h = self.low + 0.5 * (np.tanh(h) + 1.0) * (self.high - self.low)
+        out = np.clip(h, self.low, self.high).mean(axis=0).astype(np.float32)   # each member clipped, as SB3
+        return out[0] if single else out.reshape(np.shape(obs)[:-1] + (out.shape[-1],))
+
+
 class SavedPolicy:
     """A loaded policy: normalises raw observations and calls the SB3 model.
 
@@ -202,6 +242,7 @@ class SavedPolicy:
         self.name = meta.get("name", self.path.name)
         self.fast = NumpyActor.build(model)
         self.members_fast = [NumpyActor.build(m) for m in self.members]
+        self.stacked = StackedActors.build([self.fast] + self.members_fast) if self.members else None
         guard = meta.get("stroke_guard")
         if guard:
             from .safety import StrokeGuard
@@ -223,9 +264,11 @@ class SavedPolicy:
             raise CheckpointError(f"policy {self.name!r} expects observations of shape "
                                   f"{self.observation_space.shape}, got {obs.shape}")
         z = self.normalizer.normalize(obs)
-        if deterministic and self.fast is not None and all(f is not None for f in self.members_fast):
+        if deterministic and self.stacked is not None:            # an ensemble: the members' mean action
+            action = self.stacked(z)
+        elif deterministic and self.fast is not None and all(f is not None for f in self.members_fast):
             action = self.fast(z)
-            if self.members:                 # an ensemble: the mean of the members' actions
+            if self.members:
                 action = np.mean([action] + [f(z) for f in self.members_fast], axis=0).astype(np.float32)
         else:
             action, _ = self.model.predict(z, deterministic=deterministic)

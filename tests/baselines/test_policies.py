@@ -111,6 +111,10 @@ def test_ensemble_folder_acts_with_the_mean_action(tmp_path, env):
     assert json.loads((out / "meta.json").read_text())["ensemble_size"] == 3 and len(policy.members) == 2
     obs = np.stack([env.observation_space.sample() for _ in range(5)])
     mean = np.mean([m.predict(obs, deterministic=True)[0] for m in models], axis=0)
+    assert policy.stacked is not None                  # the batched numpy ensemble
+    np.testing.assert_allclose(policy.predict(obs)[0], mean, rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(policy.predict(obs[2])[0], mean[2], rtol=1e-5, atol=1e-6)
+    policy.stacked = None                              # the per-member numpy path
     np.testing.assert_allclose(policy.predict(obs)[0], mean, rtol=1e-5, atol=1e-6)
     (out / "policy_2.zip").unlink()
     with pytest.raises(CheckpointError, match="policy_2.zip"):
