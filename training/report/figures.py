@@ -26,6 +26,8 @@ FIGURE_SIZES_PX = {
 DPI = 100
 _COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#7f7f7f"]
 _FIXED_STYLES = {"truncated": 0, "ikr": 1, "ddp": 2, "ddp-effort": 3, "fixed": 8}
+_OTHER_COLORS = ["#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22", "#393b79", "#ad494a", "#637939",
+                 "#e7969c", "#7b4173"]
 #: efforts beyond this multiple of the limit are clipped in the plot (a singular motion reaches 1e6 N)
 _EFFORT_CLIP = 4.0
 
@@ -40,9 +42,14 @@ def _pyplot():
 
 
 def method_style(name: str, index: int = 0) -> dict:
-    """Line colour of a method: fixed for the planners, from the palette in order for the others."""
-    i = _FIXED_STYLES.get(name, 4 + index % 4)
-    return {"color": _COLORS[i]}
+    """Line style of a method: fixed colours for the planners and the reference, a palette for the others.
+
+    The others (learned policies) take ``_OTHER_COLORS[index % 10]``, ``index`` being the method's position
+    in the report's list, and are dash-dotted.
+    """
+    if name in _FIXED_STYLES:
+        return {"color": _COLORS[_FIXED_STYLES[name]]}
+    return {"color": _OTHER_COLORS[index % len(_OTHER_COLORS)], "linestyle": "-."}
 
 
 def _figure(kind: str, nrows: int = 1, ncols: int = 1, **kwargs):
@@ -212,7 +219,9 @@ def efforts_figure(path, motions, limits, *, title: str = "") -> None:
         if k >= 3:
             ax.set_xlabel("t [s]")
         ax.grid(alpha=0.3)
-    fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncol=6, fontsize=8)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 6 if len(labels) <= 6 else 3),
+               fontsize=8)
     fig.suptitle(title or "Actuator efforts against their limits")
     _save(fig, path)
 
@@ -300,8 +309,8 @@ def disturbance_figure(path, curves, *, moment: float, missing=(), title: str = 
         axes[0, k].set_ylabel(what)
         axes[0, k].grid(alpha=0.3, which="both")
     if curves:
-        fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center", ncol=min(len(curves), 4),
-                   fontsize=8)
+        fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center",
+                   ncol=min(len(curves), 4 if len(curves) <= 8 else 3), fontsize=8)
     else:
         for k in range(2):
             axes[0, k].text(0.5, 0.5, "no disturbed simulation available", ha="center", transform=axes[0, k].transAxes)
