@@ -1,0 +1,48 @@
+"""Compute per task: DDP-effort planning against the shipped learned policies' inference, in one run.
+
+python benchmarks/bench_policies.py [N]     (the first N held-out random tasks, default 20; run by hand)
+
+For each task: the wall time of ``planners.plan("ddp-effort", ...)`` and, for each policy, the summed wall
+time of its ``predict`` calls over one episode in the env (``episode_scores=None``), interleaved so that
+both see the same machine load. Prints per-task rows and the mean ratio.
+"""
+
+import sys
+import time
+
+import numpy as np
+import torch
+
+import pkm_env
+import planners
+from baselines.policies import load_policy
+from baselines.rollout import run_episode
+from pkm_env.tasks import HELDOUT_SEEDS, make_task
+from training.evaluate import make_eval_env
+
+POLICIES = ["bc-ensemble128-ddp-effort-mix", "bc-ensemble-ddp-effort", "bc-ddp-effort"]
+
+
+def main(n: int = 20) -> None:
+    torch.set_num_threads(1)
+    robot = pkm_env.Robot()
+    pols = {name: load_policy(f"training/zoo/{name}") for name in POLICIES}
+    env = make_eval_env({"episode_scores": None})
+    rows = []
+    for seed in list(HELDOUT_SEEDS)[:n]:
+        task = make_task("random", seed=seed)
+        t0 = time.perf_counter()
+        planners.plan("ddp-effort", robot, task)
+        row = {"seed": seed, "ddp-effort": time.perf_counter() - t0}
+        for name, policy in pols.items():
+            row[name] = run_episode(env, policy, "random", seed).inference_time_s
+        rows.append(row)
+        print(" ".join(f"{k}={v:.4f}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)
+    d = np.mean([r["ddp-effort"] for r in rows])
+    for name in pols:
+        m = np.mean([r[name] for r in rows])
+        print(f"{name}: {m * 1e3:.2f} ms per task, ddp-effort {d:.3f} s per task: {d / m:.0f}x less compute")
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 20)
