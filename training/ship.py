@@ -45,6 +45,18 @@ def main(argv: list[str] | None = None) -> int:
     meta["name"] = args.name
     meta["trained_in"] = str(src)
     meta["ship_command"] = "python -m training.ship " + " ".join(argv if argv is not None else sys.argv[1:])
+    ds = meta.get("dataset") or {}
+    if ds.get("path"):                      # record how the demonstrations were made (pkm demos settings)
+        from baselines.demonstrations import find_dataset
+
+        descriptions = []
+        for d in str(ds["path"]).split(","):
+            try:
+                descriptions.append(json.loads((find_dataset(d.strip()) / "metadata.json").read_text())
+                                    .get("description", ""))
+            except (ValueError, OSError):
+                descriptions.append("(dataset not found at ship time)")
+        meta["dataset"] = dict(ds, descriptions=descriptions)
     if args.stroke_guard:
         meta["stroke_guard"] = dict(GUARD)
     else:
