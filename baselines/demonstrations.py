@@ -358,7 +358,8 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
         raise InvalidInputError(f"the expert {expert!r} had no feasible episode among {episodes} tasks; nothing "
                                 "to write (run without --only-feasible to keep them all)")
     path = write_dataset(out, recorded, dataset_name=f"{expert}-{task}", env=env, algorithm_name=f"planner:{expert}",
-                         description=f"{expert} planner replayed through pkm_env/Redundant3PRRR-v0 on {task} tasks "
+                         description=f"{expert} planner (options {planner_options or {}}) replayed through "
+                                     f"pkm_env/Redundant3PRRR-v0 on {task} tasks "
                                      f"(first seed {seed}, noise std {noise_std}, {noisy_copies} noisy copies; "
                                      f"{len(dropped)} of {episodes} tasks dropped as infeasible, {len(failed)} of them "
                                      f"because the planner failed: {failed[:5]})")
