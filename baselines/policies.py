@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import CheckpointError, OutputExistsError, require
+from .errors import CheckpointError, MissingExtraError, OutputExistsError, require
 from .normalization import ObsNormalizer
 
 __all__ = ["FORMAT", "SB3_CLASSES", "SavedPolicy", "NumpyActor", "StackedActors", "load_policy", "save_policy",
@@ -324,7 +324,14 @@ def load_policy(path, *, env=None, device: str = "cpu") -> SavedPolicy:
     cls_name = meta.get("sb3_class")
     if cls_name not in ("PPO", "SAC", "A2C", "TD3"):
         raise CheckpointError(f"{str(p / 'meta.json')!r}: unknown sb3_class {cls_name!r}")
-    sb3 = require("stable_baselines3", "train")
+    try:
+        sb3 = require("stable_baselines3", "train")
+    except MissingExtraError:
+        if not (p / "actor.npz").is_file():
+            raise
+        from .numpy_policy import load_numpy_policy  # the shipped numpy copy: no torch needed
+
+        return load_numpy_policy(p, env=env)
     try:
         model = getattr(sb3, cls_name).load(p / "policy.zip", device=device)
     except Exception as exc:  # BadZipFile, KeyError, RuntimeError, pickle errors ...
