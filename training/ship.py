@@ -69,6 +69,9 @@ def main(argv: list[str] | None = None) -> int:
                    "command": f"python -m training.evaluate training/zoo/{args.name} --suite heldout "
                               f"--out training/zoo/{args.name}/eval.json"})
     (out / "eval.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
+    from baselines.numpy_policy import export_actor
+
+    export_actor(load_policy(out))                     # the torch-free copy (actor.npz) for the core install
     print(json.dumps(result["summary"], indent=2, default=float))
     return 0
 
