@@ -130,7 +130,8 @@ class Core:
         self._c = np.array([p.l2, p.l3, p.h, self.k.k_e3, self.k.four_l2sq, self.k.k2, self.k.k3, self.k.k4,
                             self.k.m_zz, self.k.m_tt, self.k.m_bb, p.mN, p.IN, p.zeta_max, self.vmax, self.dt,
                             self.rigidity_threshold, abs(p.l2 - p.l3), p.l2 + p.l3, float(self.k.friction)]
-                           + [w[key] for key in DEFAULT_REWARD_WEIGHTS] + [EFFORT_RATIO_CAP])
+                           + [w[key] for key in DEFAULT_REWARD_WEIGHTS] + [EFFORT_RATIO_CAP]
+                           + [1.0 / p.l2, 1.0 / p.l3, 1.0 / (2.0 * p.l2)])
         self._O = np.zeros((n, len(STEP_KEYS)))
         self._obs = np.zeros((n, OBS_SIZE), np.float32)
         self._lo, self._hi = observation_bounds()

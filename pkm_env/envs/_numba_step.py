@@ -3,7 +3,10 @@
 The numpy code of ``_core.Core._step_numpy`` and ``_kernel.evaluate`` (same equations, same order of
 the sums; a few divisions replaced by multiplications with a reciprocal), fused into one loop over envs
 and sub-samples so that a step costs a few
-microseconds instead of a few hundred numpy calls. ``tests/pkm_env/test_env_api.py`` checks that both
+microseconds instead of a few hundred numpy calls. Differences at the round-off level only: the
+rigidity's ``cos(acos(r) / 3)`` is a polynomial fit (error < 4e-14, :func:`_cos_acos_3`), and
+``u(alpha)`` at the sub-samples after the first of a step is rotated from the first by a Taylor series
+(:func:`_rotate`), so a sub-sample needs no trigonometric call. ``tests/pkm_env/test_env_api.py`` checks that both
 backends give the same observations, rewards and infos. Import fails cleanly without numba; the core
 then uses numpy.
 """
@@ -20,20 +23,25 @@ __all__ = ["step_nb", "observation_nb"]
 # indices into the constants vector built by _core.Core
 L2, L3, H, KE3, FOURL2SQ, K2, K3, K4, MZZ, MTT, MBB, MN, IN, ZMAX, VMAX, DT, RIGTHR, ADIFF, LSUM, FRIC = range(20)
 W0 = 20          # 8 reward weights from here
-CAP = 28
+CAP, INV_L2, INV_L3, INV_2L2 = 28, 29, 30, 31
 #: fast-math flags that keep NaN and inf semantics (the step tests x != x and uses inf); reassociation
 #: changes round-off only (tested against the numpy backend)
 _FM = {"contract", "arcp", "afn", "nsz", "reassoc"}
+#: monomial coefficients (in x = 2 sqrt((1 + r) / 2) - 1) of a Chebyshev fit of cos(acos(r) / 3) (_cos_acos_3)
+_ACOS3 = (0.7660444431189825, 0.2474090663233218, -0.015509188437109559, 0.0024663527977167054,
+          -0.000504124678161971, 0.00011642563873324437, -2.892003889456742e-05, 7.5402059963014925e-06,
+          -2.0354733923422787e-06, 5.662404368289156e-07, -1.603673045748445e-07, 4.3216951611653274e-08,
+          -1.241651363077075e-08, 5.576810680749744e-09, -1.707601524656726e-09)
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy", inline="always")
-def _chain(c, ugm, sigm, uag, rho, d2, pd, pdd, Xd2, Xdd2, zdm, zddm):
+def _chain(c, ugm, sigm, uag, rho, d2, inv_d2, pd, pdd, Xd2, Xdd2, zdm, zddm):
     """One chain: eqs. (4)-(5), its rates and accelerations, and its terms of eq. (18) (as ``_kernel``)."""
     l2, l3, h = c[L2], c[L3], c[H]
-    inv_l2, inv_l3 = 1.0 / l2, 1.0 / l3
+    inv_l2, inv_l3 = c[INV_L2], c[INV_L3]       # precomputed: no division per sample
     e3 = d2 + c[KE3]
     disc = c[FOURL2SQ] * d2 - e3 * e3
-    u_t = rho * (e3 + sigm * math.sqrt(disc)) * (1.0 / (d2 * (2.0 * l2)))
+    u_t = rho * (e3 + sigm * math.sqrt(disc)) * (inv_d2 * c[INV_2L2])
     u_b = (rho - l2 * u_t) * inv_l3
     cut, cub = u_t.conjugate(), u_b.conjugate()
     tb = u_t * cub
@@ -64,10 +72,53 @@ def _cof(h, ua, ca, ub_, cb):
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy", inline="always")
-def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o):
-    """One sample: fills eff (6), td (3), d2o (3); returns (reachable, kappa, detR)."""
+def _cos_acos_3(r):
+    """``cos(acos(r) / 3)`` for r in [-1, 1] (the largest root of ``4 y^3 - 3 y = r``), trig-free.
+
+    A degree-14 Chebyshev fit in ``x = 2 sqrt((1 + r) / 2) - 1``, in which the function is analytic
+    (max error 3.9e-14 over [-1, 1], tested), evaluated by Estrin's scheme.
+    """
+    x = 2.0 * math.sqrt(max(0.5 * (1.0 + r), 0.0)) - 1.0
+    c = _ACOS3
+    x2 = x * x
+    x4 = x2 * x2
+    x8 = x4 * x4
+    lo = ((c[0] + c[1] * x) + (c[2] + c[3] * x) * x2) + ((c[4] + c[5] * x) + (c[6] + c[7] * x) * x2) * x4
+    hi = ((c[8] + c[9] * x) + (c[10] + c[11] * x) * x2) + ((c[12] + c[13] * x) + c[14] * x2) * x4
+    return lo + hi * x8
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy", inline="always")
+def _sgn(x):
+    """``np.sign`` of a float (NaN stays NaN), inlined."""
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else (0.0 if x == 0.0 else x))
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy", inline="always")
+def _rotate(ea_ref, a_ref, a):
+    """``u(a)`` given ``ea_ref = u(a_ref)``, without cos and sin for small steps.
+
+    ``ea_ref * u(a - a_ref)`` with u of the angle step within a control step (below 0.1 rad) from its
+    Taylor series (truncation < 1e-20); cos and sin otherwise.
+    """
+    d = a - a_ref
+    if abs(d) < 0.1:
+        d2 = d * d
+        cd = 1.0 + d2 * (-1.0 / 2.0 + d2 * (1.0 / 24.0 + d2 * (-1.0 / 720.0 + d2 * (1.0 / 40320.0 + d2 * (
+            -1.0 / 3628800.0 + d2 * (1.0 / 479001600.0))))))
+        sd = d * (1.0 + d2 * (-1.0 / 6.0 + d2 * (1.0 / 120.0 + d2 * (-1.0 / 5040.0 + d2 * (1.0 / 362880.0 + d2 * (
+            -1.0 / 39916800.0))))))
+        return ea_ref * complex(cd, sd)
+    return complex(math.cos(a), math.sin(a))
+
+
+@njit(cache=True, fastmath=_FM, error_model="numpy", inline="always")
+def _sample(c, ug, origin, sig, X, ea, Xd, Xdd, z, zd, zdd, eff, td, d2o):
+    """One sample (``ea = u(X[2])``): fills eff (6), td (3), d2o (3); returns (reach, kappa, detR, singular).
+
+    The efforts are without friction; the caller adds it, then sets them to inf if ``singular``.
+    """
     l2, h = c[L2], c[H]
-    ea = complex(math.cos(X[2]), math.sin(X[2]))
     p = complex(X[0], X[1])
     uag0, uag1, uag2 = ea * ug[0], ea * ug[1], ea * ug[2]
     ih = 1j * h
@@ -88,14 +139,19 @@ def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o
             eff[j] = np.nan
         for m in range(3):
             td[m] = np.nan
-        return False, np.nan, np.nan
+        return False, np.nan, np.nan, False
+    d01 = d0_ * d1_
+    inv_all = 1.0 / (d01 * d2s)       # the three 1 / d2 from one division
+    i2 = inv_all * d01
+    inv_01 = inv_all * d2s
+    i0, i1 = inv_01 * d1_, inv_01 * d0_
     pd = complex(Xd[0], Xd[1])
     pdd = complex(Xdd[0], Xdd[1])
-    ut0, ub0, td0, s0, rz0, rt0, nu0, c0, a0 = _chain(c, ug[0], sig[0], uag0, rho0, d0_, pd, pdd, Xd[2], Xdd[2],
+    ut0, ub0, td0, s0, rz0, rt0, nu0, c0, a0 = _chain(c, ug[0], sig[0], uag0, rho0, d0_, i0, pd, pdd, Xd[2], Xdd[2],
                                                       zd[0], zdd[0])
-    ut1, ub1, td1, s1, rz1, rt1, nu1, c1, a1 = _chain(c, ug[1], sig[1], uag1, rho1, d1_, pd, pdd, Xd[2], Xdd[2],
+    ut1, ub1, td1, s1, rz1, rt1, nu1, c1, a1 = _chain(c, ug[1], sig[1], uag1, rho1, d1_, i1, pd, pdd, Xd[2], Xdd[2],
                                                       zd[1], zdd[1])
-    ut2, ub2, td2, s2, rz2, rt2, nu2, c2, a2 = _chain(c, ug[2], sig[2], uag2, rho2, d2s, pd, pdd, Xd[2], Xdd[2],
+    ut2, ub2, td2, s2, rz2, rt2, nu2, c2, a2 = _chain(c, ug[2], sig[2], uag2, rho2, d2s, i2, pd, pdd, Xd[2], Xdd[2],
                                                       zd[2], zdd[2])
     td[0], td[1], td[2] = td0, td1, td2
     rhs_xy = -c[MN] * pdd + 1j * ((ub0 * nu0 + ub1 * nu1) + ub2 * nu2)
@@ -110,16 +166,13 @@ def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o
     mu1 = -((rc * cx1).real + rhs_a * cz1) * inv_det
     mu2 = -((rc * cx2).real + rhs_a * cz2) * inv_det
     lam0, lam1, lam2 = (mu0 + 1j * nu0) * ub0, (mu1 + 1j * nu1) * ub1, (mu2 + 1j * nu2) * ub2
-    eff[3] = rz0 + (lam0.conjugate() * ug[0]).real
-    eff[4] = rz1 + (lam1.conjugate() * ug[1]).real
-    eff[5] = rz2 + (lam2.conjugate() * ug[2]).real
-    eff[0] = rt0 - l2 * (lam0.conjugate() * ut0).imag
-    eff[1] = rt1 - l2 * (lam1.conjugate() * ut1).imag
-    eff[2] = rt2 - l2 * (lam2.conjugate() * ut2).imag
-    if c[FRIC] != 0.0:
-        for m in range(3):
-            eff[m] = (eff[m] + coul[m] * np.sign(td[m])) + visc[m] * td[m]
-            eff[3 + m] = (eff[3 + m] + coul[3 + m] * np.sign(zd[m])) + visc[3 + m] * zd[m]
+    f0 = rz0 + (lam0.conjugate() * ug[0]).real
+    f1 = rz1 + (lam1.conjugate() * ug[1]).real
+    f2 = rz2 + (lam2.conjugate() * ug[2]).real
+    t0 = rt0 - l2 * (lam0.conjugate() * ut0).imag
+    t1 = rt1 - l2 * (lam1.conjugate() * ut1).imag
+    t2 = rt2 - l2 * (lam2.conjugate() * ut2).imag
+    eff[0], eff[1], eff[2], eff[3], eff[4], eff[5] = t0, t1, t2, f0, f1, f2
     # rigidity: eigenvalues of S = R R^T with rows [u(beta_i), -c_i]
     g0, g1, g2 = 1.0 + c0 * c0, 1.0 + c1 * c1, 1.0 + c2 * c2
     o0 = (ub0.conjugate() * ub1).real + c0 * c1
@@ -133,17 +186,15 @@ def _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zd, zdd, eff, td, d2o
     ipp = 1.0 / pp
     b0, b1, b2, o0, o1, o2 = b0 * ipp, b1 * ipp, b2 * ipp, o0 * ipp, o1 * ipp, o2 * ipp
     r = 0.5 * (b0 * (b1 * b2 - o1 * o1) - o0 * (o0 * b2 - o1 * o2) + o2 * (o0 * o1 - b1 * o2))
-    e_max = q + 2.0 * pp * math.cos(math.acos(min(max(r, -1.0), 1.0)) / 3.0)
+    e_max = q + 2.0 * pp * _cos_acos_3(min(max(r, -1.0), 1.0))
     s_rest = 3.0 * q - e_max
-    prod = detR * detR / e_max
+    inv_emax = 1.0 / e_max
+    prod = detR * detR * inv_emax
     e_mid = 0.5 * (s_rest + math.sqrt(max(s_rest * s_rest - 4.0 * prod, 0.0)))
-    e_min = prod / max(e_mid, 1e-300)
-    kappa = math.sqrt(max(e_min, 0.0) / e_max)
+    kappa = math.sqrt(max(prod, 0.0) * inv_emax / max(e_mid, 1e-300))     # sqrt(e_min / e_max)
     # |detR| < 1e-9 sqrt(g0 g1 g2), squared (no square root)
-    if detR * detR < 1e-18 * (g0 * g1 * g2) or abs(s0) < 1e-9 or abs(s1) < 1e-9 or abs(s2) < 1e-9:
-        for j in range(6):
-            eff[j] = np.inf
-    return True, kappa, detR
+    singular = detR * detR < 1e-18 * (g0 * g1 * g2) or abs(s0) < 1e-9 or abs(s1) < 1e-9 or abs(s2) < 1e-9
+    return True, kappa, detR, singular
 
 
 @njit(cache=True, fastmath=_FM, error_model="numpy")
@@ -158,6 +209,7 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
     z, zdv, acc, v0, v1 = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
     ract = np.empty(6)
     dt, vmax, zmax, cap = c[DT], c[VMAX], c[ZMAX], c[CAP]
+    fric = c[FRIC] != 0.0
     for i in range(n):
         clipped = 0
         for m in range(3):
@@ -206,7 +258,22 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
                 X[m] = X0[i, m] + sq * dX[i, m]
                 Xd[m] = (ds * iT) * dX[i, m]
                 Xdd[m] = (dds * iT2) * dX[i, m]
-            reach, kap, det = _sample(c, ug, origin, sig, coul, visc, X, Xd, Xdd, z, zdv, acc, eff, td, d2o)
+            if k == 0:
+                a_ref = X[2]
+                ea_ref = complex(math.cos(a_ref), math.sin(a_ref))
+                ea = ea_ref
+            else:
+                ea = _rotate(ea_ref, a_ref, X[2])
+            reach, kap, det, singular = _sample(c, ug, origin, sig, X, ea, Xd, Xdd, z, zdv, acc, eff, td, d2o)
+            # friction, then the singular samples' inf efforts, as _kernel.evaluate (done here rather than
+            # in _sample: the same arithmetic, but the compiled loop is much faster this way)
+            if fric and reach:
+                for m in range(3):
+                    eff[m] = (eff[m] + coul[m] * _sgn(td[m])) + visc[m] * td[m]
+                    eff[3 + m] = (eff[3 + m] + coul[3 + m] * _sgn(zdv[m])) + visc[3 + m] * zdv[m]
+            if singular:
+                for j in range(6):
+                    eff[j] = np.inf
             valid = t <= Ti + 1e-9
             smax = 0.0
             for j in range(6):
@@ -217,7 +284,7 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
                 unreachable = True
                 kap = 0.0
             kmin_step = min(kmin_step, kap)
-            sg = np.sign(det)
+            sg = _sgn(det)
             cr = sg == 0.0 or sg * prev < 0.0
             crossing = crossing or cr
             prev = sg
@@ -296,33 +363,37 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
 def observation_nb(c, preview, pose_scale, preview_scale, margin_scale, lo, hi,
                    zeta, zd, step_idx, X0, dX, T, kappa_s, margin, ratio_s, obs):
     """The observation table of the env's docstring into ``obs`` (n, 32) float32."""
-    n, P = zeta.shape[0], preview.shape[0]
+    n, P, Q = zeta.shape[0], preview.shape[0], obs.shape[1]
     Xp = np.empty((P, 3))
-    v = np.empty(obs.shape[1])
+    v = np.empty(Q)
     dt = c[DT]
+    # the per-env constants out of the loop, as reciprocals (the loop then has one division per env)
+    izmax, ivmax, imargin = 1.0 / c[ZMAX], 1.0 / c[VMAX], 1.0 / margin_scale
+    ipose, iprev = 1.0 / pose_scale, 1.0 / preview_scale
     for i in range(n):
         t = step_idx[i] * dt
+        iT = 1.0 / T[i]
         for k in range(P):
-            tau = min(max((t + preview[k]) / T[i], 0.0), 1.0)
-            sq = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
+            tau = min(max((t + preview[k]) * iT, 0.0), 1.0)
+            sq = tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * (tau * tau))
             for m in range(3):
                 Xp[k, m] = X0[i, m] + sq * dX[i, m]
         for m in range(3):
-            v[m] = zeta[i, m] / c[ZMAX]
-            v[3 + m] = zd[i, m] / c[VMAX]
-            v[6 + m] = Xp[0, m] / pose_scale[m]
+            v[m] = zeta[i, m] * izmax
+            v[3 + m] = zd[i, m] * ivmax
+            v[6 + m] = Xp[0, m] * ipose[m]
         j = 9
         for k in range(1, P):
             for m in range(3):
-                v[j] = (Xp[k, m] - Xp[0, m]) / preview_scale[m]
+                v[j] = (Xp[k, m] - Xp[0, m]) * iprev[m]
                 j += 1
-        v[j] = min(t / T[i], 1.0)
+        v[j] = min(t * iT, 1.0)
         v[j + 1] = kappa_s[i]
         for m in range(3):
-            v[j + 2 + m] = margin[i, m] / margin_scale
+            v[j + 2 + m] = margin[i, m] * imargin
         for m in range(6):
             v[j + 5 + m] = ratio_s[i, m]
-        for q in range(obs.shape[1]):
+        for q in range(Q):
             x = v[q]
             if x != x:
                 x = 0.0
