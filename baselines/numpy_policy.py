@@ -27,7 +27,7 @@ import numpy as np
 
 from .errors import CheckpointError
 from .normalization import ObsNormalizer
-from .policies import FORMAT, NumpyActor, StackedActors
+from .policies import FORMAT, NumpyActor, StackedActors, checked_observation, stroke_guard_from_meta
 
 __all__ = ["ACTOR_FILE", "export_actor", "load_numpy_policy", "NumpyPolicy"]
 
@@ -68,23 +68,14 @@ class NumpyPolicy:
         self.action_space = _box(spaces, meta["action_space"])
         self.actors = actors
         self.stacked = StackedActors.build(actors) if len(actors) > 1 else None
-        guard = meta.get("stroke_guard")
-        if guard:
-            from .safety import StrokeGuard
-
-            self.guard = StrokeGuard(**guard)
-        else:
-            self.guard = None
+        self.guard = stroke_guard_from_meta(meta)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
         """Action (A,) or (n, A) float32 for raw observation(s) (D,) or (n, D); returns ``(action, None)``."""
         if not deterministic:
             raise CheckpointError(f"policy {self.name!r} is loaded without stable-baselines3 (numpy copy): only "
                                   "deterministic actions; pip install 'pkm-env[train]' for stochastic ones")
-        obs = np.asarray(obs, dtype=np.float32)
-        if obs.shape[-1:] != self.observation_space.shape:
-            raise CheckpointError(f"policy {self.name!r} expects observations of shape "
-                                  f"{self.observation_space.shape}, got {obs.shape}")
+        obs = checked_observation(self, obs)
         z = self.normalizer.normalize(obs)
         action = self.stacked(z) if self.stacked is not None else self.actors[0](z)
         if self.guard is not None:

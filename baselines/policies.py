@@ -217,6 +217,25 @@ class StackedActors:
         return out[0] if single else out.reshape(np.shape(obs)[:-1] + (out.shape[-1],))
 
 
+def stroke_guard_from_meta(meta: dict):
+    """The :class:`~baselines.safety.StrokeGuard` that ``meta["stroke_guard"]`` describes, or None."""
+    guard = meta.get("stroke_guard")
+    if not guard:
+        return None
+    from .safety import StrokeGuard
+
+    return StrokeGuard(**guard)
+
+
+def checked_observation(policy, obs) -> np.ndarray:
+    """``obs`` as float32, or :class:`CheckpointError` if its last axis does not fit ``policy``'s observations."""
+    obs = np.asarray(obs, dtype=np.float32)
+    if obs.shape[-1:] != policy.observation_space.shape:
+        raise CheckpointError(f"policy {policy.name!r} expects observations of shape "
+                              f"{policy.observation_space.shape}, got {obs.shape}")
+    return obs
+
+
 class SavedPolicy:
     """A loaded policy: normalises raw observations and calls the SB3 model.
 
@@ -243,13 +262,7 @@ class SavedPolicy:
         self.fast = NumpyActor.build(model)
         self.members_fast = [NumpyActor.build(m) for m in self.members]
         self.stacked = StackedActors.build([self.fast] + self.members_fast) if self.members else None
-        guard = meta.get("stroke_guard")
-        if guard:
-            from .safety import StrokeGuard
-
-            self.guard = StrokeGuard(**guard)
-        else:
-            self.guard = None
+        self.guard = stroke_guard_from_meta(meta)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
         """Action for raw observation(s), SB3-style.
@@ -259,10 +272,7 @@ class SavedPolicy:
         actions of plain MLP policies use the numpy forward pass :class:`NumpyActor` (equal to SB3's to
         float32 round-off); the rest goes through ``model.predict``.
         """
-        obs = np.asarray(obs, dtype=np.float32)
-        if obs.shape[-1:] != self.observation_space.shape:
-            raise CheckpointError(f"policy {self.name!r} expects observations of shape "
-                                  f"{self.observation_space.shape}, got {obs.shape}")
+        obs = checked_observation(self, obs)
         z = self.normalizer.normalize(obs)
         if deterministic and self.stacked is not None:            # an ensemble: the members' mean action
             action = self.stacked(z)
