@@ -8,22 +8,9 @@ import numpy as np
 import pytest
 
 import pkm_env
+from pkm_env.crosscheck.compare import sin3_motion
 from pkm_env.dynamics import ACTUATED_IDX, X_IDX, ZETA_IDX
 from pkm_env.simulation import StateDynamics, Trajectory
-
-
-def sin3_motion(X0, dX, z0, dz, w):
-    """X, zeta = start + amplitude * sin(w t)^3: rest with zero acceleration at t = 0."""
-    X0, dX, z0, dz = (np.asarray(a, dtype=float) for a in (X0, dX, z0, dz))
-
-    def at(t):
-        t = np.asarray(t, dtype=float)[..., None]
-        s, c = np.sin(w * t), np.cos(w * t)
-        f, fd, fdd = s**3, 3 * s**2 * c * w, w**2 * (6 * s * c**2 - 3 * s**3)
-        return X0 + f * dX, fd * dX, fdd * dX, z0 + f * dz, fd * dz, fdd * dz
-
-    return at
-
 
 MOTION = sin3_motion([0.01, -0.01, 0.1], [0.02, 0.015, 0.25], [0.02, -0.03, 0.05], [0.03, 0.02, -0.02], 2 * np.pi)
 
