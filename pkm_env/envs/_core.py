@@ -50,9 +50,10 @@ _INT_KEYS = [k for k, v in STEP_KEYS.items() if v is int]
 try:  # the optional compiled step (extra "fast"); PKM_ENV_BACKEND=numpy forces the numpy code
     if os.environ.get("PKM_ENV_BACKEND", "").lower() == "numpy":
         raise ImportError
+    from . import _numba_obs as _nbo
     from . import _numba_step as _nb
 except ImportError:
-    _nb = None
+    _nb = _nbo = None
 
 
 def observation_bounds():
@@ -325,7 +326,7 @@ class Core:
     def observation(self) -> np.ndarray:
         """(n, OBS_SIZE) float32, the table of the env's docstring (a new array)."""
         if self.backend == "numba":
-            _nb.observation_nb(self._c, self.preview, POSE_SCALE, PREVIEW_SCALE, MARGIN_SCALE, self._lo, self._hi,
+            _nbo.observation_nb(self._c, self.preview, POSE_SCALE, PREVIEW_SCALE, MARGIN_SCALE, self._lo, self._hi,
                                self.zeta, self.zd, self.step_idx, self.X0, self.dX, self.T, self.kappa,
                                self.margin, self.ratio, self._obs)
             return self._obs.copy()

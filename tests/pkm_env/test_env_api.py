@@ -321,14 +321,15 @@ def test_numba_trig_free_helpers():
         y = np.empty(r.size)
         u = np.empty(a.size, np.complex128)
         for i in range(r.size):
-            y[i] = nb._cos_acos_3(r[i])
-        e = complex(math.cos(a_ref), math.sin(a_ref))
+            y[i] = nb.cos_acos_3(r[i])
+        ex, ey = math.cos(a_ref), math.sin(a_ref)
         for i in range(a.size):
-            u[i] = nb._rotate(e, a_ref, a[i])
+            x, z = nb.rotate(ex, ey, a[i] - a_ref)
+            u[i] = complex(x, z)
         return y, u
 
     r = np.concatenate([np.linspace(-1, 1, 20001), -1 + np.logspace(-16, -1, 100), 1 - np.logspace(-16, -1, 100)])
-    a = 0.7 + np.linspace(-0.3, 0.3, 2001)                  # within the Taylor range and outside it
+    a = 0.7 + np.linspace(-0.1, 0.1, 2001)                  # the Taylor range (the step uses cos/sin beyond)
     y, u = run(r, 0.7, a)
     np.testing.assert_allclose(y, np.cos(np.arccos(r) / 3), rtol=0, atol=1e-13)
     np.testing.assert_allclose(u, np.exp(1j * a), rtol=0, atol=1e-15)
