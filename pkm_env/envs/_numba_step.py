@@ -287,11 +287,12 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
                 iT = W[IT * B + j]
                 sq, ds, dds = _quintic(W[TS * B + j] + s, iT)
                 dsT, ddsT = ds * iT, dds * (iT * iT)
-                for m in range(3):
-                    d = W[(DX0 + m) * B + j]
-                    W[(PX0 + m) * B + j] = W[(XS0 + m) * B + j] + sq * d
-                    W[(PXD0 + m) * B + j] = dsT * d
-                    W[(PXDD0 + m) * B + j] = ddsT * d
+                d0, d1, d2 = W[DX0 * B + j], W[(DX0 + 1) * B + j], W[(DX0 + 2) * B + j]
+                W[PX0 * B + j] = W[XS0 * B + j] + sq * d0         # no inner loop: LLVM vectorises innermost loops
+                W[(PX0 + 1) * B + j] = W[(XS0 + 1) * B + j] + sq * d1
+                W[(PX0 + 2) * B + j] = W[(XS0 + 2) * B + j] + sq * d2
+                W[PXD0 * B + j], W[(PXD0 + 1) * B + j], W[(PXD0 + 2) * B + j] = dsT * d0, dsT * d1, dsT * d2
+                W[PXDD0 * B + j], W[(PXDD0 + 1) * B + j], W[(PXDD0 + 2) * B + j] = ddsT * d0, ddsT * d1, ddsT * d2
                 W[PEX * B + j], W[PEY * B + j] = rotate(W[EX * B + j], W[EY * B + j],
                                                         W[(PX0 + 2) * B + j] - W[AREF * B + j])
             if big:
