@@ -133,8 +133,7 @@ class Core:
                             self.rigidity_threshold, abs(p.l2 - p.l3), p.l2 + p.l3, float(self.k.friction)]
                            + [w[key] for key in DEFAULT_REWARD_WEIGHTS] + [EFFORT_RATIO_CAP]
                            + [1.0 / p.l2, 1.0 / p.l3, 1.0 / (2.0 * p.l2)])
-        self._O = np.zeros((n, len(STEP_KEYS)))
-        self._obs = np.zeros((n, OBS_SIZE), np.float32)
+        self._O = np.zeros((len(STEP_KEYS), n))
         self._lo, self._hi = observation_bounds()
         self._dummy_hist = np.zeros((n, 1, 3))
 
@@ -150,10 +149,12 @@ class Core:
 
     def reset(self, idx: np.ndarray, tasks: list):
         """Put the envs ``idx`` (int array) at the start of ``tasks`` (one per index), at rest."""
-        self.X0[idx] = np.array([t.X_start for t in tasks])
-        self.dX[idx] = np.array([t.X_end - t.X_start for t in tasks])
-        self.T[idx] = np.array([t.duration for t in tasks])
-        z0 = np.array([t.start_zeta for t in tasks])
+        distinct = {id(t): t for t in tasks}
+        rows = list(distinct.values()) if len(distinct) == 1 else tasks     # one task for all: broadcast
+        self.X0[idx] = np.array([t.X_start for t in rows])
+        self.dX[idx] = np.array([t.X_end - t.X_start for t in rows])
+        self.T[idx] = np.array([t.duration for t in rows])
+        z0 = np.broadcast_to(np.array([t.start_zeta for t in rows]), (len(idx), 3))
         for i, t in zip(idx, tasks):
             self.tasks[i] = t
         self.zeta[idx] = z0
@@ -163,15 +164,22 @@ class Core:
         self.clipped_total[idx] = 0
         # t = 0: at rest, efforts are linear in zetaddot; evaluate for the three unit accelerations
         m = len(idx)
-        X = np.repeat(self.X0[idx][:, None, :], 3, axis=1)
-        zero = np.zeros((m, 3, 3))
-        zeta = np.repeat(z0[:, None, :], 3, axis=1)
-        ev = _kernel.evaluate(self.k, X, zero, zero, zeta, zero, np.broadcast_to(np.eye(3), (m, 3, 3)))
-        reach = ev.reachable[:, 0]
-        self.L0[idx] = np.swapaxes(ev.efforts, 1, 2)
-        self.kappa[idx] = np.where(reach, ev.kappa[:, 0], 0.0)
-        self.det[idx] = ev.det[:, 0]
-        self.margin[idx] = self._margin(ev.d2[:, 0])
+        if self.backend == "numba":
+            L0, reach, d2 = np.empty((m, 6, 3)), np.empty(m, bool), np.empty((m, 3))
+            kappa, det = np.empty(m), np.empty(m)
+            _nb.rest_nb(self._c, self.k.ug, self.k.origin, self.k.sigma_i, self.X0[idx], np.ascontiguousarray(z0),
+                        L0, reach, kappa, det, d2)
+        else:
+            X = np.repeat(self.X0[idx][:, None, :], 3, axis=1)
+            zero = np.zeros((m, 3, 3))
+            zeta = np.repeat(z0[:, None, :], 3, axis=1)
+            ev = _kernel.evaluate(self.k, X, zero, zero, zeta, zero, np.broadcast_to(np.eye(3), (m, 3, 3)))
+            reach, L0, det, d2 = ev.reachable[:, 0], np.swapaxes(ev.efforts, 1, 2), ev.det[:, 0], ev.d2[:, 0]
+            kappa = np.where(reach, ev.kappa[:, 0], 0.0)
+        self.L0[idx] = L0
+        self.kappa[idx] = kappa
+        self.det[idx] = det
+        self.margin[idx] = self._margin(d2)
         self.s_peak[idx] = 0.0
         self.s_kmin[idx] = self.kappa[idx]
         self.s_ksum[idx] = self.kappa[idx]
@@ -194,8 +202,9 @@ class Core:
     def step(self, action: np.ndarray) -> np.ndarray:
         """Advance every env by one control step with ``action`` (n, 3) (finite; clipped here).
 
-        Returns an (n, len(STEP_KEYS)) float array: ``reward``, ``terminated``, ``truncated``, the reward
-        terms, the cost terms and diagnostics, in the order of :data:`STEP_KEYS` (see :meth:`info_arrays`).
+        Returns a (len(STEP_KEYS), n) float array (a buffer reused by the next step): ``reward``,
+        ``terminated``, ``truncated``, the reward terms, the cost terms and diagnostics, in the order of
+        :data:`STEP_KEYS` (see :meth:`info_arrays`).
         """
         if self.backend == "numba":
             _nb.step_nb(self._c, self.k.ug, self.k.origin, self.k.sigma_i, self.k.coulomb, self.k.viscous,
@@ -208,20 +217,20 @@ class Core:
             return self._O
         out = self._step_numpy(action)
         for j, key in enumerate(STEP_KEYS):
-            self._O[:, j] = out[key]
+            self._O[j] = out[key]
         return self._O
 
     @staticmethod
     def info_arrays(O: np.ndarray) -> dict:
         """The step outputs as a dict of typed (n,) arrays (bool, int or float per :data:`STEP_KEYS`)."""
-        O = O.T.copy()                  # rows are contiguous (n,) arrays, independent of the buffer
+        O = O.copy()                    # rows: contiguous (n,) arrays, independent of the buffer
         return {key: (O[j] != 0) if kind is bool else (O[j].astype(np.int64) if kind is int else O[j])
                 for j, (key, kind) in enumerate(STEP_KEYS.items())}
 
     @staticmethod
     def info_row(O: np.ndarray, i: int) -> dict:
         """Env ``i``'s step outputs as a dict of Python scalars."""
-        info = dict(zip(STEP_KEYS, O[i].tolist()))
+        info = dict(zip(STEP_KEYS, O[:, i].tolist()))
         for key in _BOOL_KEYS:
             info[key] = info[key] != 0.0
         for key in _INT_KEYS:
@@ -326,10 +335,11 @@ class Core:
     def observation(self) -> np.ndarray:
         """(n, OBS_SIZE) float32, the table of the env's docstring (a new array)."""
         if self.backend == "numba":
+            obs = np.empty((self.n, OBS_SIZE), np.float32)
             _nbo.observation_nb(self._c, self.preview, POSE_SCALE, PREVIEW_SCALE, MARGIN_SCALE, self._lo, self._hi,
                                self.zeta, self.zd, self.step_idx, self.X0, self.dX, self.T, self.kappa,
-                               self.margin, self.ratio, self._obs)
-            return self._obs.copy()
+                               self.margin, self.ratio, obs)
+            return obs
         t = self.step_idx * self.dt
         X, _, _ = _kernel.quintic_path(self.X0, self.dX, self.T, t[:, None] + self.preview)   # (n, 5, 3)
         obs = np.concatenate([
@@ -380,6 +390,16 @@ class Core:
                 "speed_ok": bool(self.s_speed[i]), "singularity_crossing": bool(self.s_cross[i]),
                 "disturbed_final_error_mm": math.nan, "disturbed_final_error_deg": math.nan,
                 "disturbed_max_error_mm": math.nan, "disturbed_max_error_deg": math.nan}
+
+    def fast_scores_arrays(self, idx: np.ndarray) -> dict:
+        """:meth:`fast_scores` of the envs ``idx`` (int array) as a dict of (len(idx),) arrays."""
+        peak, stroke, speed = self.s_peak[idx], self.s_stroke[idx], self.s_speed[idx]
+        cross, reach, nan = self.s_cross[idx], self.s_reach[idx], np.full(len(idx), math.nan)
+        return {"peak_effort_ratio": peak, "feasible": (peak <= 1.0) & stroke & speed & ~cross & reach,
+                "min_rigidity": self.s_kmin[idx], "mean_rigidity": self.s_ksum[idx] / self.s_count[idx],
+                "stroke_ok": stroke, "speed_ok": speed, "singularity_crossing": cross,
+                "disturbed_final_error_mm": nan, "disturbed_final_error_deg": nan,
+                "disturbed_max_error_mm": nan, "disturbed_max_error_deg": nan}
 
     def motion(self, i: int):
         """The 1 ms record ``t, zeta, zetadot, zetaddot`` of env ``i``'s motion on ``task.sample_times()``."""

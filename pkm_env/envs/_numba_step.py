@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["step_nb"]
+__all__ = ["step_nb", "rest_nb"]
 
 #: fast-math flags that keep NaN and inf semantics (the step tests x != x and uses inf); reassociation
 #: changes round-off only (tested against the numpy backend)
@@ -212,12 +212,45 @@ def _quintic(t, iT):
             60.0 * tau * omt * (1.0 - 2.0 * tau))
 
 
+@njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
+def _consts(c, ug, origin, sig):
+    """The constant tuples of :func:`sample` from the constants vector and the complex arrays of ``_kernel``."""
+    cc = (c[L2], c[L3], c[H], c[KE3], c[FOURL2SQ], c[K2], c[K3], c[K4], c[MZZ], c[MTT], c[MBB], c[MN], c[IN],
+          c[INV_L2], c[INV_L3], c[INV_2L2])
+    g = (ug[0].real, ug[0].imag, ug[1].real, ug[1].imag, ug[2].real, ug[2].imag)
+    o = (origin[0].real, origin[0].imag, origin[1].real, origin[1].imag, origin[2].real, origin[2].imag)
+    return cc, g, o, (sig[0].imag, sig[1].imag, sig[2].imag)
+
+
+@njit(cache=True, fastmath=FM, error_model="numpy")
+def rest_nb(c, ug, origin, sig, X, z, L0, reach, kappa, det, d2):
+    """The envs at rest at poses ``X`` (m, 3) and zeta ``z`` (m, 3), as ``_kernel.evaluate`` (for resets).
+
+    Fills ``L0`` (m, 6, 3) (efforts per unit zetaddot: NaN if unreachable, inf if singular), ``reach``
+    (m,), ``kappa`` (m,) (0 if unreachable), ``det`` (m,) (NaN if unreachable) and ``d2`` (m, 3).
+    """
+    cc, g, o, sg = _consts(c, ug, origin, sig)
+    for i in range(X.shape[0]):
+        ex, ey = math.cos(X[i, 2]), math.sin(X[i, 2])
+        for m in range(3):
+            ok, kap, dr, singular, e0, e1, e2, e3, e4, e5, _t0, _t1, _t2, q0, q1, q2 = sample(
+                cc, g, o, sg, X[i, 0], X[i, 1], ex, ey, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, z[i, 0], z[i, 1], z[i, 2],
+                0.0, 0.0, 0.0, 1.0 if m == 0 else 0.0, 1.0 if m == 1 else 0.0, 1.0 if m == 2 else 0.0)
+            bad = np.nan if not ok else (np.inf if singular else 0.0)
+            L0[i, 0, m], L0[i, 1, m], L0[i, 2, m] = (bad, bad, bad) if bad != 0.0 else (e0, e1, e2)
+            L0[i, 3, m], L0[i, 4, m], L0[i, 5, m] = (bad, bad, bad) if bad != 0.0 else (e3, e4, e5)
+        reach[i] = ok
+        kappa[i] = kap if ok else 0.0
+        det[i] = dr if ok else np.nan
+        d2[i, 0], d2[i, 1], d2[i, 2] = q0, q1, q2
+
+
 @njit(cache=True, fastmath=FM, error_model="numpy")
 def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
             zeta, zd, step_idx, X0, dX, T, kappa_s, det_s, margin, ratio_s, L0, clipped_total,
             s_peak, s_kmin, s_ksum, s_count, s_stroke, s_speed, s_cross, s_reach,
             record, zh, vh, O):
-    """Advance all envs; writes the state in place and the step's outputs in ``O`` (n, 26).
+    """Advance all envs; writes the state in place and the step's outputs in ``O`` (22, n).
 
     Per block of :data:`B` envs: a scalar loop over the envs sets up their rows of ``W``, then per
     sub-sample a vectorised loop computes the path, one the robot and the running maxima/minima, and a
@@ -225,11 +258,7 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
     """
     n, K = action.shape[0], offsets.shape[0]
     W = np.empty(NROWS * B)
-    cc = (c[L2], c[L3], c[H], c[KE3], c[FOURL2SQ], c[K2], c[K3], c[K4], c[MZZ], c[MTT], c[MBB], c[MN], c[IN],
-          c[INV_L2], c[INV_L3], c[INV_2L2])
-    g = (ug[0].real, ug[0].imag, ug[1].real, ug[1].imag, ug[2].real, ug[2].imag)
-    o = (origin[0].real, origin[0].imag, origin[1].real, origin[1].imag, origin[2].real, origin[2].imag)
-    sg = (sig[0].imag, sig[1].imag, sig[2].imag)
+    cc, g, o, sg = _consts(c, ug, origin, sig)
     il0, il1, il2, il3, il4, il5 = inv_lim[0], inv_lim[1], inv_lim[2], inv_lim[3], inv_lim[4], inv_lim[5]
     it0, it1, it2 = inv_tlim[0], inv_tlim[1], inv_tlim[2]
     cl0, cl1, cl2, cl3, cl4, cl5 = coul[0], coul[1], coul[2], coul[3], coul[4], coul[5]
@@ -257,7 +286,7 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
                 W[(XS0 + m) * B + j] = X0[i, m]
                 W[(DX0 + m) * B + j] = dX[i, m]
             clipped_total[i] += clipped
-            O[i, 19] = clipped
+            O[19, i] = clipped
             r0max = 0.0
             for jj in range(6):
                 r = 0.0
@@ -411,10 +440,10 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
             terms5 = -c[W0 + 5] * min(max((W[SUSE * B + j] - 0.9) / 0.1, 0.0), 2.0)
             terms6 = -c[W0 + 6] * (dv2 / 3.0)
             terms7 = -c[W0 + 7] * (1.0 if terminated else 0.0)
-            O[i, 0] = terms0 + terms1 + terms2 + terms3 + terms4 + terms5 + terms6 + terms7
-            O[i, 1], O[i, 2], O[i, 3], O[i, 4] = terminated, truncated, stroke_exit, unreachable
-            O[i, 5], O[i, 6], O[i, 7], O[i, 8] = terms0, terms1, terms2, terms3
-            O[i, 9], O[i, 10], O[i, 11], O[i, 12] = terms4, terms5, terms6, terms7
-            O[i, 13], O[i, 14], O[i, 15] = excess + low, excess, low
-            O[i, 16], O[i, 17], O[i, 18] = peak, kmin, crossing
-            O[i, 20], O[i, 21] = clipped_total[i], step_idx[i] * dt
+            O[0, i] = terms0 + terms1 + terms2 + terms3 + terms4 + terms5 + terms6 + terms7
+            O[1, i], O[2, i], O[3, i], O[4, i] = terminated, truncated, stroke_exit, unreachable
+            O[5, i], O[6, i], O[7, i], O[8, i] = terms0, terms1, terms2, terms3
+            O[9, i], O[10, i], O[11, i], O[12, i] = terms4, terms5, terms6, terms7
+            O[13, i], O[14, i], O[15, i] = excess + low, excess, low
+            O[16, i], O[17, i], O[18, i] = peak, kmin, crossing
+            O[20, i], O[21, i] = clipped_total[i], step_idx[i] * dt

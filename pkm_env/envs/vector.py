@@ -108,7 +108,11 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         return self._core.observation(), self._reset_info(np.ones(n, dtype=bool))
 
     def _reset_envs(self, idx, options=None):
-        tasks = [select_task(self.task_spec, options, self._rngs[i], self._tasks, self.task_pool) for i in idx]
+        spec = options.get("task", self.task_spec) if isinstance(options, dict) else self.task_spec
+        if spec != "random":            # the same task for all (no draw from the envs' generators)
+            tasks = [select_task(self.task_spec, options, self._rngs[idx[0]], self._tasks, self.task_pool)] * len(idx)
+        else:
+            tasks = [select_task(self.task_spec, options, self._rngs[i], self._tasks, self.task_pool) for i in idx]
         self._core.reset(idx, tasks)
 
     def _reset_info(self, mask):
@@ -176,23 +180,27 @@ class Redundant3PRRRVectorEnv(VectorEnv):
     def _scores(self, idx):
         """Dict of (num_envs,) arrays of the SPEC scores of the envs ``idx`` (mask in the caller)."""
         c = self._core
+        mask = np.zeros(self.num_envs, dtype=bool)
+        mask[idx] = True
+        if self.episode_scores == "fast":
+            out = {}
+            for key, v in c.fast_scores_arrays(idx).items():
+                out[key] = np.zeros(self.num_envs, dtype=v.dtype)
+                out[key][idx] = v
+                out["_" + key] = mask.copy()
+            return out
+        from ..scores import score_motion
         rows = {}
         for i in idx:
-            if self.episode_scores == "fast":
-                rows[i] = c.fast_scores(int(i))
-            else:
-                from ..scores import score_motion
-                t, z, zd, zdd = c.motion(int(i))
-                rows[i] = score_motion(self.robot, c.tasks[i], t, z, zd, zdd,
-                                       disturbance=self.disturbance).as_dict()
-        first = rows[idx[0]]
+            t, z, zd, zdd = c.motion(int(i))
+            rows[i] = score_motion(self.robot, c.tasks[i], t, z, zd, zdd, disturbance=self.disturbance).as_dict()
         out = {}
-        for key, v in first.items():
+        for key, v in rows[idx[0]].items():
             arr = np.zeros(self.num_envs, dtype=type(v))
             for i, r in rows.items():
                 arr[i] = r[key]
             out[key] = arr
-            out["_" + key] = np.isin(np.arange(self.num_envs), idx)
+            out["_" + key] = mask.copy()
         return out
 
     def render(self):

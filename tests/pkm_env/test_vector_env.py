@@ -56,24 +56,36 @@ def test_native_equals_sync_vector_env(mode):
 
 @pytest.mark.parametrize("dt", [0.01, 0.1])
 def test_native_blocks_and_vector_lanes_equal_single_envs(dt):
-    """37 envs: a full block of the compiled step, lanes and a scalar tail; dt = 0.1 s turns random task 0
-    by more than 0.1 rad within a step (the cos/sin fallback of the Taylor rotation). Against single envs
-    (the scalar path) and against the numpy backend."""
+    """37 envs: a full block of the compiled step, vector lanes and a scalar tail; at dt = 0.1 s random
+    task 0 turns by more than 0.1 rad within a step (the cos/sin fallback of the Taylor rotation). Against
+    single envs (the scalar path, and their episode scores) and against the numpy backend."""
     from pkm_env.envs import _core
 
     n = 37
-    kw = dict(task="random", episode_scores="fast", task_pool=2, dt=dt)
+    kw = dict(task="random", episode_scores="fast", task_pool=8, dt=dt)
     native = Redundant3PRRRVectorEnv(n, **kw)
     ref = Redundant3PRRRVectorEnv(n, **kw)
     ref._core.backend = "numpy"
     sync = SyncVectorEnv([lambda: Redundant3PRRR(**kw) for _ in range(n)])
     for env in (native, ref, sync):
         env.reset(seed=3)
-    ends = 0
-    for a in actions_for(int(round(2.5 / dt)), n, 4):
+    ends = scored = 0
+    actions = actions_for(int(round(3.0 / dt)), n, 4)
+    for a in np.where(actions > 1, actions, 0.1 * actions):    # mild (most episodes end by truncation), some clipped
         r1, r2 = native.step(a), sync.step(a)
         for x, y in zip(r1[:4], r2[:4]):
             np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12)
+        assert ("episode_scores" in r1[4]) == ("episode_scores" in r2[4])
+        if "episode_scores" in r2[4]:                   # the batched fast scores = the single envs' ones
+            s1, s2 = r1[4]["episode_scores"], r2[4]["episode_scores"]
+            assert set(s1) == set(s2)
+            np.testing.assert_array_equal(r1[4]["_episode_scores"], r2[4]["_episode_scores"])
+            m = r2[4]["_episode_scores"]
+            scored += int(m.sum())
+            for key in s2:
+                assert s1[key].dtype == s2[key].dtype, key
+                np.testing.assert_allclose(s1[key][m].astype(float), s2[key][m].astype(float), rtol=1e-12,
+                                           atol=1e-12, err_msg=key)
         if _core._nb is not None:
             r3 = ref.step(a)
             np.testing.assert_allclose(r1[0], r3[0], rtol=1e-5, atol=1e-6)
@@ -81,7 +93,7 @@ def test_native_blocks_and_vector_lanes_equal_single_envs(dt):
             for key in ("cost", "peak_effort_ratio", "min_rigidity", "reward_speed", "reward_stroke"):
                 np.testing.assert_allclose(r1[4][key], r3[4][key], rtol=1e-9, atol=1e-8, err_msg=key)
         ends += int((r1[2] | r1[3]).sum())
-    assert ends >= n
+    assert ends >= n and scored >= 10
 
 
 def test_make_vec_uses_the_native_entry_point():
