@@ -133,7 +133,8 @@ class Core:
                             self.rigidity_threshold, abs(p.l2 - p.l3), p.l2 + p.l3, float(self.k.friction)]
                            + [w[key] for key in DEFAULT_REWARD_WEIGHTS] + [EFFORT_RATIO_CAP]
                            + [1.0 / p.l2, 1.0 / p.l3, 1.0 / (2.0 * p.l2)])
-        self._O = np.zeros((len(STEP_KEYS), n))
+        # rows padded: a row stride of a multiple of 4 KiB (n = 1024) made the step's writes conflict in the cache
+        self._O = np.zeros((len(STEP_KEYS), n + 8))[:, :n]
         self._lo, self._hi = observation_bounds()
         self._dummy_hist = np.zeros((n, 1, 3))
 
