@@ -11,7 +11,7 @@ from ..robot import Robot
 from ..tasks import HELDOUT_SEEDS, TASK_IDS, Task, make_task
 from . import _core
 
-__all__ = ["Redundant3PRRR", "draw_training_seed", "select_task", "TaskCache"]
+__all__ = ["Redundant3PRRR", "draw_training_seed", "select_task", "TaskCache", "check_common", "init_common"]
 
 EPISODE_SCORE_MODES = ("exact", "fast", None)
 CROSSCHECK_MODES = (None, "pymunk")
@@ -66,6 +66,25 @@ def select_task(spec, options, rng: np.random.Generator, cache: TaskCache, pool:
         seed = options.get("task_seed")
         return cache.get("random", draw_training_seed(rng, pool) if seed is None else seed)
     return cache.get(spec, None)
+
+
+def init_common(env, n, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores, disturbance,
+                task_pool, render_mode):
+    """Set the attributes shared by the single (``n = 1``) and the vector env, after :func:`check_common`.
+
+    ``task_pool``, ``robot``, the task cache, ``task_spec``, ``episode_scores``, ``disturbance``,
+    ``render_mode``, the batched core of ``n`` envs and ``dt``.
+    """
+    env.task_pool = check_pool(task_pool)
+    env.robot = Robot(robot_params)
+    env._tasks = TaskCache(env.robot, env.task_pool or 4)
+    env.task_spec = task
+    env.episode_scores = episode_scores
+    env.disturbance = bool(disturbance)
+    env.render_mode = render_mode
+    env._core = _core.Core(env.robot.params, n, dt, float(rigidity_threshold), _core.check_weights(reward_weights),
+                           record=episode_scores == "exact")
+    env.dt = env._core.dt
 
 
 def check_common(task, episode_scores, crosscheck, rigidity_threshold, render_mode, metadata):
@@ -219,17 +238,9 @@ class Redundant3PRRR(gym.Env):
                  reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None, crosscheck=None,
                  render_mode=None):
         check_common(task, episode_scores, crosscheck, rigidity_threshold, render_mode, self.metadata)
-        self.task_pool = check_pool(task_pool)
-        self.robot = Robot(robot_params)
-        self._tasks = TaskCache(self.robot, self.task_pool or 4)
-        self.task_spec = task
-        self.episode_scores = episode_scores
-        self.disturbance = bool(disturbance)
+        init_common(self, 1, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores, disturbance,
+                    task_pool, render_mode)
         self.crosscheck = crosscheck
-        self.render_mode = render_mode
-        self._core = _core.Core(self.robot.params, 1, dt, float(rigidity_threshold),
-                                _core.check_weights(reward_weights), record=episode_scores == "exact")
-        self.dt = self._core.dt
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         lo, hi = _core.observation_bounds()
         self.observation_space = spaces.Box(lo, hi, dtype=np.float32)

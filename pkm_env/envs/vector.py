@@ -19,9 +19,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..errors import InvalidInputError
-from ..robot import Robot
 from . import _core
-from .redundant_3prrr import TaskCache, check_common, check_pool, select_task
+from .redundant_3prrr import check_common, init_common, select_task
 
 __all__ = ["Redundant3PRRRVectorEnv"]
 
@@ -66,19 +65,11 @@ class Redundant3PRRRVectorEnv(VectorEnv):
                                                   and max_episode_steps >= 1):
             raise InvalidInputError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
         self.num_envs = int(num_envs)
-        self.task_pool = check_pool(task_pool)
-        self.robot = Robot(robot_params)
-        self._tasks = TaskCache(self.robot, self.task_pool or 4)
-        self.task_spec = task
-        self.episode_scores = episode_scores
-        self.disturbance = bool(disturbance)
+        init_common(self, self.num_envs, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores,
+                    disturbance, task_pool, render_mode)
         self.autoreset_mode = mode
         self.max_episode_steps = max_episode_steps
-        self.render_mode = render_mode
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
-        self._core = _core.Core(self.robot.params, self.num_envs, dt, float(rigidity_threshold),
-                                _core.check_weights(reward_weights), record=episode_scores == "exact")
-        self.dt = self._core.dt
         self.single_action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         lo, hi = _core.observation_bounds()
         self.single_observation_space = spaces.Box(lo, hi, dtype=np.float32)
