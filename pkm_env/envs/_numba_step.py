@@ -10,6 +10,10 @@ and ``u(alpha)`` along a control step is rotated from its first sub-sample by a 
 (:func:`rotate`), so a sub-sample needs no trigonometric call. ``tests/pkm_env/test_env_api.py`` checks
 the helpers and that both backends give the same observations, rewards and infos. Import fails cleanly
 without numba; the core then uses numpy.
+
+The sample and the step share this module on purpose: numba's on-disk cache does not notice a change
+to a function inlined from another file (code elsewhere that inlines :func:`sample` needs its cache
+cleared after a change here).
 """
 
 from __future__ import annotations
@@ -195,8 +199,12 @@ CAP, INV_L2, INV_L3, INV_2L2 = 28, 29, 30, 31
 #: envs per block: the sub-sample loop runs over the envs of a block with all per-env values in rows of
 #: one scratch vector ``W[row * B + j]`` (compile-time offsets: LLVM proves the rows disjoint and vectorises)
 B = 32
-(ZE0, V00, ACC0, XS0, DX0, RA0, D20, LZ0, PX0, PXD0, PXDD0) = range(0, 33, 3)
-RA0 = 15                                                    # 6 rows of effort ratios: 15..20
+#: rows of W. Per env for the whole step: zeta, zetadot and zetaddot of the step (3 each), the task's start
+#: pose and its change (3 each), 6 effort-ratio maxima (RA0..RA0+5), then one row each (TS..SREACH: start
+#: time, 1 / duration, duration, u(alpha_ref), alpha_ref and the running maxima/minima/flags); per sub-sample:
+#: u(alpha) (PEX, PEY) and the last |rho_i|^2, zeta, pose, pose rate and acceleration (3 rows each)
+ZE0, V00, ACC0, XS0, DX0 = 0, 3, 6, 9, 12
+RA0 = 15
 (TS, IT, TI, EX, EY, AREF, KMIN, CROSS, SEXIT, UNR, ZUSE, SUSE, PREV, LKAP, LDET, VPEAK, SKMIN, SKSUM, SCOUNT,
  SSTROKE, SSPEED, SCROSS, SREACH, PEX, PEY) = range(21, 46)
 D20, LZ0, PX0, PXD0, PXDD0 = 46, 49, 52, 55, 58
