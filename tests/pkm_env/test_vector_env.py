@@ -54,15 +54,16 @@ def test_native_equals_sync_vector_env(mode):
     assert ends >= 3
 
 
-@pytest.mark.parametrize("dt", [0.01, 0.1])
-def test_native_blocks_and_vector_lanes_equal_single_envs(dt):
+@pytest.mark.parametrize("dt, params", [(0.01, "with_friction"), (0.1, None)])
+def test_native_blocks_and_vector_lanes_equal_single_envs(dt, params):
     """37 envs: a full block of the compiled step, vector lanes and a scalar tail; at dt = 0.1 s random
     task 0 turns by more than 0.1 rad within a step (the cos/sin fallback of the Taylor rotation). Against
-    single envs (the scalar path, and their episode scores) and against the numpy backend."""
+    single envs (the scalar path, and their episode scores) and against the numpy backend, with and
+    without joint friction."""
     from pkm_env.envs import _core
 
     n = 37
-    kw = dict(task="random", episode_scores="fast", task_pool=8, dt=dt)
+    kw = dict(task="random", episode_scores="fast", task_pool=8, dt=dt, robot_params=params)
     native = Redundant3PRRRVectorEnv(n, **kw)
     ref = Redundant3PRRRVectorEnv(n, **kw)
     ref._core.backend = "numpy"
