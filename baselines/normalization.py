@@ -7,6 +7,7 @@ demonstrations can be handed to a ``VecNormalize`` for RL fine-tuning and back, 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +61,15 @@ class ObsNormalizer:
         obs = np.asarray(obs, dtype=np.float64)
         z = (obs - self.mean) / np.sqrt(self.var + self.epsilon)
         return np.clip(z, -self.clip, self.clip).astype(np.float32)
+
+    def float64_stats(self) -> tuple:
+        """``(mean (D,), std (D,), clip)`` as float64 with ``std = sqrt(var + epsilon)`` (computed once)."""
+        return self._float64_stats
+
+    @cached_property
+    def _float64_stats(self) -> tuple:
+        return (np.ascontiguousarray(self.mean, np.float64), np.sqrt(np.asarray(self.var, np.float64) + self.epsilon),
+                float(self.clip))
 
     def save(self, path) -> None:
         """Write the statistics to ``path`` (.npz)."""

@@ -106,6 +106,30 @@ _ACTIVATIONS = {"Tanh": np.tanh, "ReLU": lambda x: np.maximum(x, 0.0), "Identity
                 "LeakyReLU": lambda x: np.where(x > 0, x, 0.01 * x)}
 
 
+def _compiled_forward(layers, squash: bool, low, high):
+    """``(fn, args)`` of :func:`baselines._mlp_nb.forward_one` for stacked ``layers``, or None.
+
+    ``layers``: ``[(W (K, in, out), b (K, 1, out), activation), ...]``. None without numba (extra
+    ``fast``), with ``PKM_ENV_BACKEND=numpy``, for squashed (SAC) actors and for other than three layers.
+    """
+    try:
+        from pkm_env.envs import _core
+
+        if _core._nb is None:
+            return None
+        from . import _mlp_nb
+    except ImportError:
+        return None
+    codes = [_mlp_nb.ACTIVATION_CODES.get(act) for _, _, act in layers]
+    if squash or len(layers) != 3 or None in codes:
+        return None
+    args = []
+    for (W, b, _), code in zip(layers, codes):
+        args += [np.ascontiguousarray(np.swapaxes(W, 1, 2), np.float32),       # (K, out, in)
+                 np.ascontiguousarray(b, np.float32).reshape(W.shape[0], 1, -1), code]
+    return _mlp_nb.forward_one, tuple(args + [np.asarray(low, np.float32), np.asarray(high, np.float32)])
+
+
 class NumpyActor:
     """The deterministic action of an SB3 MLP policy as a float32 numpy forward pass (faster than ``predict``).
 
@@ -119,6 +143,8 @@ class NumpyActor:
         self._layers_t = [(np.ascontiguousarray(W.T), b, act) for W, b, act in layers]
         self.squash = squash
         self.low, self.high = np.asarray(low, np.float32), np.asarray(high, np.float32)
+        self._one = _compiled_forward([(Wt[None], b[None, None], act) for Wt, b, act in self._layers_t], squash,
+                                      self.low, self.high)
 
     @classmethod
     def build(cls, model):
@@ -170,6 +196,9 @@ class NumpyActor:
     def __call__(self, obs) -> np.ndarray:
         """(..., D) normalised observations -> (..., A) float32 actions."""
         x = np.asarray(obs, dtype=np.float32)          # float32 as torch: ~2x faster than float64 here
+        if x.ndim == 1 and self._one is not None:      # one observation: the compiled pass (extra "fast")
+            fn, args = self._one
+            return fn(x, *args)
         for Wt, b, act in self._layers_t:
             x = _ACTIVATIONS[act](x @ Wt + b)
         if self.squash:
@@ -189,6 +218,7 @@ class StackedActors:
         self.layers = layers           # list of (W (K, in, out), b (K, 1, out), activation)
         self.squash = squash
         self.low, self.high = low, high
+        self._one = _compiled_forward(layers, squash, low, high)
 
     @classmethod
     def build(cls, actors):
@@ -207,6 +237,9 @@ class StackedActors:
         """(D,) or (n, D) normalised observations -> mean action (3,) or (n, 3) float32."""
         x = np.asarray(obs, dtype=np.float32)
         single = x.ndim == 1
+        if single and self._one is not None:           # one observation: the compiled pass (extra "fast")
+            fn, args = self._one
+            return fn(x, *args)
         x = x.reshape(1, -1) if single else x.reshape(-1, x.shape[-1])
         h = np.broadcast_to(x, (self.layers[0][0].shape[0],) + x.shape)          # (K, n, D)
         for W, b, act in self.layers:
@@ -215,6 +248,20 @@ class StackedActors:
             h = self.low + 0.5 * (np.tanh(h) + 1.0) * (self.high - self.low)
         out = np.clip(h, self.low, self.high).mean(axis=0).astype(np.float32)   # each member clipped, as SB3
         return out[0] if single else out.reshape(np.shape(obs)[:-1] + (out.shape[-1],))
+
+
+def single_action(actor, normalizer: ObsNormalizer, obs: np.ndarray):
+    """The compiled normalise-and-forward pass of ``actor`` for one raw observation ``obs`` (D,), or None.
+
+    None where it does not apply (no numba, several observations, an actor without a compiled pass);
+    the caller then runs numpy. Equal to the numpy pass to float32 round-off (tested).
+    """
+    one = getattr(actor, "_one", None)
+    if one is None or obs.ndim != 1:
+        return None
+    from ._mlp_nb import policy_one
+
+    return policy_one(obs, *normalizer.float64_stats(), *one[1])
 
 
 def stroke_guard_from_meta(meta: dict):
@@ -273,6 +320,10 @@ class SavedPolicy:
         float32 round-off); the rest goes through ``model.predict``.
         """
         obs = checked_observation(self, obs)
+        fast = single_action(self.stacked if self.members else self.fast, self.normalizer, obs) \
+            if deterministic and (self.stacked is not None or not self.members) else None
+        if fast is not None:
+            return (fast if self.guard is None else self.guard(obs, fast)), None
         z = self.normalizer.normalize(obs)
         if deterministic and self.stacked is not None:            # an ensemble: the members' mean action
             action = self.stacked(z)
@@ -321,6 +372,10 @@ def load_policy(path, *, env=None, device: str = "cpu") -> SavedPolicy:
         raise CheckpointError(f"policy folder {str(p)!r} does not exist")
     if not p.is_dir():
         raise CheckpointError(f"policy path {str(p)!r} is neither a policy folder nor its policy.zip")
+    if (p / "meta.json").is_file() and not (p / "policy.zip").is_file():
+        from .shield import load_shielded_policy  # a shield folder: meta.json naming its base policy
+
+        return load_shielded_policy(p, env=env, device=device)
     missing = [f for f in _REQUIRED if not (p / f).is_file()]
     if missing:
         raise CheckpointError(f"policy folder {str(p)!r} lacks {', '.join(missing)} (expected {', '.join(_REQUIRED)})")

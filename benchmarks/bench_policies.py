@@ -3,7 +3,7 @@
 python benchmarks/bench_policies.py [N]     (the first N held-out random tasks, default 20; run by hand)
 
 For each task: the wall time of ``planners.plan("ddp-effort", ...)`` and, for each policy, the summed wall
-time of its ``predict`` calls over one episode in the env (``episode_scores=None``), interleaved so that
+time of its ``predict`` calls (and ``reset(task)``, for the shield) over one episode in the env (``episode_scores=None``), interleaved so that
 both see the same machine load. Prints per-task rows and the mean ratio.
 """
 
@@ -20,7 +20,8 @@ from baselines.rollout import run_episode
 from pkm_env.tasks import HELDOUT_SEEDS, make_task
 from training.evaluate import make_eval_env
 
-POLICIES = ["bc-ensemble128-ddp-effort-mix", "bc-ensemble-ddp-effort", "bc-ddp-effort"]
+POLICIES = ["bc-ensemble128-ddp-effort-mix-shield", "bc-ensemble128-ddp-effort-mix", "bc-ensemble-ddp-effort",
+            "bc-ddp-effort"]
 
 
 def main(n: int = 20) -> None:
@@ -35,7 +36,8 @@ def main(n: int = 20) -> None:
         planners.plan("ddp-effort", robot, task)
         row = {"seed": seed, "ddp-effort": time.perf_counter() - t0}
         for name, policy in pols.items():
-            row[name] = run_episode(env, policy, "random", seed).inference_time_s
+            ep = run_episode(env, policy, "random", seed)
+            row[name] = ep.inference_time_s + ep.reset_time_s
         rows.append(row)
         print(" ".join(f"{k}={v:.4f}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)
     d = np.mean([r["ddp-effort"] for r in rows])

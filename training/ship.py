@@ -1,11 +1,16 @@
 """Ship a trained policy into ``training/zoo/<name>/``: its three policy files plus the held-out ``eval.json``.
 
 ``python -m training.ship runs/bc --name bc-ddp-effort [--stroke-guard] [--force]``
+``python -m training.ship training/zoo/bc-ensemble128-ddp-effort-mix --shield --name NAME`` (a shield folder)
 
 Copies ``policy.zip``, ``obs_norm.npz`` and ``meta.json`` (adding ``name``, the ship command and, with
 ``--stroke-guard``, the :class:`baselines.safety.StrokeGuard` settings that ``load_policy`` then applies),
 and writes ``eval.json`` by :func:`training.evaluate.evaluate_policy` on the ``heldout`` suite (100 random
 tasks, seeds 10000-10099, and both benchmark tasks).
+
+With ``--shield`` the zoo folder holds only ``meta.json`` (the :class:`baselines.shield.LookaheadShield`
+settings, ``--shield-config`` JSON overriding the defaults, and the path of the base policy folder ``run``,
+which is not copied) and ``eval.json``.
 """
 
 from __future__ import annotations
@@ -30,6 +35,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("run", help="policy folder written by pkm train")
     parser.add_argument("--name", required=True, help="zoo folder name")
     parser.add_argument("--stroke-guard", action="store_true", help="ship with the stroke guard on")
+    parser.add_argument("--shield", action="store_true", help="ship RUN (a policy folder) behind the lookahead shield")
+    parser.add_argument("--shield-config", default="{}", help="JSON of ShieldConfig fields (with --shield)")
     parser.add_argument("--force", action="store_true", help="replace an existing zoo folder")
     parser.add_argument("--zoo", default=str(ZOO), help="zoo root (default training/zoo)")
     args = parser.parse_args(argv)
@@ -38,13 +45,16 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     src = Path(args.run)
     load_policy(src)                                   # refuse a broken folder before copying
+    ship_command = "python -m training.ship " + " ".join(argv if argv is not None else sys.argv[1:])
+    if args.shield:
+        return _ship_shield(src, args, ship_command)
     out = prepare_output_dir(Path(args.zoo) / args.name, force=args.force)
     for f in ["policy.zip", "obs_norm.npz"] + sorted(x.name for x in src.glob("policy_*.zip")):
         shutil.copy2(src / f, out / f)
     meta = json.loads((src / "meta.json").read_text())
     meta["name"] = args.name
     meta["trained_in"] = str(src)
-    meta["ship_command"] = "python -m training.ship " + " ".join(argv if argv is not None else sys.argv[1:])
+    meta["ship_command"] = ship_command
     ds = meta.get("dataset") or {}
     if ds.get("path"):                      # record how the demonstrations were made (pkm demos settings)
         from baselines.demonstrations import find_dataset
@@ -62,17 +72,36 @@ def main(argv: list[str] | None = None) -> int:
     else:
         meta.pop("stroke_guard", None)
     (out / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
+    _write_eval(out, args.name, meta)
+    from baselines.numpy_policy import export_actor
+
+    export_actor(load_policy(out))                     # the torch-free copy (actor.npz) for the core install
+    return 0
+
+
+def _write_eval(out: Path, name: str, meta: dict) -> None:
+    """Evaluate the shipped folder on the held-out suite into ``eval.json`` and print the summary."""
     policy = load_policy(out)
     env_kwargs = {k: v for k, v in (meta.get("env_kwargs") or {}).items() if k != "task"}
     result = evaluate_policy(policy, suite_tasks("heldout"), env_kwargs=env_kwargs, progress=True)
     result.update({"policy": str(out), "suite": "heldout", "env_kwargs": env_kwargs,
-                   "command": f"python -m training.evaluate training/zoo/{args.name} --suite heldout "
-                              f"--out training/zoo/{args.name}/eval.json"})
+                   "command": f"python -m training.evaluate training/zoo/{name} --suite heldout "
+                              f"--out training/zoo/{name}/eval.json"})
     (out / "eval.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
-    from baselines.numpy_policy import export_actor
-
-    export_actor(load_policy(out))                     # the torch-free copy (actor.npz) for the core install
     print(json.dumps(result["summary"], indent=2, default=float))
+
+
+def _ship_shield(src: Path, args, ship_command: str) -> int:
+    """``--shield``: a zoo folder with the shield's ``meta.json`` (naming ``src``) and ``eval.json``."""
+    from baselines.shield import save_shielded_policy
+
+    try:
+        config = json.loads(args.shield_config)
+    except ValueError as exc:
+        raise SystemExit(f"--shield-config: not valid JSON: {exc}") from None
+    out = prepare_output_dir(Path(args.zoo) / args.name, force=args.force)
+    save_shielded_policy(src, out, config=config, name=args.name, command=ship_command)
+    _write_eval(out, args.name, json.loads((out / "meta.json").read_text()))
     return 0
 
 

@@ -11,7 +11,8 @@ from baselines import policies
 from baselines.numpy_policy import ACTOR_FILE, NumpyPolicy, export_actor, load_numpy_policy
 
 ZOO = Path(__file__).resolve().parents[2] / "training" / "zoo"
-FOLDERS = sorted(p for p in ZOO.iterdir() if (p / "meta.json").is_file()) if ZOO.is_dir() else []
+# folders with weights (a shield folder holds only meta.json and names its base policy)
+FOLDERS = sorted(p for p in ZOO.iterdir() if (p / "policy.zip").is_file()) if ZOO.is_dir() else []
 
 
 @pytest.mark.parametrize("folder", FOLDERS, ids=[f.name for f in FOLDERS])

@@ -1,0 +1,44 @@
+"""The compiled single-observation forward pass of the numpy actors equals the numpy one."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("numba")
+from baselines._mlp_nb import fast_tanh  # noqa: E402
+from baselines.normalization import ObsNormalizer  # noqa: E402
+from baselines.policies import NumpyActor, StackedActors, single_action  # noqa: E402
+
+
+def _actor(rng, widths=(32, 64, 64, 3), act="Tanh"):
+    layers = []
+    for i, (n_in, n_out) in enumerate(zip(widths[:-1], widths[1:])):
+        W = rng.normal(0, 1.0 / np.sqrt(n_in), (n_out, n_in)).astype(np.float32)
+        b = rng.normal(0, 0.1, n_out).astype(np.float32)
+        layers.append((W, b, act if i < len(widths) - 2 else "Identity"))
+    return NumpyActor(layers, False, -np.ones(3, np.float32), np.ones(3, np.float32))
+
+
+def test_fast_tanh_is_within_float32_round_off_of_numpy():
+    x = np.linspace(-20, 20, 400_001)
+    assert np.max(np.abs(fast_tanh(x) - np.tanh(x))) < 3e-7
+    small = np.geomspace(1e-9, 1e-3, 1000)
+    assert np.max(np.abs(fast_tanh(small) / np.tanh(small) - 1)) < 3e-7
+
+
+@pytest.mark.parametrize("act", ["Tanh", "ReLU"])
+def test_compiled_pass_equals_numpy_for_single_actors_and_ensembles(act):
+    rng = np.random.default_rng(0)
+    actors = [_actor(rng, act=act) for _ in range(3)]
+    stacked = StackedActors.build(actors)
+    assert actors[0]._one is not None and stacked._one is not None
+    obs = rng.normal(0, 2.0, (50, 32)).astype(np.float32)
+    for model in (actors[0], stacked):
+        batch = model(obs)                                   # (n, D): the numpy pass
+        single = np.stack([model(o) for o in obs])           # (D,): the compiled pass
+        np.testing.assert_allclose(single, batch, rtol=0, atol=2e-6)
+        assert single.dtype == np.float32
+        assert np.any(np.abs(batch) == 1.0) or np.all(np.abs(batch) < 1.0)   # clipped to the bounds
+    norm = ObsNormalizer(rng.normal(size=32), rng.uniform(0.5, 2.0, size=32), clip=3.0)
+    raw = rng.normal(0, 3.0, 32).astype(np.float32)
+    np.testing.assert_allclose(single_action(stacked, norm, raw), stacked(norm.normalize(raw[None]))[0], atol=2e-6)
+    assert single_action(stacked, norm, raw[None]) is None   # several observations: the caller uses numpy
