@@ -3,8 +3,12 @@
 The same arithmetic as ``LookaheadShield.predict_outcome`` (numpy, through ``pkm_env.envs._kernel``),
 evaluated sample by sample with the env's compiled robot sample ``pkm_env.envs._numba_step.sample``, and
 the whole filter (check the policy's command, else score the candidates) in one call, so that a step
-costs microseconds. ``tests/baselines/test_shield.py`` checks both backends against each other. Import
-fails cleanly without numba; the shield then uses numpy.
+costs microseconds. ``tests/baselines/test_shield.py`` checks both backends against each other and
+against the public ``Robot`` API. Import fails cleanly without numba; the shield then uses numpy.
+
+numba's on-disk cache (``cache=True``) is keyed on this file only: after editing ``sample`` in
+``pkm_env/envs/_numba_step.py`` in a development checkout, touch this file (or delete ``__pycache__``)
+so that the shield is recompiled (an install or upgrade rewrites both files).
 """
 
 from __future__ import annotations

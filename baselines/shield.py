@@ -47,7 +47,8 @@ try:  # the compiled filter (extra "fast"); PKM_ENV_BACKEND=numpy forces numpy h
 except ImportError:
     _nb = None
 
-__all__ = ["ShieldConfig", "LookaheadShield", "DIRECTIONS", "save_shielded_policy", "load_shielded_policy",
+__all__ = ["ShieldConfig", "LookaheadShield", "HoldPolicy", "DIRECTIONS", "save_shielded_policy",
+           "load_shielded_policy",
            "SHIELD_FORMAT"]
 
 #: ``meta.json`` ``format`` of a shield folder (the policy folder format of :mod:`baselines.policies`)
@@ -112,6 +113,21 @@ class ShieldConfig:
         d = asdict(self)
         d["horizon_s"] = list(self.horizon_s)
         return d
+
+
+class HoldPolicy:
+    """The shield's ablation base: repeat the previous command (observation entries 3-5), i.e. no zeta acceleration.
+
+    ``LookaheadShield(HoldPolicy())`` is the shield alone, with nothing learned
+    (``python -m training.evaluate shield:hold``).
+    """
+
+    name = "shield:hold"
+    meta: dict = {"algo": "hold", "env_kwargs": {}}
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        """``(obs[..., 3:6] as float32, None)``."""
+        return np.asarray(obs, np.float32)[..., 3:6].copy(), None
 
 
 class LookaheadShield:

@@ -1,6 +1,6 @@
 """Evaluate a policy (saved folder or planner name) through the env on task suites, and write ``eval.json``.
 
-``python -m training.evaluate training/zoo/bc-ddp --suite heldout --out training/zoo/bc-ddp/eval.json``
+``python -m training.evaluate training/zoo/bc-ddp --suite heldout --out training/zoo/bc-ddp/eval.json --force``
 
 Suites: ``heldout`` = the 100 held-out ``random`` tasks (seeds 10000-10099) plus ``rotate-singular`` and
 ``line-singular``; ``validation`` = ``random`` seeds 9000-9099 (used during training, never for the
@@ -58,12 +58,16 @@ def make_eval_env(env_kwargs: dict | None = None):
 
 
 def resolve_policy(spec: str, *, env=None):
-    """A policy object from a planner name (``ddp``, ...) or a saved policy folder."""
+    """A policy object from a planner name (``ddp``, ...), ``shield:hold`` or a saved policy folder."""
     from baselines.planner_policy import PlannerPolicy
     from planners import PLANNERS
 
     if spec in PLANNERS:
         return PlannerPolicy(spec)
+    if spec == "shield:hold":                 # the lookahead shield alone (the ablation of a shielded policy)
+        from baselines.shield import HoldPolicy, LookaheadShield
+
+        return LookaheadShield(HoldPolicy())
     from baselines.policies import load_policy
 
     return load_policy(spec, env=env)
@@ -194,10 +198,12 @@ def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturban
 def main(argv: list[str] | None = None) -> int:
     """Command line: evaluate a policy folder or planner name on a suite and write the JSON."""
     parser = argparse.ArgumentParser(prog="python -m training.evaluate", description=__doc__.splitlines()[0])
-    parser.add_argument("policy", help="saved policy folder, or a planner name (truncated, ikr, ddp, ddp-effort)")
+    parser.add_argument("policy", help="saved policy folder, a planner name (truncated, ikr, ddp, ddp-effort) or "
+                        "shield:hold (the lookahead shield alone)")
     parser.add_argument("--suite", default="heldout", choices=SUITES)
     parser.add_argument("--n", type=int, default=None, help="only the first N random tasks of the suite")
     parser.add_argument("--out", default=None, help="write the JSON here (default: print the summary)")
+    parser.add_argument("--force", action="store_true", help="replace an existing --out file")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     args = parser.parse_args(argv)
     try:
@@ -206,6 +212,8 @@ def main(argv: list[str] | None = None) -> int:
         torch.set_num_threads(args.threads)
     except ImportError:  # pragma: no cover
         pass
+    if args.out and Path(args.out).exists() and not args.force:
+        parser.error(f"--out {args.out!r} exists; pass --force to replace it")
     policy = resolve_policy(args.policy)
     env_kwargs = {k: v for k, v in (getattr(policy, "meta", {}).get("env_kwargs") or {}).items() if k != "task"}
     result = evaluate_policy(policy, suite_tasks(args.suite, args.n), env_kwargs=env_kwargs, progress=True)

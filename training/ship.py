@@ -86,7 +86,7 @@ def _write_eval(out: Path, name: str, meta: dict) -> None:
     result = evaluate_policy(policy, suite_tasks("heldout"), env_kwargs=env_kwargs, progress=True)
     result.update({"policy": str(out), "suite": "heldout", "env_kwargs": env_kwargs,
                    "command": f"python -m training.evaluate training/zoo/{name} --suite heldout "
-                              f"--out training/zoo/{name}/eval.json"})
+                              f"--out training/zoo/{name}/eval.json --force"})
     (out / "eval.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
     print(json.dumps(result["summary"], indent=2, default=float))
 

@@ -1,0 +1,34 @@
+"""Every shipped policy's ``eval.json`` entries for the two benchmark tasks are reproduced by a fresh rollout."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+ZOO = Path(__file__).resolve().parents[2] / "training" / "zoo"
+FOLDERS = sorted(p for p in ZOO.iterdir() if (p / "meta.json").is_file() and (p / "eval.json").is_file()) \
+    if ZOO.is_dir() else []
+
+
+@pytest.mark.parametrize("folder", FOLDERS, ids=[f.name for f in FOLDERS])
+def test_eval_json_benchmark_entries_are_reproduced(folder):
+    from baselines.policies import load_policy
+    from training.evaluate import evaluate_task, make_eval_env
+
+    policy = load_policy(folder)
+    shipped = {e["task_id"]: e for e in json.loads((folder / "eval.json").read_text())["tasks"]
+               if e["task_id"] != "random"}
+    assert set(shipped) == {"rotate-singular", "line-singular"}
+    env = make_eval_env({k: v for k, v in (policy.meta.get("env_kwargs") or {}).items() if k != "task"})
+    for task_id, want in shipped.items():
+        got = evaluate_task(env, policy, task_id, None)
+        assert (got["feasible"], got["terminated"], got["steps"]) == (want["feasible"], want["terminated"],
+                                                                     want["steps"]), task_id
+        if want["peak_effort_ratio"] > 2.0:      # close to a singularity the motion is ill-conditioned: round-off
+            assert got["peak_effort_ratio"] > 1.0   # in the actions (numba vs numpy) moves the peak; it stays
+            assert got["min_rigidity"] == pytest.approx(want["min_rigidity"], abs=1e-2)   # infeasible, near-singular
+            assert got["mean_rigidity"] == pytest.approx(want["mean_rigidity"], rel=1e-3)
+            continue
+        for key in ("peak_effort_ratio", "min_rigidity", "mean_rigidity"):
+            assert got[key] == pytest.approx(want[key], rel=1e-5, abs=1e-9), (task_id, key)
+    env.close()
