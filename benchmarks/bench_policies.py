@@ -3,8 +3,9 @@
 python benchmarks/bench_policies.py [N]     (the first N held-out random tasks, default 20; run by hand)
 
 For each task: the wall time of ``planners.plan("ddp-effort", ...)`` and, for each policy, the summed wall
-time of its ``predict`` calls (and ``reset(task)``, for the shield) over one episode in the env (``episode_scores=None``), interleaved so that
-both see the same machine load. Prints per-task rows and the mean ratio.
+time of its ``predict`` calls (and ``reset(task)``, for the shield) over one episode in the env
+(``episode_scores=None``), interleaved so that both see the same machine load. Prints per-task rows and
+the mean ratio. ``shield:hold`` is the lookahead shield alone (see ``baselines/shield.py``).
 """
 
 import sys
@@ -15,20 +16,21 @@ import torch
 
 import pkm_env
 import planners
-from baselines.policies import load_policy
 from baselines.rollout import run_episode
 from pkm_env.tasks import HELDOUT_SEEDS, make_task
-from training.evaluate import make_eval_env
+from training.evaluate import make_eval_env, resolve_policy
 
-POLICIES = ["bc-ensemble128-ddp-effort-mix-shield", "bc-ensemble128-ddp-effort-mix", "bc-ensemble-ddp-effort",
-            "bc-ddp-effort"]
+POLICIES = ["bc-ensemble128-ddp-effort-mix-shield", "shield:hold", "bc-ensemble128-ddp-effort-mix",
+            "bc-ensemble-ddp-effort", "bc-ddp-effort"]
 
 
 def main(n: int = 20) -> None:
     torch.set_num_threads(1)
     robot = pkm_env.Robot()
-    pols = {name: load_policy(f"training/zoo/{name}") for name in POLICIES}
+    pols = {name: resolve_policy(name if ":" in name else f"training/zoo/{name}") for name in POLICIES}
     env = make_eval_env({"episode_scores": None})
+    for policy in pols.values():               # warm-up: numba compilation (or its cache load) is not timed
+        run_episode(env, policy, "rotate-singular")
     rows = []
     for seed in list(HELDOUT_SEEDS)[:n]:
         task = make_task("random", seed=seed)
