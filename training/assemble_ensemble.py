@@ -1,0 +1,55 @@
+"""Assemble single-model policy folders (e.g. shielded-PPO fine-tuned members) into one ensemble folder.
+
+``python -m training.assemble_ensemble runs/sppo-e/m0 runs/sppo-e/m1 ... --out runs/sppo-e/ensemble``
+
+The first folder's observation normaliser is used (all must have the same one); the policy acts with
+the mean of the members' deterministic actions (:func:`baselines.policies.save_policy` ``members``).
+``meta.json`` records every member's command and the summed training time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["main"]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line of the module."""
+    p = argparse.ArgumentParser(prog="python -m training.assemble_ensemble", description=__doc__.splitlines()[0])
+    p.add_argument("members", nargs="+", help="single-model policy folders")
+    p.add_argument("--out", required=True)
+    p.add_argument("--force", action="store_true")
+    args = p.parse_args(argv)
+    import torch
+
+    from baselines.errors import CheckpointError
+    from baselines.policies import load_policy, prepare_output_dir, save_policy
+
+    torch.set_num_threads(1)
+    policies = [load_policy(m) for m in args.members]
+    n0 = policies[0].normalizer
+    for pol in policies[1:]:
+        if pol.members or not (np.array_equal(pol.normalizer.mean, n0.mean) and np.array_equal(pol.normalizer.var,
+                                                                                                n0.var)):
+            raise CheckpointError(f"{pol.path}: not a single model with the first member's observation normaliser")
+    metas = [pol.meta for pol in policies]
+    command = "python -m training.assemble_ensemble " + " ".join(argv if argv is not None else sys.argv[1:])
+    meta = {"name": Path(args.out).name, "algo": f"{metas[0].get('algo', '?')}-ensemble{len(policies)}",
+            "env_id": metas[0].get("env_id"), "env_kwargs": metas[0].get("env_kwargs", {"task": "random"}),
+            "seed": [m.get("seed") for m in metas], "command": command,
+            "member_commands": [m.get("command", "") for m in metas], "members_from": [str(m) for m in args.members],
+            "training_time_s": float(sum(float(m.get("training_time_s") or 0.0) for m in metas)),
+            "evaluation_time_s": float(sum(float(m.get("evaluation_time_s") or 0.0) for m in metas))}
+    out = prepare_output_dir(args.out, force=args.force)
+    save_policy(policies[0].model, n0, out, meta=meta, members=[pol.model for pol in policies[1:]])
+    print(f"ensemble of {len(policies)} written to {out}")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
