@@ -48,8 +48,7 @@ except ImportError:
     _nb = None
 
 __all__ = ["ShieldConfig", "LookaheadShield", "HoldPolicy", "DIRECTIONS", "save_shielded_policy",
-           "load_shielded_policy",
-           "SHIELD_FORMAT"]
+           "load_shielded_policy", "SHIELD_FORMAT"]
 
 #: ``meta.json`` ``format`` of a shield folder (the policy folder format of :mod:`baselines.policies`)
 SHIELD_FORMAT = "pkm-policy-1"
@@ -165,14 +164,14 @@ class LookaheadShield:
         self.steps = self.replaced = 0
         self.backend = "numba" if _nb is not None else "numpy"
         self._dirs = DIRECTIONS[self.config.directions]
+        self._horizon = self._s[1:]
+        self._zmax, self._vmax = float(self.params.zeta_max), float(self.params.zeta_speed_limit)
         if _nb is not None:
             c = self.config
             self._kc = _nb.constants(self._k)
             self._cfg = np.array([c.rigidity_floor, c.effort_margin, c.accel_step, c.effort_weight, c.dead_weight,
                                   c.closeness_weight])
-            self._horizon = np.array(c.horizon_s)
             self._out = np.empty(3, np.float32)
-            self._zmax, self._vmax = float(self.params.zeta_max), float(self.params.zeta_speed_limit)
 
     def __getattr__(self, name):
         if name == "policy":
@@ -196,22 +195,18 @@ class LookaheadShield:
         Returns ``unsafe (C,) bool, peak (C,) effort ratio, kappa_min (C,)`` over ``horizon_s``
         (``unsafe``: unreachable, off the stroke or a det(A_hat) sign change).
         """
+        z0 = np.asarray(obs[0:3], float) * self._zmax
+        v0 = np.asarray(obs[3:6], float) * self._vmax
+        v1 = np.asarray(commands, float).reshape(-1, 3) * self._vmax     # (C, 3)
         if self.backend == "numba":
-            p = self.params
-            V1 = np.asarray(commands, float).reshape(-1, 3) * p.zeta_speed_limit
-            out = np.empty(len(V1), bool), np.empty(len(V1)), np.empty(len(V1))
-            _nb.outcome_nb(self._kc, self._X0, self._dX, self._T, self.step_index * self.dt,
-                           np.asarray(obs[0:3], float) * p.zeta_max, np.asarray(obs[3:6], float) * p.zeta_speed_limit,
-                           V1, self._horizon, self.dt, *out)
+            out = np.empty(len(v1), bool), np.empty(len(v1)), np.empty(len(v1))
+            _nb.outcome_nb(self._kc, self._X0, self._dX, self._T, self.step_index * self.dt, z0, v0, v1,
+                           self._horizon, self.dt, *out)
             return out
-        return self._outcome_numpy(obs, commands)
+        return self._outcome_numpy(z0, v0, v1)
 
-    def _outcome_numpy(self, obs, commands):
-        p, dt, task = self.params, self.dt, self.task
-        vmax = p.zeta_speed_limit
-        z0 = np.asarray(obs[0:3], float) * p.zeta_max
-        v0 = np.asarray(obs[3:6], float) * vmax
-        v1 = np.asarray(commands, float) * vmax                          # (C, 3)
+    def _outcome_numpy(self, z0, v0, v1):
+        dt = self.dt
         S = self._s[None, :, None]                                       # (1, P, 1)
         acc = ((v1 - v0) / dt)[:, None, :]
         ramp = self._ramp[None, :, None]
@@ -220,8 +215,7 @@ class LookaheadShield:
         zd = np.where(ramp, v0 + acc * S, v1[:, None] + 0.0 * S)
         zdd = np.where(ramp, acc + 0.0 * S, 0.0)
         t = self.step_index * dt + self._s
-        X0 = np.asarray(task.X_start, float)
-        X, Xd, Xdd = _kernel.quintic_path(X0, np.asarray(task.X_end, float) - X0, np.asarray(task.duration), t)
+        X, Xd, Xdd = _kernel.quintic_path(self._X0, self._dX, np.asarray(self._T), t)
         X, Xd, Xdd = (np.broadcast_to(a, zeta.shape) for a in (X, Xd, Xdd))
         ev = _kernel.evaluate(self._k, X, Xd, Xdd, zeta, zd, zdd)
         with np.errstate(invalid="ignore"):
@@ -229,7 +223,7 @@ class LookaheadShield:
         peak = np.nan_to_num(ratio.max(-1), nan=np.inf).max(-1)
         kappa_min = np.nan_to_num(ev.kappa[:, 1:], nan=0.0).min(-1)
         sign_now = np.sign(ev.det[:, :1])
-        unsafe = ((~ev.reachable).any(-1) | (np.abs(zeta) > p.zeta_max).any((-1, -2))
+        unsafe = ((~ev.reachable).any(-1) | (np.abs(zeta) > self._zmax).any((-1, -2))
                   | (np.sign(ev.det[:, 1:]) != sign_now).any(-1))
         return unsafe, peak, kappa_min
 
@@ -262,10 +256,15 @@ class LookaheadShield:
         if obs.ndim != 1:
             raise ValueError(f"LookaheadShield.predict: one observation (D,) at a time, got shape {obs.shape}")
         action, _ = self.policy.predict(obs, deterministic=True)
+        return self.advance(obs, action)[0], None
+
+    def advance(self, obs, action) -> tuple[np.ndarray, bool]:
+        """Filter ``action`` at ``obs`` (:meth:`filter`) and move on one step: ``(command (3,) float32, replaced)``."""
+        before = self.replaced
         out = self.filter(obs, action)
         self.step_index += 1
         self.steps += 1
-        return out, None
+        return out, self.replaced > before
 
     def __repr__(self) -> str:
         return f"LookaheadShield({self.policy!r}, {self.config})"

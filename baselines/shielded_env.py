@@ -74,11 +74,7 @@ class ShieldedEnv(gym.Wrapper, gym.utils.RecordConstructorArgs):
         a = np.asarray(action, dtype=np.float32).reshape(-1)
         if a.shape != (3,) or not np.isfinite(a).all():
             raise InvalidInputError(f"action: expected 3 finite numbers in [-1, 1], got {action!r}")
-        before = self.shield.replaced
-        executed = self.shield.filter(self._obs, a)
-        self.shield.step_index += 1
-        self.shield.steps += 1
-        replaced = self.shield.replaced > before
+        executed, replaced = self.shield.advance(self._obs, a)
         obs, reward, terminated, truncated, info = self.env.step(executed)
         penalty = -self.replace_penalty if replaced else 0.0
         info = dict(info, shield_replaced=bool(replaced), shield_action=executed, reward_shield=penalty)
