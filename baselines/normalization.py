@@ -62,12 +62,9 @@ class ObsNormalizer:
         z = (obs - self.mean) / np.sqrt(self.var + self.epsilon)
         return np.clip(z, -self.clip, self.clip).astype(np.float32)
 
+    @cached_property
     def float64_stats(self) -> tuple:
         """``(mean (D,), std (D,), clip)`` as float64 with ``std = sqrt(var + epsilon)`` (computed once)."""
-        return self._float64_stats
-
-    @cached_property
-    def _float64_stats(self) -> tuple:
         return (np.ascontiguousarray(self.mean, np.float64), np.sqrt(np.asarray(self.var, np.float64) + self.epsilon),
                 float(self.clip))
 

@@ -27,7 +27,7 @@ import numpy as np
 
 from .errors import CheckpointError
 from .normalization import ObsNormalizer
-from .policies import FORMAT, NumpyActor, StackedActors, checked_observation, single_action, stroke_guard_from_meta
+from .policies import FORMAT, NumpyActor, StackedActors, checked_observation, mean_actor_action, stroke_guard_from_meta
 
 __all__ = ["ACTOR_FILE", "export_actor", "load_numpy_policy", "NumpyPolicy"]
 
@@ -76,10 +76,7 @@ class NumpyPolicy:
             raise CheckpointError(f"policy {self.name!r} is loaded without stable-baselines3 (numpy copy): only "
                                   "deterministic actions; pip install 'pkm-env[train]' for stochastic ones")
         obs = checked_observation(self, obs)
-        action = single_action(self.stacked if self.stacked is not None else self.actors[0], self.normalizer, obs)
-        if action is None:
-            z = self.normalizer.normalize(obs)
-            action = self.stacked(z) if self.stacked is not None else self.actors[0](z)
+        action = mean_actor_action(self.actors, self.stacked, self.normalizer, obs)
         if self.guard is not None:
             action = self.guard(obs, action)
         return np.asarray(action, dtype=np.float32), None

@@ -27,8 +27,8 @@ import numpy as np
 from .errors import CheckpointError, MissingExtraError, OutputExistsError, require
 from .normalization import ObsNormalizer
 
-__all__ = ["FORMAT", "SB3_CLASSES", "SavedPolicy", "NumpyActor", "StackedActors", "load_policy", "save_policy",
-           "prepare_output_dir", "is_policy_dir"]
+__all__ = ["FORMAT", "SB3_CLASSES", "SavedPolicy", "NumpyActor", "StackedActors", "mean_actor_action",
+           "load_policy", "save_policy", "prepare_output_dir", "is_policy_dir"]
 
 #: the format tag written into ``meta.json``
 FORMAT = "pkm-policy-1"
@@ -107,7 +107,7 @@ _ACTIVATIONS = {"Tanh": np.tanh, "ReLU": lambda x: np.maximum(x, 0.0), "Identity
 
 
 def _compiled_forward(layers, squash: bool, low, high):
-    """``(fn, args)`` of :func:`baselines._mlp_nb.forward_one` for stacked ``layers``, or None.
+    """``(forward_one, policy_one, args)`` of :mod:`baselines._mlp_nb` for stacked ``layers``, or None.
 
     ``layers``: ``[(W (K, in, out), b (K, 1, out), activation), ...]``. None without numba (extra
     ``fast``), with ``PKM_ENV_BACKEND=numpy``, for squashed (SAC) actors and for other than three layers.
@@ -127,7 +127,8 @@ def _compiled_forward(layers, squash: bool, low, high):
     for (W, b, _), code in zip(layers, codes):
         args += [np.ascontiguousarray(np.swapaxes(W, 1, 2), np.float32),       # (K, out, in)
                  np.ascontiguousarray(b, np.float32).reshape(W.shape[0], 1, -1), code]
-    return _mlp_nb.forward_one, tuple(args + [np.asarray(low, np.float32), np.asarray(high, np.float32)])
+    return _mlp_nb.forward_one, _mlp_nb.policy_one, tuple(args + [np.asarray(low, np.float32),
+                                                                 np.asarray(high, np.float32)])
 
 
 class NumpyActor:
@@ -197,8 +198,8 @@ class NumpyActor:
         """(..., D) normalised observations -> (..., A) float32 actions."""
         x = np.asarray(obs, dtype=np.float32)          # float32 as torch: ~2x faster than float64 here
         if x.ndim == 1 and self._one is not None:      # one observation: the compiled pass (extra "fast")
-            fn, args = self._one
-            return fn(x, *args)
+            forward_one, _, args = self._one
+            return forward_one(x, *args)
         for Wt, b, act in self._layers_t:
             x = _ACTIVATIONS[act](x @ Wt + b)
         if self.squash:
@@ -238,8 +239,8 @@ class StackedActors:
         x = np.asarray(obs, dtype=np.float32)
         single = x.ndim == 1
         if single and self._one is not None:           # one observation: the compiled pass (extra "fast")
-            fn, args = self._one
-            return fn(x, *args)
+            forward_one, _, args = self._one
+            return forward_one(x, *args)
         x = x.reshape(1, -1) if single else x.reshape(-1, x.shape[-1])
         h = np.broadcast_to(x, (self.layers[0][0].shape[0],) + x.shape)          # (K, n, D)
         for W, b, act in self.layers:
@@ -259,9 +260,23 @@ def single_action(actor, normalizer: ObsNormalizer, obs: np.ndarray):
     one = getattr(actor, "_one", None)
     if one is None or obs.ndim != 1:
         return None
-    from ._mlp_nb import policy_one
+    _, policy_one, args = one
+    return policy_one(obs, *normalizer.float64_stats, *args)
 
-    return policy_one(obs, *normalizer.float64_stats(), *one[1])
+
+def mean_actor_action(actors: list, stacked, normalizer: ObsNormalizer, obs: np.ndarray) -> np.ndarray:
+    """Mean deterministic action of numpy ``actors`` (their ``stacked`` form, or None) for raw ``obs`` (..., D).
+
+    One observation through one actor or a stacked ensemble takes the compiled pass (:func:`single_action`);
+    otherwise numpy: the stacked ensemble, the single actor, or the mean over actors of other architectures.
+    Used by :class:`SavedPolicy` and :class:`baselines.numpy_policy.NumpyPolicy` alike.
+    """
+    actor = stacked if stacked is not None else (actors[0] if len(actors) == 1 else None)
+    if actor is not None:
+        action = single_action(actor, normalizer, obs)
+        return actor(normalizer.normalize(obs)) if action is None else action
+    z = normalizer.normalize(obs)
+    return np.mean([a(z) for a in actors], axis=0).astype(np.float32)
 
 
 def stroke_guard_from_meta(meta: dict):
@@ -320,18 +335,11 @@ class SavedPolicy:
         float32 round-off); the rest goes through ``model.predict``.
         """
         obs = checked_observation(self, obs)
-        fast = single_action(self.stacked if self.members else self.fast, self.normalizer, obs) \
-            if deterministic and (self.stacked is not None or not self.members) else None
-        if fast is not None:
-            return (fast if self.guard is None else self.guard(obs, fast)), None
-        z = self.normalizer.normalize(obs)
-        if deterministic and self.stacked is not None:            # an ensemble: the members' mean action
-            action = self.stacked(z)
-        elif deterministic and self.fast is not None and all(f is not None for f in self.members_fast):
-            action = self.fast(z)
-            if self.members:
-                action = np.mean([action] + [f(z) for f in self.members_fast], axis=0).astype(np.float32)
+        actors = [self.fast] + self.members_fast
+        if deterministic and all(a is not None for a in actors):   # the numpy (or compiled) forward pass
+            action = mean_actor_action(actors, self.stacked, self.normalizer, obs)
         else:
+            z = self.normalizer.normalize(obs)
             action, _ = self.model.predict(z, deterministic=deterministic)
             if self.members:
                 action = np.mean([action] + [m.predict(z, deterministic=deterministic)[0] for m in self.members],
