@@ -9,6 +9,17 @@ def _cost(model, x0, us):
     return model.calc(model.create_data(), rollout(model, x0, us), us)
 
 
+def _assert_gradient_matches_fd(model, x0, us, entries, h, rel, abs_):
+    """The adjoint gradient of the cost at ``us`` equals central differences at the ``(k, j)`` entries."""
+    g = model.cost_gradient(x0, us)
+    for k, j in entries:
+        up, um = us.copy(), us.copy()
+        up[k, j] += h
+        um[k, j] -= h
+        fd = (_cost(model, x0, up) - _cost(model, x0, um)) / (2 * h)
+        assert g[k, j] == pytest.approx(fd, rel=rel, abs=abs_), (k, j)
+
+
 def _small_model(robot=None, task=None, **kw):
     n = 60
     dt = np.full(n, 0.005)
@@ -22,14 +33,7 @@ def test_gradient_against_finite_differences_lq():
     rng = np.random.default_rng(0)
     x0 = np.r_[model.reference[0] + 0.01, np.zeros(3)]
     us = rng.normal(0, 0.5, (n, 3))
-    g = model.cost_gradient(x0, us)
-    h = 1e-6
-    for k, j in [(0, 0), (7, 1), (31, 2), (n - 1, 0)]:
-        up, um = us.copy(), us.copy()
-        up[k, j] += h
-        um[k, j] -= h
-        fd = (_cost(model, x0, up) - _cost(model, x0, um)) / (2 * h)
-        assert g[k, j] == pytest.approx(fd, rel=1e-6, abs=1e-10)
+    _assert_gradient_matches_fd(model, x0, us, [(0, 0), (7, 1), (31, 2), (n - 1, 0)], h=1e-6, rel=1e-6, abs_=1e-10)
 
 
 def test_gradient_against_finite_differences_effort_penalty():
@@ -42,14 +46,7 @@ def test_gradient_against_finite_differences_effort_penalty():
     rng = np.random.default_rng(1)
     x0 = np.r_[task.start_zeta, 0.05, -0.02, 0.01]
     us = rng.normal(0, 1.0, (n, 3))
-    g = model.cost_gradient(x0, us)
-    h = 1e-5
-    for k, j in [(0, 0), (10, 1), (33, 2), (n - 1, 1)]:
-        up, um = us.copy(), us.copy()
-        up[k, j] += h
-        um[k, j] -= h
-        fd = (_cost(model, x0, up) - _cost(model, x0, um)) / (2 * h)
-        assert g[k, j] == pytest.approx(fd, rel=1e-4, abs=1e-8)
+    _assert_gradient_matches_fd(model, x0, us, [(0, 0), (10, 1), (33, 2), (n - 1, 1)], h=1e-5, rel=1e-4, abs_=1e-8)
 
 
 def test_lq_problem_solved_in_one_newton_step():
