@@ -382,15 +382,8 @@ class Core:
 
     # ---------------------------------------------------------------- scores
     def fast_scores(self, i: int) -> dict:
-        """SPEC section 6 scores of env ``i``'s completed episode from the running accumulators."""
-        peak = float(self.s_peak[i])
-        feasible = bool(peak <= 1.0 and self.s_stroke[i] and self.s_speed[i] and not self.s_cross[i]
-                        and self.s_reach[i])
-        return {"peak_effort_ratio": peak, "feasible": feasible, "min_rigidity": float(self.s_kmin[i]),
-                "mean_rigidity": float(self.s_ksum[i] / self.s_count[i]), "stroke_ok": bool(self.s_stroke[i]),
-                "speed_ok": bool(self.s_speed[i]), "singularity_crossing": bool(self.s_cross[i]),
-                "disturbed_final_error_mm": math.nan, "disturbed_final_error_deg": math.nan,
-                "disturbed_max_error_mm": math.nan, "disturbed_max_error_deg": math.nan}
+        """SPEC section 6 scores of env ``i``'s completed episode from the running accumulators (Python scalars)."""
+        return {key: v[0].item() for key, v in self.fast_scores_arrays(np.array([i])).items()}
 
     def fast_scores_arrays(self, idx: np.ndarray) -> dict:
         """:meth:`fast_scores` of the envs ``idx`` (int array) as a dict of (len(idx),) arrays."""
