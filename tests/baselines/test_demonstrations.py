@@ -95,7 +95,7 @@ def test_training_seeds_avoid_heldout_and_validation():
 
 
 def test_pkm_demos_writes_a_dataset_and_refuses_to_overwrite(tmp_path, capsys):
-    from pkm_env.cli import main
+    from training.cli import main
 
     out = tmp_path / "demos"
     assert main(["demos", "--expert", "ddp-effort", "--task", "rotate-singular", "--episodes", "1",

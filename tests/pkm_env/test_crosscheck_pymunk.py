@@ -119,7 +119,7 @@ def test_disturbance_study_agrees_with_pymunk(robot):
 def test_pkm_crosscheck_command(capsys):
     import json
 
-    from pkm_env.cli import main
+    from training.cli import main
 
     assert main(["crosscheck", "--preset", "links_only", "--no-mujoco", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -6,7 +6,7 @@ import pytest
 
 import pkm_env
 import planners
-from pkm_env.cli import main
+from training.cli import main
 from pkm_env.errors import InvalidInputError
 from planners.export import epos2_points, write_epos2_csv
 

@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("matplotlib")
 
 import pkm_env  # noqa: E402
-import pkm_env.cli  # noqa: E402
+import training.cli  # noqa: E402
 from pkm_env.scores import SCORE_KEYS, score_motion  # noqa: E402
 from pkm_env.tasks import make_task  # noqa: E402
 from training.report import MARKER, ReportOutputError, build_report  # noqa: E402
@@ -144,12 +144,12 @@ def test_refuses_to_overwrite_a_foreign_folder_and_rewrites_its_own(tmp_path, qu
     with pytest.raises(ReportOutputError, match="--force"):
         build_report(foreign, quick=True, methods=[FixedMethod()], progress=False)
     assert sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]
-    assert pkm_env.cli.main(["report", "--out", str(foreign), "--quick", "--methods", "fixed",
+    assert training.cli.main(["report", "--out", str(foreign), "--quick", "--methods", "fixed",
                              "--no-progress"]) == 2
     with pytest.raises(ReportOutputError, match="is a file"):
         build_report(foreign / "notes.txt", quick=True, methods=[FixedMethod()], progress=False)
     # with --force it writes, and leaves the foreign file alone
-    assert pkm_env.cli.main(["report", "--out", str(foreign), "--quick", "--methods", "fixed", "--force",
+    assert training.cli.main(["report", "--out", str(foreign), "--quick", "--methods", "fixed", "--force",
                              "--no-progress", "--no-disturbance"]) == 0
     assert (foreign / "notes.txt").read_text() == "keep me"
     assert (foreign / "report.md").is_file()
@@ -256,7 +256,7 @@ def test_bad_input_is_refused_before_any_folder_is_made(tmp_path):
     with pytest.raises(pkm_env.errors.InvalidInputError, match="benchmark task"):
         build_report(out, quick=True, methods=["fixed"], task_ids=["random"], progress=False)
     assert not out.exists()
-    assert pkm_env.cli.main(["report", "--out", str(out), "--methods", "nonsense", "--no-progress"]) == 2
+    assert training.cli.main(["report", "--out", str(out), "--methods", "nonsense", "--no-progress"]) == 2
     assert not out.exists()
 
 

@@ -7,7 +7,7 @@ pytest.importorskip("stable_baselines3")
 pytest.importorskip("minari")
 
 from baselines.policies import load_policy  # noqa: E402
-from pkm_env.cli import main  # noqa: E402
+from training.cli import main  # noqa: E402
 
 ENV = "pkm_env/Redundant3PRRR-v0"
 

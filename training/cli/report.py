@@ -5,6 +5,10 @@ from __future__ import annotations
 import os
 import sys
 
+from pkm_env.errors import InvalidInputError
+from pkm_env.tasks import HELDOUT_SEEDS
+from training.report import build_report
+
 
 def configure(parser) -> None:
     """Add the options of ``pkm report``."""
@@ -27,21 +31,15 @@ def configure(parser) -> None:
 
 def run(args) -> int:
     """Build the report and print where it is."""
-    from pkm_env.errors import InvalidInputError
-
     try:
         import matplotlib  # noqa: F401
     except ImportError:  # pragma: no cover - matplotlib is in the report extra
         print("pkm report: error: matplotlib is needed for the figures: pip install -e '.[report]'", file=sys.stderr)
         return 2
-    from training.report import build_report
-
     if args.heldout is not None and args.heldout < 0:
         raise InvalidInputError(f"--heldout must be >= 0, got {args.heldout}")
     seeds = None
     if args.heldout is not None:
-        from pkm_env.tasks import HELDOUT_SEEDS
-
         seeds = list(HELDOUT_SEEDS)[:args.heldout]
     if args.jobs is not None and args.jobs < 1:
         raise InvalidInputError(f"--jobs must be >= 1, got {args.jobs}")

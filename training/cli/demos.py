@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from baselines.demonstrations import record_demonstrations
+from pkm_env.errors import InvalidInputError
+
 
 def configure(parser) -> None:
     """Add the options of ``pkm demos``."""
@@ -24,9 +27,6 @@ def configure(parser) -> None:
 
 def run(args) -> int:
     """Record the demonstrations and print where they are."""
-    from baselines.demonstrations import record_demonstrations
-    from pkm_env.errors import InvalidInputError
-
     options = {}
     for item in args.option:
         key, sep, value = item.partition("=")

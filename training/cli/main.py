@@ -1,8 +1,9 @@
 """The ``pkm`` command line: one console script, one sub-command per module.
 
-Each sub-command lives in its own module exposing ``configure(parser)`` and ``run(args) -> int``; heavy
-imports (planners, training) happen inside ``run`` so that ``pkm --help`` stays fast. This is the only
-module of ``pkm_env`` allowed to reach upward into ``planners``/``baselines``/``training`` (lazily).
+Each sub-command lives in its own module of :mod:`training.cli` exposing ``configure(parser)`` and
+``run(args) -> int``. The CLI sits in the top layer, so its modules import ``pkm_env``, ``planners``,
+``baselines`` and ``training`` at their top like any other module (none of them pulls in torch or
+stable-baselines3 at import time).
 """
 
 from __future__ import annotations
@@ -11,24 +12,24 @@ import argparse
 import importlib
 import sys
 
+from pkm_env import __version__
+
 __all__ = ["main", "COMMANDS"]
 
 #: sub-command name -> (module path, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "info": ("pkm_env.commands.info", "print the robot's parameters and the benchmark paths' rigidity"),
-    "evaluate": ("pkm_env.commands.evaluate", "plan a task with a planner (or a saved policy) and print its scores"),
-    "plan": ("pkm_env.commands.plan", "write a planner's motion to an npz file (and an EPOS2 CSV)"),
-    "demos": ("pkm_env.commands.demos", "record planner rollouts through the env as a Minari dataset"),
-    "train": ("pkm_env.commands.train", "train a policy (bc, ppo, sac) into a policy folder"),
-    "crosscheck": ("pkm_env.commands.crosscheck", "compare the analytic model with pymunk (and MuJoCo) as a table"),
-    "report": ("pkm_env.commands.report", "the comparison report: every planner and policy, figures and tables"),
+    "info": ("training.cli.info", "print the robot's parameters and the benchmark paths' rigidity"),
+    "evaluate": ("training.cli.evaluate", "plan a task with a planner (or a saved policy) and print its scores"),
+    "plan": ("training.cli.plan", "write a planner's motion to an npz file (and an EPOS2 CSV)"),
+    "demos": ("training.cli.demos", "record planner rollouts through the env as a Minari dataset"),
+    "train": ("training.cli.train", "train a policy (bc, ppo, sac) into a policy folder"),
+    "crosscheck": ("training.cli.crosscheck", "compare the analytic model with pymunk (and MuJoCo) as a table"),
+    "report": ("training.cli.report", "the comparison report: every planner and policy, figures and tables"),
 }
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser with every registered sub-command."""
-    from . import __version__
-
     parser = argparse.ArgumentParser(prog="pkm", description="3PRRR redundancy resolution: model, planners, env.")
     parser.add_argument("--version", action="version", version=f"pkm-env {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")

@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import planners
+from pkm_env import Robot
+from pkm_env.errors import InvalidInputError
+from pkm_env.tasks import make_task
+from planners.export import write_epos2_csv
+
+from ._planning import add_option_argument, add_task_options, check_writable, parse_options, save_plan_npz
+
 
 def configure(parser) -> None:
     """Add the options of ``pkm plan``."""
-    from ._planning import add_option_argument, add_task_options
-
     parser.add_argument("--planner", required=True, help="truncated, ikr, ddp or ddp-effort")
     add_task_options(parser)
     parser.add_argument("--out", required=True, metavar="FILE.npz",
@@ -22,20 +28,11 @@ def configure(parser) -> None:
 
 def run(args) -> int:
     """Plan and write the files; prints one line per file."""
-    from .. import Robot
-    from ..tasks import make_task
-    from ._planning import check_writable, parse_options, save_plan_npz
-
     check_writable(args.out, args.force, "--out file")
     check_writable(args.epos2_csv, args.force, "--epos2-csv file")
-    import planners
-    from planners.export import write_epos2_csv
-
     robot = Robot()
     task = make_task(args.task, seed=args.seed, robot=robot)
     if args.epos2_csv:     # validate the period before planning
-        from ..errors import InvalidInputError
-
         if not 1 <= args.period_ms <= 255:
             raise InvalidInputError(f"--period-ms must be from 1 to 255 ms, got {args.period_ms}")
     plan = planners.plan(args.planner, robot, task, **parse_options(args.option))

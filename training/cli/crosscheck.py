@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+from pkm_env.crosscheck.compare import format_table, run_all
+
 
 def configure(parser) -> None:
     """Add the options of ``pkm crosscheck``."""
@@ -15,8 +17,6 @@ def configure(parser) -> None:
 
 def run(args) -> int:
     """Run every comparison; exit status 0 when every row is within its tolerance, 1 otherwise."""
-    from ..crosscheck.compare import format_table, run_all
-
     presets = tuple(args.preset) if args.preset else ("prototype", "links_only")
     rows = run_all(presets, mujoco=not args.no_mujoco)
     ok = all(r["ok"] for r in rows)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import shlex
 import sys
 
+from training.train import train
+
 
 def configure(parser) -> None:
     """Add the options of ``pkm train``."""
@@ -23,8 +25,6 @@ def configure(parser) -> None:
 
 def run(args) -> int:
     """Train and print the output folder."""
-    from training.train import train
-
     command = "pkm " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[0].endswith("pkm") else \
         f"pkm train --algo {args.algo} --config {args.config} --seed {args.seed} --out {args.out}"
     out = train(args.algo, args.config, seed=args.seed, out=args.out, force=args.force, dataset=args.dataset,

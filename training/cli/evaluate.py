@@ -10,11 +10,18 @@ from __future__ import annotations
 import json
 import os
 
+import planners
+from pkm_env import Robot
+from pkm_env.errors import InvalidInputError
+from pkm_env.scores import SCORE_KEYS, score_motion
+from pkm_env.tasks import make_task
+from training.evaluate import policy_task_scores
+
+from ._planning import add_option_argument, add_task_options, check_writable, parse_options, save_plan_npz
+
 
 def configure(parser) -> None:
     """Add the options of ``pkm evaluate``."""
-    from ._planning import add_option_argument, add_task_options
-
     parser.add_argument("--planner", required=True,
                         help="truncated, ikr, ddp, ddp-effort, or the path of a saved policy folder")
     add_task_options(parser)
@@ -28,22 +35,12 @@ def configure(parser) -> None:
 
 
 def _keys():
-    from ..scores import SCORE_KEYS
-
     return SCORE_KEYS + ("planning_time_s",)
 
 
 def run(args) -> int:
     """Plan, score and print; 2 on bad input (unknown planner or task, existing file, unreachable task)."""
-    from .. import Robot
-    from ..errors import InvalidInputError
-    from ..scores import score_motion
-    from ..tasks import make_task
-    from ._planning import check_writable, parse_options, save_plan_npz
-
     check_writable(args.save_plan, args.force, "--save-plan file")
-    import planners
-
     disturbance = not args.no_disturbance
     if args.planner in planners.PLANNERS:
         robot = Robot()
@@ -55,8 +52,6 @@ def run(args) -> int:
             save_plan_npz(args.save_plan, task, plan)
     elif os.path.isdir(args.planner):
         make_task(args.task, seed=args.seed)          # validates the id and seed first
-        from training.evaluate import policy_task_scores
-
         res = policy_task_scores(args.planner, args.task, args.seed, disturbance=disturbance,
                                  save_plan=args.save_plan)
         out = {k: res[k] for k in _keys()}

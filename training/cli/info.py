@@ -7,6 +7,8 @@ import json
 
 import numpy as np
 
+from pkm_env import Robot, RobotParams
+
 
 def configure(parser) -> None:
     """Add the options of ``pkm info``."""
@@ -16,8 +18,6 @@ def configure(parser) -> None:
 
 def run(args) -> int:
     """Print the parameters and, for the plain 3RRR (zeta = 0), rigidity along both benchmark paths."""
-    from .. import Robot, RobotParams
-
     robot = Robot(RobotParams.preset(args.preset))
     s = np.linspace(0.0, 1.0, 201)
     alpha = np.deg2rad(-20.0 - 40.0 * s)

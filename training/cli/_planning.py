@@ -7,13 +7,12 @@ import os
 
 import numpy as np
 
-from ..errors import InvalidInputError
+from pkm_env.errors import InvalidInputError
+from pkm_env.tasks import TASK_IDS
 
 
 def add_task_options(parser) -> None:
     """``--task`` and ``--seed``."""
-    from ..tasks import TASK_IDS
-
     parser.add_argument("--task", required=True, help=f"task id: {', '.join(TASK_IDS)}")
     parser.add_argument("--seed", type=int, default=None, help="seed of a 'random' task (required for it)")
 
