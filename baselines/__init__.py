@@ -6,23 +6,18 @@
 - :mod:`baselines.behaviour_cloning`: supervised learning of an SB3 policy from demonstrations;
 - :mod:`baselines.policies`: policy folders, :func:`load_policy`.
 
+Policy folders are split by job: :mod:`baselines.policy_folder` (the format: save, ``meta.json``, checks),
+:mod:`baselines.actors` (the numpy / compiled forward pass), :mod:`baselines.sb3_policy` (the SB3 policy),
+:mod:`baselines.numpy_policy` (the torch-free copy) and :mod:`baselines.policies` (loading).
+
 Heavy dependencies (torch, stable-baselines3, minari) are imported only where needed (extras ``train``
 and ``data``).
 """
 
 from __future__ import annotations
 
+from .planner_policy import PlannerPolicy
+from .policies import load_policy
+from .rollout import run_episode
+
 __all__ = ["load_policy", "PlannerPolicy", "run_episode"]
-
-
-def __getattr__(name):
-    if name == "load_policy":
-        from .policies import load_policy
-        return load_policy
-    if name == "PlannerPolicy":
-        from .planner_policy import PlannerPolicy
-        return PlannerPolicy
-    if name == "run_episode":
-        from .rollout import run_episode
-        return run_episode
-    raise AttributeError(name)

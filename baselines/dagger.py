@@ -21,8 +21,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .actors import NumpyActor
 from .behaviour_cloning import behaviour_cloning
 from .normalization import ObsNormalizer
+from .sb3_policy import SavedPolicy
 
 __all__ = ["TrackingExpert", "DAggerResult", "tracking_experts", "dagger"]
 
@@ -124,8 +126,6 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
         ``progress(iteration, completed_share, n_transitions)``.
 
     """
-    from .policies import SavedPolicy
-
     base = env.unwrapped
     p = base.robot.params
     experts = tracking_experts(transitions, dt=base.dt, tau=tau, zeta_max=p.zeta_max, v_max=p.zeta_speed_limit)
@@ -135,8 +135,6 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
     result = DAggerResult()
     for it in range(iterations):
         policy.fast = None
-        from .policies import NumpyActor
-
         policy.fast = NumpyActor.build(model)
         new_obs, new_lab, done = [], [], 0
         for (task_id, task_seed), expert in experts.items():

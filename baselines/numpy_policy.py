@@ -2,9 +2,9 @@
 
 A shipped policy is an SB3 model, which needs torch and stable-baselines3 (the ``train`` extra) to load.
 Its deterministic action is a small MLP, so :func:`export_actor` writes the weights of every ensemble
-member (as :class:`~baselines.policies.NumpyActor` layers) into ``actor.npz``; :func:`load_numpy_policy`
+member (as :class:`~baselines.actors.NumpyActor` layers) into ``actor.npz``; :func:`load_numpy_policy`
 reads them back into a :class:`NumpyPolicy` with the same ``predict(obs, deterministic=True)`` as
-:class:`~baselines.policies.SavedPolicy`. :func:`~baselines.policies.load_policy` falls back to it when the
+:class:`~baselines.sb3_policy.SavedPolicy`. :func:`~baselines.policies.load_policy` falls back to it when the
 ``train`` extra is not installed, so ``pkm report`` and ``pkm evaluate`` run the shipped policies with the
 core install. ``actor.npz`` holds:
 
@@ -24,10 +24,13 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from gymnasium import spaces
 
-from .errors import CheckpointError
+from .actors import NumpyActor, StackedActors, mean_actor_action
+from .errors import CheckpointError, require
 from .normalization import ObsNormalizer
-from .policies import FORMAT, NumpyActor, StackedActors, checked_observation, mean_actor_action, stroke_guard_from_meta
+from .policy_folder import FORMAT, check_spaces, checked_observation, read_policy_meta, stroke_guard_from_meta
+from .sb3_policy import load_sb3_policy
 
 __all__ = ["ACTOR_FILE", "export_actor", "load_numpy_policy", "NumpyPolicy"]
 
@@ -35,7 +38,7 @@ ACTOR_FILE = "actor.npz"
 
 
 def export_actor(policy, path=None) -> Path:
-    """Write ``actor.npz`` for a loaded :class:`~baselines.policies.SavedPolicy` (into its folder by default).
+    """Write ``actor.npz`` for a loaded :class:`~baselines.sb3_policy.SavedPolicy` (into its folder by default).
 
     Raises :class:`CheckpointError` if a member is not a plain MLP (no numpy forward pass exists).
     """
@@ -60,8 +63,6 @@ class NumpyPolicy:
     """A saved policy run by numpy alone (deterministic actions only); same interface as ``SavedPolicy``."""
 
     def __init__(self, actors: list, normalizer: ObsNormalizer, meta: dict, path: Path):
-        from gymnasium import spaces
-
         self.meta, self.path, self.normalizer = meta, Path(path), normalizer
         self.name = meta.get("name", self.path.name)
         self.observation_space = _box(spaces, meta["observation_space"])
@@ -127,19 +128,17 @@ def load_numpy_policy(path, *, env=None) -> NumpyPolicy:
         raise CheckpointError(f"{str(p / ACTOR_FILE)!r}: input size {actors[0].layers[0][0].shape[1]} differs "
                               f"from the observation shape {policy.observation_space.shape}")
     if env is not None:
-        from .policies import check_spaces
-
         check_spaces(policy, env)
     return policy
 
 
 def main(argv=None) -> int:
-    """Write ``actor.npz`` into each policy folder given on the command line."""
-    from .policies import load_policy
-
+    """Write ``actor.npz`` into each policy folder given on the command line (needs the ``train`` extra)."""
     folders = sys.argv[1:] if argv is None else argv
+    sb3 = require("stable_baselines3", "train")
     for folder in folders:
-        out = export_actor(load_policy(folder))
+        p = Path(folder)
+        out = export_actor(load_sb3_policy(p, read_policy_meta(p), sb3))
         print(f"wrote {out}")
     return 0
 

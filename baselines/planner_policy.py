@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 import pkm_env
+from planners import get_planner, plan
 
 __all__ = ["PlannerPolicy"]
 
@@ -57,8 +58,6 @@ class PlannerPolicy:
 
     def __init__(self, planner: str, *, robot=None, dt: float = 0.01, tracking_time_s: float | None = None,
                  **options):
-        from planners import get_planner
-
         get_planner(planner)                       # unknown names raise here, listing the valid ones
         if tracking_time_s is not None and not (np.isfinite(tracking_time_s) and tracking_time_s > dt):
             raise pkm_env.InvalidInputError(f"tracking_time_s must be None or a number > dt = {dt} s, "
@@ -78,8 +77,6 @@ class PlannerPolicy:
 
     def reset(self, task) -> None:
         """Plan ``task`` (a :class:`pkm_env.tasks.Task`) and rewind to its first step."""
-        from planners import plan
-
         key = (task.task_id, task.seed, task.duration, tuple(task.X_start), tuple(task.X_end))
         if self._cache_key != key:       # the same task again (e.g. noisy copies of a demonstration): no replan
             self.plan_result = plan(self.planner, self.robot, task, **self.options)
