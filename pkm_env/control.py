@@ -24,9 +24,9 @@ from __future__ import annotations
 import numpy as np
 
 from ._validation import as_batch
-from .dynamics import ACTUATED_IDX
+from .dynamics import ACTUATED_IDX, inverse_dynamics
 from .errors import InvalidInputError
-from .kinematics import actuator_positions
+from .kinematics import actuator_positions, full_coordinates
 from .params import RobotParams
 
 __all__ = ["TrackingController", "reference_from_plan"]
@@ -39,9 +39,6 @@ def reference_from_plan(params: RobotParams, X, Xdot, Xddot, zeta, zetadot, zeta
     Feed-forward efforts at exact singularities (``inf`` from inverse dynamics) are clipped to the
     limits by the controller, as a real drive would saturate.
     """
-    from .dynamics import inverse_dynamics
-    from .kinematics import full_coordinates
-
     q, qd, _ = full_coordinates(params, X, Xdot, Xddot, zeta, zetadot, zetaddot)
     with np.errstate(invalid="ignore", over="ignore"):
         ff = inverse_dynamics(params, X, Xdot, Xddot, zeta, zetadot, zetaddot)

@@ -10,6 +10,7 @@ import numpy as np
 
 from . import dynamics as _dyn
 from . import kinematics as _kin
+from . import simulation as _sim
 from .errors import InvalidInputError
 from .params import RobotParams
 
@@ -129,8 +130,6 @@ class Robot:
     # ------------------------------------------------------------ simulation
     def consistent_state(self, X, zeta, Xdot=None, zetadot=None):
         """``(q0, qdot0)`` (12,) each on g = 0, G qdot = 0; see :func:`simulation.consistent_state`."""
-        from . import simulation as _sim
-
         return _sim.consistent_state(self.params, X, zeta, Xdot, zetadot)
 
     def forward_dynamics(self, t, q0, qdot0, efforts, wrench=None, **kwargs):
@@ -138,6 +137,4 @@ class Robot:
 
         See :func:`simulation.forward_dynamics` (RK4 with projection, singularity events).
         """
-        from . import simulation as _sim
-
         return _sim.forward_dynamics(self.params, t, q0, qdot0, efforts, wrench, **kwargs)

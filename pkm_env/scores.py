@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._validation import as_batch, check_finite
+from .disturbance import simulate_disturbed
 from .errors import InvalidInputError
 
 __all__ = ["Scores", "SCORE_KEYS", "score_motion", "MAX_SAMPLE_SPACING"]
@@ -166,11 +167,6 @@ def score_motion(robot, task, t, zeta, zetadot, zetaddot, *, disturbance: bool =
     disturbed = {k: math.nan for k in _DISTURBED_KEYS}
     result = None
     if disturbance:
-        try:
-            from .disturbance import simulate_disturbed
-        except ImportError as exc:
-            raise ImportError("score_motion(disturbance=True) needs pkm_env.disturbance.simulate_disturbed, "
-                              "which is not available; pass disturbance=False for the other scores") from exc
         if not reachable:
             disturbed = {k: math.inf for k in _DISTURBED_KEYS}
         else:

@@ -19,6 +19,7 @@ import csv
 import numpy as np
 
 from pkm_env.errors import InvalidInputError
+from pkm_env.kinematics import actuator_positions
 
 __all__ = ["epos2_points", "write_epos2_csv", "ACTUATOR_NAMES"]
 
@@ -61,8 +62,6 @@ def epos2_points(robot, task, plan, *, period_ms: int = 10, motor_units: bool = 
     X, Xd, Xdd = task.pose(t[idx])
     z, zd, zdd = plan.zeta[idx], plan.zetadot[idx], plan.zetaddot[idx]
     q, _, _ = robot.full_coordinates(X, Xd, Xdd, z, zd, zdd)
-    from pkm_env.kinematics import actuator_positions
-
     pos = actuator_positions(q)
     pos[:, :3] = np.unwrap(pos[:, :3], axis=0)
     vel = robot.joint_velocities(X, Xd, z, zd)

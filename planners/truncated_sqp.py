@@ -16,8 +16,9 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from pkm_env.tasks import quintic
+from pkm_env.tasks import _grid, quintic, rigidity_grid
 
+from . import _require_positive
 from ._common import PLAN_DT, efforts_along
 
 __all__ = ["plan_truncated", "quintic_motion"]
@@ -53,8 +54,6 @@ def plan_truncated(robot, task, *, n_samples: int = 76, reach_margin: float = 2e
         SLSQP options.
 
     """
-    from . import _require_positive
-
     _require_positive(reach_margin=reach_margin, ftol=ftol)
     if int(n_samples) < 3 or int(maxiter) < 1:
         raise ValueError("n_samples must be >= 3 and maxiter >= 1")
@@ -118,8 +117,6 @@ def plan_truncated(robot, task, *, n_samples: int = 76, reach_margin: float = 2e
         return eff[0], margin[0], det[0]
 
     if starts is None:
-        from pkm_env.tasks import _grid, rigidity_grid
-
         Z = _grid(zmax, 9)
         kap, _ = rigidity_grid(p, X[:: max(1, len(ts) // 15)], Z)
         best_const = Z[int(np.argmax(np.min(kap, axis=0)))]

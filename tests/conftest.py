@@ -8,6 +8,9 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 import pkm_env  # noqa: E402
 
+#: ci_strict: under CI=true a skip fails (.ci/run installs every extra); pytester: to test that plugin
+pytest_plugins = ["tests.ci_strict", "pytester"]
+
 
 @pytest.fixture
 def robot():

@@ -21,7 +21,10 @@ import shutil
 import sys
 from pathlib import Path
 
+from baselines.demonstrations import find_dataset
+from baselines.numpy_policy import export_actor
 from baselines.policies import load_policy, prepare_output_dir
+from baselines.shield import save_shielded_policy
 
 from .evaluate import evaluate_policy, suite_tasks
 
@@ -57,8 +60,6 @@ def main(argv: list[str] | None = None) -> int:
     meta["ship_command"] = ship_command
     ds = meta.get("dataset") or {}
     if ds.get("path"):                      # record how the demonstrations were made (pkm demos settings)
-        from baselines.demonstrations import find_dataset
-
         descriptions = []
         for d in str(ds["path"]).split(","):
             try:
@@ -73,8 +74,6 @@ def main(argv: list[str] | None = None) -> int:
         meta.pop("stroke_guard", None)
     (out / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
     _write_eval(out, args.name, meta)
-    from baselines.numpy_policy import export_actor
-
     export_actor(load_policy(out))                     # the torch-free copy (actor.npz) for the core install
     return 0
 
@@ -93,8 +92,6 @@ def _write_eval(out: Path, name: str, meta: dict) -> None:
 
 def _ship_shield(src: Path, args, ship_command: str) -> int:
     """``--shield``: a zoo folder with the shield's ``meta.json`` (naming ``src``) and ``eval.json``."""
-    from baselines.shield import save_shielded_policy
-
     try:
         config = json.loads(args.shield_config)
     except ValueError as exc:

@@ -13,6 +13,15 @@ import time
 
 import numpy as np
 
+from ..control import TrackingController
+from ..robot import Robot
+from .pymunk_model import PymunkDriver
+
+try:  # the MuJoCo rows (extra "crosscheck")
+    from .mujoco_model import mujoco_efforts_check, mujoco_forward_check
+except ImportError:
+    mujoco_efforts_check = mujoco_forward_check = None
+
 __all__ = ["sin3_motion", "REFERENCE_MOTION", "pymunk_inverse", "pymunk_forward", "analytic_forward", "pymunk_tracking",
            "run_all", "format_table"]
 
@@ -51,8 +60,6 @@ def pymunk_inverse(robot, *, dt=1e-4, iterations=20, duration=0.5, motion=REFERE
     Returns ``rel_error`` (6,): per actuator ``max_t |u_pymunk - u| / max_t |u|``, ``peak`` (6,) [N m, N],
     ``loop_residual_m``, ``wall_s`` and ``steps``.
     """
-    from .pymunk_model import PymunkDriver
-
     t, q, qd, u = _samples(robot, duration, dt, motion)
     peak = np.abs(u[1:]).max(axis=0)
     bias = 2.0 * peak + 0.1 * robot.params.effort_limit_array
@@ -71,8 +78,6 @@ def pymunk_forward(robot, *, dt=1e-4, iterations=20, duration=0.5, motion=REFERE
     Returns ``position_error_um``, ``angle_error_urad`` (max over time), ``travel`` (3,) [m, m, rad],
     ``loop_residual_m``, ``wall_s``, ``steps``.
     """
-    from .pymunk_model import PymunkDriver
-
     t, q, qd, u = _samples(robot, duration, dt, motion)
     drv = PymunkDriver(robot, dt=dt, iterations=iterations)
     drv.reset(q[0], qd[0])
@@ -116,9 +121,6 @@ def pymunk_tracking(robot, t, X, Xdot, Xddot, zeta, zetadot, zetaddot, *, moment
     Returns ``t`` (K,), ``X`` (K, 3) at the plan's samples, ``final_error_mm``, ``final_error_deg``,
     ``max_error_mm``, ``max_error_deg``, ``wall_s``, ``steps``.
     """
-    from ..control import TrackingController
-    from .pymunk_model import PymunkDriver
-
     moment = robot.params.disturbance_moment if moment is None else float(moment)
     t = np.asarray(t, dtype=float)
     ctrl = TrackingController.from_plan(robot.params, t, X, Xdot, Xddot, zeta, zetadot, zetaddot)
@@ -150,8 +152,6 @@ def _row(check, preset, quantity, value, tol, unit):
 
 def run_all(presets=("prototype", "links_only"), *, mujoco: bool = True) -> list[dict]:
     """Every comparison for each preset; MuJoCo rows only when ``mujoco`` is importable."""
-    from .. import Robot
-
     rows = []
     names = ["tau1", "tau2", "tau3", "F1", "F2", "F3"]
     for preset in presets:
@@ -170,9 +170,7 @@ def run_all(presets=("prototype", "links_only"), *, mujoco: bool = True) -> list
                          ana["position_error_um"], 1.0, "um"))
         rows.append(_row("analytic forward dynamics 0.5 s", preset, "loop residual |g|", ana["residual_m"], 1e-9, "m"))
         if mujoco:
-            try:
-                from .mujoco_model import mujoco_efforts_check, mujoco_forward_check
-            except ImportError:
+            if mujoco_efforts_check is None:
                 continue
             res = mujoco_efforts_check(robot, n_states=50, seed=0)
             rows.append(_row("mujoco exact efforts, 50 states", preset, "max relative error",

@@ -27,8 +27,9 @@ import math
 
 import numpy as np
 
-from ..dynamics import ACTUATED_IDX
+from ..dynamics import ACTUATED_IDX, constraints
 from ..errors import InvalidInputError
+from ..kinematics import full_coordinates
 
 __all__ = ["PymunkDriver"]
 
@@ -128,8 +129,6 @@ class PymunkDriver:
         ``q0 = None`` places the robot at zeta = 0, X = 0. The space is rebuilt (no warm-start memory).
         """
         if q0 is None:
-            from ..kinematics import full_coordinates
-
             q0 = full_coordinates(self.params, np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3),
                                   np.zeros(3))[0]
         q0 = np.asarray(q0, dtype=float)
@@ -272,6 +271,4 @@ class PymunkDriver:
 
     def loop_residual(self) -> float:
         """[m] the largest loop-closure error of the engine's current state."""
-        from ..dynamics import constraints
-
         return float(np.max(np.abs(constraints(self.params, self.state()[0]))))

@@ -19,14 +19,13 @@ import numpy as np
 
 from pkm_env.errors import InvalidInputError
 
+from .keys import BENCHMARK_TASKS, EXTRA_KEYS
+
 __all__ = ["MARKER", "BENCHMARK_TASKS", "ReportOutputError", "Entry", "ReportResult", "prepare_folder",
            "run_entries", "record_of", "build_report"]
 
 #: name of the marker file that says "this folder was written by pkm report"
 MARKER = ".pkm-report"
-BENCHMARK_TASKS = ("rotate-singular", "line-singular")
-#: extra per-motion numbers next to SCORE_KEYS (from the same Scores object)
-EXTRA_KEYS = ("peak_theta_torque_ratio", "peak_zeta_force_ratio", "peak_zeta_force_N")
 TIME_KEYS = ("compute_time_s", "wall_time_s")
 
 

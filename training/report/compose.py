@@ -8,9 +8,14 @@ import time
 
 import numpy as np
 
+import planners
+from pkm_env.dynamics import THETA_IDX, X_IDX, ZETA_IDX
+from pkm_env.scores import SCORE_KEYS
+
 from . import figures as F
 from .document import Bullets, Figure, Heading, Paragraph, Table, fmt, to_html, to_markdown
 from .findings import PRECISE_DEG, PRECISE_MM, RIGID_MIN, judge_findings
+from .keys import BENCHMARK_TASKS, EXTRA_KEYS
 
 __all__ = ["write_documents", "SUMMARY_COLUMNS", "summary_rows"]
 
@@ -33,10 +38,6 @@ def summary_rows(entries, task_ids) -> tuple:
 
 
 def _full_table(entries, tid) -> Table:
-    from pkm_env.scores import SCORE_KEYS
-
-    from .build import EXTRA_KEYS
-
     es = [e for e in entries if e.task.task_id == tid]
     keys = SCORE_KEYS + EXTRA_KEYS + ("compute_time_s", "nit", "success", "message")
     rows = tuple((k,) + tuple(fmt(e.record[k]) if k != "message" else str(e.record[k])[:100] for e in es)
@@ -81,8 +82,6 @@ def _ddp_reference(robot, task, ddp_entry, ikr_entry):
     if ikr_entry is not None and (gain is None or ikr_entry.motion.settings.get("gain") == gain):
         return ikr_entry.motion.t, ikr_entry.motion.zeta, "its reference, the high-gain IKR plan (`ikr`)"
     try:
-        import planners
-
         opts = {"gain": gain} if gain is not None else {}
         r = planners.plan("ikr", robot, task, **opts)
     except Exception as exc:  # noqa: BLE001 - the figure then shows the DDP alone and says why
@@ -108,8 +107,6 @@ def _task_figures(folder, robot, tid, entries, disturbance: bool):
     res = tr.scores.disturbance_result if tr is not None else None
     traj = getattr(res, "trajectory", None)
     if traj is not None and len(traj.t):
-        from pkm_env.dynamics import THETA_IDX, X_IDX, ZETA_IDX
-
         q = np.asarray(traj.q[-1])
         lost = "" if getattr(res, "completed", True) else ", lost"
         poses.append((f"truncated under {robot.params.disturbance_moment:+.1f} N m, t = {traj.t[-1]:.3g} s{lost}",
@@ -159,8 +156,6 @@ def write_documents(folder, robot, methods, tasks, entries, unavailable, *, dist
                     progress: bool = True, t_start: float | None = None, command: str | None = None,
                     jobs: int = 1):
     """Draw the figures and write ``report.md`` and ``report.html``; returns ``(findings, files)``."""
-    from .build import BENCHMARK_TASKS
-
     task_ids = [t.task_id for t in tasks if t.task_id in BENCHMARK_TASKS]
     files, figs = [], {}
     for tid in task_ids:

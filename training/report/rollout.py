@@ -9,6 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from baselines.rollout import run_episode
+from training.evaluate import make_eval_env
+
 __all__ = ["rollout_policy"]
 
 
@@ -30,9 +33,6 @@ def rollout_policy(policy, robot, task, meta: dict):
     (the scores the env itself reported in its final ``info["episode_scores"]``, or None).
     Raises RuntimeError if the environment did not expose the recorded motion.
     """
-    from baselines.rollout import run_episode
-    from training.evaluate import make_eval_env
-
     env_kwargs = {k: v for k, v in (meta.get("env_kwargs") or {}).items() if k != "task"}
     env_kwargs["episode_scores"] = "exact"           # the env then records the motion at 1 ms
     env = make_eval_env(env_kwargs)

@@ -1,4 +1,4 @@
-"""Smoke tests of the self-distillation and ensemble scripts (training.shield_demos, training.assemble_ensemble)."""
+"""Smoke tests of the self-distillation and ensemble scripts (training.experiments.shield_demos, training.experiments.assemble_ensemble)."""
 
 import gymnasium as gym
 import numpy as np
@@ -23,7 +23,7 @@ def _single(tmp_path, name, seed):
 
 
 def test_assemble_ensemble_acts_with_the_members_mean(tmp_path):
-    from training.assemble_ensemble import main
+    from training.experiments.assemble_ensemble import main
 
     a, b = _single(tmp_path, "a", 1), _single(tmp_path, "b", 2)
     assert main([str(a), str(b), "--out", str(tmp_path / "ens")]) == 0
@@ -40,7 +40,7 @@ def test_shield_demos_records_the_executed_commands(tmp_path):
     pytest.importorskip("minari")
     from baselines.demonstrations import load_transitions
     from baselines.shield import save_shielded_policy
-    from training.shield_demos import main
+    from training.experiments.shield_demos import main
 
     base = _single(tmp_path, "base", 3)
     shielded = prepare_output_dir(tmp_path / "shielded")

@@ -1,7 +1,7 @@
 """Self-distillation data: a shielded policy's own executed commands, recorded as a Minari dataset.
 
-``python -m training.shield_demos training/zoo/bc-ensemble128-ddp-effort-mix-shield --episodes 600 --seed 1000
---only-feasible --out runs/data/shield-distill``
+``python -m training.experiments.shield_demos training/zoo/bc-ensemble128-ddp-effort-mix-shield --episodes 600
+--seed 1000 --only-feasible --out runs/data/shield-distill``
 
 Rolls the policy folder (normally a shield folder: :class:`baselines.shield.LookaheadShield` around a
 clone) out on ``random`` training tasks ``seed, seed + 1, ...`` (skipping the held-out and validation
@@ -16,14 +16,22 @@ from __future__ import annotations
 import argparse
 import sys
 
+import gymnasium as gym
 import numpy as np
+from tqdm import tqdm
+
+from baselines.demonstrations import training_seeds, write_dataset
+from baselines.policies import load_policy, prepare_output_dir
+from baselines.rollout import run_episode
+from pkm_env.envs import register_envs
 
 __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command line of the module."""
-    p = argparse.ArgumentParser(prog="python -m training.shield_demos", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m training.experiments.shield_demos",
+                                description=__doc__.splitlines()[0])
     p.add_argument("policy", help="policy folder (a shield folder for self-distillation)")
     p.add_argument("--episodes", type=int, required=True)
     p.add_argument("--seed", type=int, default=1000, help="first task seed (and the noise seed)")
@@ -32,14 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True)
     p.add_argument("--force", action="store_true")
     args = p.parse_args(argv)
-    import gymnasium as gym
-    import torch
-    from tqdm import tqdm
-
-    from baselines.demonstrations import training_seeds, write_dataset
-    from baselines.policies import load_policy, prepare_output_dir
-    from baselines.rollout import run_episode
-    from pkm_env.envs import register_envs
+    import torch      # extra "train"
 
     torch.set_num_threads(1)
     register_envs()
@@ -55,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
             dropped += 1
             continue
         kept.append(ep)
-    command = "python -m training.shield_demos " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = "python -m training.experiments.shield_demos " + " ".join(argv if argv is not None else sys.argv[1:])
     path = write_dataset(out, kept, dataset_name="shield-random", env=env, algorithm_name=f"policy:{args.policy}",
                          description=f"{args.policy} (shielded policy, its executed commands as labels) on random "
                                      f"tasks (first seed {args.seed}, noise std {args.noise_std}; {dropped} of "

@@ -1,6 +1,7 @@
 """PPO fine-tuning of a behaviour-cloned policy *under* the lookahead shield ("shielded RL").
 
-``python -m training.shielded_ppo training/zoo/bc-ensemble128-ddp-effort-mix --member 0 --seed 0 --out runs/sppo``
+``python -m training.experiments.shielded_ppo training/zoo/bc-ensemble128-ddp-effort-mix --member 0 --seed 0
+--out runs/sppo``
 
 The agent's action is a proposal that :class:`baselines.shielded_env.ShieldedEnv` filters through a
 :class:`~baselines.shield.LookaheadShield` before the env executes it, so the policy learns in the loop
@@ -21,18 +22,21 @@ import sys
 import time
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
+
+from baselines.normalization import ObsNormalizer
+from baselines.policies import SavedPolicy, prepare_output_dir, save_policy
+from baselines.shield import LookaheadShield
+from baselines.shielded_env import ShieldedEnv
+from pkm_env.envs import register_envs
+from training.evaluate import evaluate_policy, suite_tasks
 
 __all__ = ["main", "shielded_validation"]
 
 
 def shielded_validation(model, normalizer, meta: dict, path, n_tasks: int | None = None) -> dict:
     """Validation summary (``random`` group) of ``LookaheadShield(model)``, deterministic actions."""
-    from baselines.policies import SavedPolicy
-    from baselines.shield import LookaheadShield
-
-    from .evaluate import evaluate_policy, suite_tasks
-
     policy = LookaheadShield(SavedPolicy(model, normalizer, meta, Path(path)))
     res = evaluate_policy(policy, suite_tasks("validation", n_tasks))
     out = res["summary"]["random"]
@@ -43,11 +47,6 @@ def shielded_validation(model, normalizer, meta: dict, path, n_tasks: int | None
 
 def _make_env(rank: int, seed: int, task_pool: int, replace_penalty: float):
     def thunk():
-        import gymnasium as gym
-
-        from baselines.shielded_env import ShieldedEnv
-        from pkm_env.envs import register_envs
-
         register_envs()
         env = gym.make("pkm_env/Redundant3PRRR-v0", task="random", task_pool=task_pool, episode_scores=None)
         env = ShieldedEnv(env, replace_penalty=replace_penalty)
@@ -58,7 +57,8 @@ def _make_env(rank: int, seed: int, task_pool: int, replace_penalty: float):
 
 def main(argv: list[str] | None = None) -> int:
     """Command line of the module."""
-    p = argparse.ArgumentParser(prog="python -m training.shielded_ppo", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m training.experiments.shielded_ppo",
+                                description=__doc__.splitlines()[0])
     p.add_argument("base", help="policy folder to start from (an SB3 PPO policy or ensemble)")
     p.add_argument("--member", type=int, default=0, help="ensemble member to fine-tune (0: policy.zip)")
     p.add_argument("--out", required=True)
@@ -81,18 +81,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--eval-tasks", type=int, default=100)
     p.add_argument("--max-minutes", type=float, default=10.0, help="stop training after this wall time")
     args = p.parse_args(argv)
-    import torch
+    import torch                                     # extra "train"
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
 
-    from baselines.normalization import ObsNormalizer
-    from baselines.policies import prepare_output_dir, save_policy
-
     torch.set_num_threads(1)
     torch.manual_seed(args.seed)
     np.random.seed(args.seed)
-    command = "python -m training.shielded_ppo " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = "python -m training.experiments.shielded_ppo " + " ".join(argv if argv is not None else sys.argv[1:])
     base = Path(args.base)
     zip_name = "policy.zip" if args.member == 0 else f"policy_{args.member}.zip"
     normalizer = ObsNormalizer.load(base / "obs_norm.npz")

@@ -1,6 +1,6 @@
 """Assemble single-model policy folders (e.g. shielded-PPO fine-tuned members) into one ensemble folder.
 
-``python -m training.assemble_ensemble runs/sppo-e/m0 runs/sppo-e/m1 ... --out runs/sppo-e/ensemble``
+``python -m training.experiments.assemble_ensemble runs/sppo-e/m0 runs/sppo-e/m1 ... --out runs/sppo-e/ensemble``
 
 The first folder's observation normaliser is used (all must have the same one); the policy acts with
 the mean of the members' deterministic actions (:func:`baselines.policies.save_policy` ``members``).
@@ -15,20 +15,21 @@ from pathlib import Path
 
 import numpy as np
 
+from baselines.errors import CheckpointError
+from baselines.policies import load_policy, prepare_output_dir, save_policy
+
 __all__ = ["main"]
 
 
 def main(argv: list[str] | None = None) -> int:
     """Command line of the module."""
-    p = argparse.ArgumentParser(prog="python -m training.assemble_ensemble", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m training.experiments.assemble_ensemble",
+                                description=__doc__.splitlines()[0])
     p.add_argument("members", nargs="+", help="single-model policy folders")
     p.add_argument("--out", required=True)
     p.add_argument("--force", action="store_true")
     args = p.parse_args(argv)
-    import torch
-
-    from baselines.errors import CheckpointError
-    from baselines.policies import load_policy, prepare_output_dir, save_policy
+    import torch      # extra "train"
 
     torch.set_num_threads(1)
     policies = [load_policy(m) for m in args.members]
@@ -38,7 +39,8 @@ def main(argv: list[str] | None = None) -> int:
                                                                                                 n0.var)):
             raise CheckpointError(f"{pol.path}: not a single model with the first member's observation normaliser")
     metas = [pol.meta for pol in policies]
-    command = "python -m training.assemble_ensemble " + " ".join(argv if argv is not None else sys.argv[1:])
+    command = ("python -m training.experiments.assemble_ensemble "
+               + " ".join(argv if argv is not None else sys.argv[1:]))
     meta = {"name": Path(args.out).name, "algo": f"{metas[0].get('algo', '?')}-ensemble{len(policies)}",
             "env_id": metas[0].get("env_id"), "env_kwargs": metas[0].get("env_kwargs", {"task": "random"}),
             "seed": [m.get("seed") for m in metas], "command": command,

@@ -1,4 +1,4 @@
-"""training.shielded_ppo: a smoke run of PPO fine-tuning under the shield writes a loadable policy folder."""
+"""training.experiments.shielded_ppo: a smoke run of PPO fine-tuning under the shield writes a loadable policy folder."""
 
 import json
 
@@ -8,7 +8,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 
 from baselines.policies import load_policy  # noqa: E402
-from training import shielded_ppo  # noqa: E402
+from training.experiments import shielded_ppo  # noqa: E402
 
 BASE = "training/zoo/bc-ensemble128-ddp-effort-mix"
 
@@ -20,7 +20,7 @@ def test_smoke_run_writes_a_policy_folder_that_starts_from_the_member(tmp_path):
                               "--eval-freq", "0", "--eval-tasks", "2", "--task-pool", "2"]) == 0
     meta = json.loads((out / "meta.json").read_text())
     assert meta["algo"] == "bc+shielded-ppo" and meta["base_member"] == 1 and meta["n_timesteps"] >= 256
-    assert "training.shielded_ppo" in meta["command"] and meta["validation_shielded"]["n"] == 2
+    assert "training.experiments.shielded_ppo" in meta["command"] and meta["validation_shielded"]["n"] == 2
     policy, base = load_policy(out), load_policy(BASE)
     obs = np.zeros(32, np.float32)
     obs[22] = 0.5
