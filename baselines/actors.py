@@ -66,7 +66,7 @@ class NumpyActor:
     @classmethod
     def build(cls, model):
         """A :class:`NumpyActor` for ``model``, or None if its policy is not a plain MLP."""
-        import torch.nn as nn      # extra "train": only an SB3 model (which needs torch) is passed here
+        import torch.nn as nn  # extra "train": only an SB3 model (which needs torch) is passed here
 
         policy = model.policy
 

@@ -18,8 +18,17 @@ from pathlib import Path
 from .actors import NumpyActor, StackedActors, mean_actor_action, single_action
 from .errors import CheckpointError, MissingExtraError, require
 from .numpy_policy import load_numpy_policy
-from .policy_folder import (FORMAT, SB3_CLASSES, check_spaces, checked_observation, is_policy_dir,
-                            prepare_output_dir, read_policy_meta, save_policy, stroke_guard_from_meta)
+from .policy_folder import (
+    FORMAT,
+    SB3_CLASSES,
+    check_spaces,
+    checked_observation,
+    is_policy_dir,
+    prepare_output_dir,
+    read_policy_meta,
+    save_policy,
+    stroke_guard_from_meta,
+)
 from .sb3_policy import SavedPolicy, load_sb3_policy
 from .shield import load_shielded_policy
 

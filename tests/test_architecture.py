@@ -196,7 +196,8 @@ def test_no_import_circle():
 @pytest.mark.parametrize("module, is_pkg, source, target, names", [
     ("baselines.policies", False, "from pkm_env.envs import _core\n", "pkm_env.envs._core", ()),
     ("baselines.policies", False, "from . import _mlp_nb\n", "baselines._mlp_nb", ()),
-    ("pkm_env.envs.vector", False, "from ..tasks import make_task, TASK_IDS\n", "pkm_env.tasks", ("make_task", "TASK_IDS")),
+    ("pkm_env.envs.vector", False, "from ..tasks import make_task, TASK_IDS\n", "pkm_env.tasks",
+     ("make_task", "TASK_IDS")),
     ("training.report", True, "from .build import build_report\n", "training.report.build", ("build_report",)),
     ("planners.ikr", False, "from . import _require_positive\n", "planners", ("_require_positive",)),
 ])

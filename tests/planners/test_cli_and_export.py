@@ -6,9 +6,9 @@ import pytest
 
 import pkm_env
 import planners
-from training.cli import main
 from pkm_env.errors import InvalidInputError
 from planners.export import epos2_points, write_epos2_csv
+from training.cli import main
 
 SPEC_KEYS = ["peak_effort_ratio", "feasible", "min_rigidity", "mean_rigidity", "stroke_ok", "speed_ok",
              "singularity_crossing", "disturbed_final_error_mm", "disturbed_final_error_deg",

@@ -41,7 +41,8 @@ def test_high_gain_ikr_exceeds_zeta_force_limit_on_line_singular(planned, scored
     assert s.effort_ratio[:, 3:].max() == s.peak_effort_ratio   # it is a zeta force
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="does not reproduce on rotate-singular: the optimum of phi moves smoothly "
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="does not reproduce on rotate-singular: the optimum of phi moves smoothly "
                    "along zeta = c(1, 1, 1), the high-gain IKR needs only ~215 N (it exceeds the speed limit "
                    "instead, 0.24 m/s); see docs/planners.md")
 def test_high_gain_ikr_exceeds_zeta_force_limit_on_rotate_singular(scored):
@@ -80,7 +81,8 @@ def test_truncated_fails_under_the_disturbance_on_line_singular(scored):
     assert best["disturbed_max_error_mm"] < 2.0
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="does not reproduce on rotate-singular: the truncated plan keeps "
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="does not reproduce on rotate-singular: the truncated plan keeps "
                    "kappa_inv >= 0.707 and its final orientation error (0.34 deg) is smaller than that of the "
                    "rigid plans (~1.9 deg); see docs/planners.md")
 def test_truncated_fails_under_the_disturbance_on_rotate_singular(scored):

@@ -40,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True)
     p.add_argument("--force", action="store_true")
     args = p.parse_args(argv)
-    import torch      # extra "train"
+    import torch  # extra "train"
 
     torch.set_num_threads(1)
     register_envs()

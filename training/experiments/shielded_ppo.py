@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--eval-tasks", type=int, default=100)
     p.add_argument("--max-minutes", type=float, default=10.0, help="stop training after this wall time")
     args = p.parse_args(argv)
-    import torch                                     # extra "train"
+    import torch  # extra "train"
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize

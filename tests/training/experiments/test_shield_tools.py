@@ -1,4 +1,7 @@
-"""Smoke tests of the self-distillation and ensemble scripts (training.experiments.shield_demos, training.experiments.assemble_ensemble)."""
+"""Smoke tests of the self-distillation and ensemble scripts.
+
+(``training.experiments.shield_demos``, ``training.experiments.assemble_ensemble``)
+"""
 
 import gymnasium as gym
 import numpy as np

@@ -1,4 +1,4 @@
-"""training.experiments.shielded_ppo: a smoke run of PPO fine-tuning under the shield writes a loadable policy folder."""
+"""training.experiments.shielded_ppo: a smoke run of PPO fine-tuning under the shield writes a policy folder."""
 
 import json
 
