@@ -13,6 +13,7 @@ import numpy as np
 
 from pkm_env.envs import compiled_backend_active
 
+from .errors import require
 from .normalization import ObsNormalizer
 
 try:  # the compiled pass for one observation (extra "fast")
@@ -66,7 +67,7 @@ class NumpyActor:
     @classmethod
     def build(cls, model):
         """A :class:`NumpyActor` for ``model``, or None if its policy is not a plain MLP."""
-        import torch.nn as nn  # extra "train": only an SB3 model (which needs torch) is passed here
+        nn = require("torch.nn", "train")       # only an SB3 model (which needs torch) is passed here
 
         policy = model.policy
 

@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 from baselines.demonstrations import find_dataset
+from baselines.errors import require
 from baselines.numpy_policy import export_actor
 from baselines.policies import load_policy, prepare_output_dir
 from baselines.shield import save_shielded_policy
@@ -43,8 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--force", action="store_true", help="replace an existing zoo folder")
     parser.add_argument("--zoo", default=str(ZOO), help="zoo root (default training/zoo)")
     args = parser.parse_args(argv)
-    import torch
-
+    torch = require("torch", "train")
     torch.set_num_threads(1)
     src = Path(args.run)
     load_policy(src)                                   # refuse a broken folder before copying

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.errors import CheckpointError
+from baselines.errors import CheckpointError, require
 from baselines.policies import load_policy, prepare_output_dir, save_policy
 
 __all__ = ["main"]
@@ -29,8 +29,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True)
     p.add_argument("--force", action="store_true")
     args = p.parse_args(argv)
-    import torch  # extra "train"
-
+    torch = require("torch", "train")
     torch.set_num_threads(1)
     policies = [load_policy(m) for m in args.members]
     n0 = policies[0].normalizer

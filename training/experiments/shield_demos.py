@@ -21,6 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from baselines.demonstrations import training_seeds, write_dataset
+from baselines.errors import require
 from baselines.policies import load_policy, prepare_output_dir
 from baselines.rollout import run_episode
 from pkm_env.envs import register_envs
@@ -40,8 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True)
     p.add_argument("--force", action="store_true")
     args = p.parse_args(argv)
-    import torch  # extra "train"
-
+    torch = require("torch", "train")
     torch.set_num_threads(1)
     register_envs()
     policy = load_policy(args.policy)

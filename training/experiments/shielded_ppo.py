@@ -25,6 +25,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from baselines.errors import require
 from baselines.normalization import ObsNormalizer
 from baselines.policies import SavedPolicy, prepare_output_dir, save_policy
 from baselines.shield import LookaheadShield
@@ -81,7 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--eval-tasks", type=int, default=100)
     p.add_argument("--max-minutes", type=float, default=10.0, help="stop training after this wall time")
     args = p.parse_args(argv)
-    import torch  # extra "train"
+    torch = require("torch", "train")
+    require("stable_baselines3", "train")
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
