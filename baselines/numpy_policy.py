@@ -14,7 +14,7 @@ core install. ``actor.npz`` holds:
 ``squash``        SAC's tanh squashing (bool); ``low``, ``high`` (A,) action bounds
 ================  ===========================================================================
 
-Run ``python -m baselines.numpy_policy FOLDER [FOLDER ...]`` (needs the ``train`` extra) to (re)write it.
+Run ``python -m baselines.write_actor_npz FOLDER [FOLDER ...]`` (needs the ``train`` extra) to (re)write it.
 """
 
 from __future__ import annotations
@@ -142,6 +142,3 @@ def main(argv=None) -> int:
         print(f"wrote {out}")
     return 0
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -55,6 +55,3 @@ def main(argv: list[str] | None = None) -> int:
         print(f"pkm {args.command}: error: {exc}", file=sys.stderr)
         return 2
 
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
