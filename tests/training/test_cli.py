@@ -32,6 +32,14 @@ def test_python_dash_m_runs_the_same_cli():
     assert out.stdout.startswith("pkm-env ")
 
 
+def test_only_the_chosen_sub_command_is_loaded():
+    code = ("import sys\nfrom training.cli import main\nmain(['info', '--json'])\n"
+            "print(sorted(m for m in ('planners', 'baselines', 'training.report', 'training.cli.evaluate') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
 def test_no_command_prints_help_and_returns_2(capsys):
     assert main([]) == 2
     assert "COMMAND" in capsys.readouterr().out

@@ -3,7 +3,7 @@
 Each sub-command lives in its own module of :mod:`training.cli` exposing ``configure(parser)`` and
 ``run(args) -> int``. The CLI sits in the top layer, so its modules import ``pkm_env``, ``planners``,
 ``baselines`` and ``training`` at their top like any other module (none of them pulls in torch or
-stable-baselines3 at import time).
+stable-baselines3 at import time); :func:`main` imports only the module of the sub-command it runs.
 """
 
 from __future__ import annotations
@@ -28,22 +28,28 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser with every registered sub-command."""
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser with every registered sub-command.
+
+    ``only``: configure (and import the module of) that sub-command alone; the others are listed with
+    their one-line help but take no options. ``pkm --help`` and ``pkm info`` then load none of the
+    other sub-commands' dependencies (planners, baselines, training).
+    """
     parser = argparse.ArgumentParser(prog="pkm", description="3PRRR redundancy resolution: model, planners, env.")
     parser.add_argument("--version", action="version", version=f"pkm-env {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name, (module, help_text) in COMMANDS.items():
         p = sub.add_parser(name, help=help_text, description=help_text)
-        mod = importlib.import_module(module)
-        mod.configure(p)
+        if only is None or name == only:
+            importlib.import_module(module).configure(p)
         p.set_defaults(_module=module)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``pkm``; returns the process exit code (2 on bad input, as argparse)."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(only=argv[0] if argv and argv[0] in COMMANDS else "")
     args = parser.parse_args(argv)
     if not getattr(args, "command", None):
         parser.print_help()
@@ -54,4 +60,3 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as exc:           # InvalidInputError, UnreachableError, ... : a clear one-line message
         print(f"pkm {args.command}: error: {exc}", file=sys.stderr)
         return 2
-
