@@ -20,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -261,10 +262,63 @@ def training_seeds(first: int, n: int) -> list:
     return out
 
 
+#: folder under the dataset root holding the per-task results until the dataset is written (``--resume``)
+PARTIAL_DIR = ".pkm-demos-tasks"
+#: per worker process: ``(env, expert policy)`` per recording setting, reused from task to task
+_WORKER_CACHE: dict = {}
+
+
+def _worker_env_policy(expert: str, env_kwargs: dict, planner_options: dict):
+    import gymnasium as gym
+
+    from pkm_env.envs import register_envs
+
+    from .planner_policy import PlannerPolicy
+
+    key = repr((expert, sorted(env_kwargs.items()), sorted(planner_options.items())))
+    if key not in _WORKER_CACHE:
+        register_envs()
+        _WORKER_CACHE[key] = (gym.make("pkm_env/Redundant3PRRR-v0", **env_kwargs),
+                              PlannerPolicy(expert, **planner_options))
+    return _WORKER_CACHE[key]
+
+
+def demonstration_task(spec: dict) -> dict:
+    """Every run of one task of :func:`record_demonstrations` (clean first, then the noisy copies).
+
+    ``spec``: ``expert, task, seed`` (the task's), ``noises`` (one std per run), ``index`` (of the task),
+    ``noise_seed``, ``only_feasible``, ``env_kwargs``, ``planner_options``. The noise of run ``c`` of task
+    ``index`` is drawn from ``SeedSequence(noise_seed, spawn_key=(index, c))``, so a task's episodes do not
+    depend on which worker runs it or in which order. Returns ``{"episodes", "dropped", "failed"}``: no
+    episode and ``dropped`` when the clean run is infeasible under ``only_feasible`` or the planner failed
+    (``failed``: the error).
+    """
+    from .rollout import run_episode
+
+    env, policy = _worker_env_policy(spec["expert"], spec["env_kwargs"], spec["planner_options"])
+    episodes = []
+    for c, noise in enumerate(spec["noises"]):
+        rng = np.random.default_rng(np.random.SeedSequence(spec["noise_seed"], spawn_key=(spec["index"], c)))
+        try:
+            ep = run_episode(env, policy, spec["task"], spec["seed"], noise_std=noise, rng=rng)
+        except (ValueError, ArithmeticError) as exc:   # the planner failed on this task (e.g. a NaN plan)
+            return {"episodes": [], "dropped": True, "failed": f"{type(exc).__name__}: {exc}"}
+        if spec["only_feasible"] and noise == 0.0 and not (ep.final_info.get("episode_scores") or {}).get("feasible"):
+            return {"episodes": [], "dropped": True, "failed": ""}
+        ep.infos[0]["planning_time_s"] = policy.planning_time_s
+        for info in ep.infos[1:]:
+            info["planning_time_s"] = policy.planning_time_s
+            info["noise_std"] = noise
+        ep.motion = None                                 # not part of the dataset: not shipped back
+        episodes.append(ep)
+    return {"episodes": episodes, "dropped": False, "failed": ""}
+
+
 def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: int = 0, noise_std: float = 0.0,
                           noisy_copies: int = 0, only_feasible: bool = False, force: bool = False,
                           progress: bool = True, env_kwargs: dict | None = None,
-                          planner_options: dict | None = None) -> Path:
+                          planner_options: dict | None = None, workers: int = 1, ray_address: str | None = None,
+                          resume: bool = False) -> Path:
     """Roll the planner ``expert`` out on ``episodes`` tasks and write them as a Minari dataset under ``out``.
 
     Parameters
@@ -276,7 +330,7 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
     episodes : int
         Number of tasks (>= 1).
     out : path
-        Dataset root; an existing non-empty folder is an error unless ``force``.
+        Dataset root; an existing non-empty folder is an error unless ``force`` (or ``resume``).
     seed : int
         First task seed and seed of the noise.
     noise_std : float
@@ -289,6 +343,12 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
         scores (a filtered expert, for behaviour cloning); the others are counted in the description.
     force, progress : bool
     env_kwargs, planner_options : dict, optional
+    workers, ray_address : int, str
+        Where the tasks run (see :func:`baselines.parallel.fan_out`); the dataset does not depend on it
+        (except the wall-time column ``planning_time_s``).
+    resume : bool
+        Continue an interrupted run into ``out``: the tasks finished there (``out/.pkm-demos-tasks``) are
+        kept, the others are run.
 
     Returns
     -------
@@ -302,9 +362,8 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
     from pkm_env.tasks import TASK_IDS
     from planners import get_planner
 
-    from .planner_policy import PlannerPolicy
+    from .parallel import fan_out
     from .policies import prepare_output_dir
-    from .rollout import run_episode
 
     get_planner(expert)
     if task not in TASK_IDS:
@@ -316,52 +375,36 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
     if not (isinstance(noisy_copies, int) and noisy_copies >= 0):
         raise InvalidInputError(f"noisy_copies must be an integer >= 0, got {noisy_copies!r}")
     require("minari", "data")
-    out = prepare_output_dir(out, force=force)
+    partial = Path(out) / PARTIAL_DIR
+    if resume and partial.is_dir():
+        out = Path(out)
+        shutil.rmtree(out / "pkm", ignore_errors=True)    # a dataset half written when the run stopped
+    else:
+        out = prepare_output_dir(out, force=force)
     from pkm_env.envs import register_envs
 
     register_envs()
-
-    env = gym.make("pkm_env/Redundant3PRRR-v0", **(env_kwargs or {}))
-    policy = PlannerPolicy(expert, **(planner_options or {}))
+    env_kwargs, planner_options = dict(env_kwargs or {}), dict(planner_options or {})
+    noises = [0.0] + [noise_std] * noisy_copies if noise_std > 0 and noisy_copies > 0 else [noise_std]
     seeds = training_seeds(seed, episodes) if task == "random" else [None] * episodes
-    runs = []
-    for s in seeds:
-        if noise_std > 0 and noisy_copies > 0:
-            runs += [(s, 0.0)] + [(s, noise_std)] * noisy_copies
-        else:
-            runs.append((s, noise_std))
-    rng = np.random.default_rng(seed)
-    it = runs
-    if progress:
-        from tqdm import tqdm
-
-        it = tqdm(runs, desc=f"demos {expert}/{task}", unit="episode")
-    recorded, dropped, failed = [], set(), []
-    for s, noise in it:
-        if s in dropped:
-            continue
-        try:
-            ep = run_episode(env, policy, task, s, noise_std=noise, rng=rng)
-        except (ValueError, ArithmeticError) as exc:   # the planner failed on this task (e.g. a NaN plan)
-            failed.append((s, f"{type(exc).__name__}: {exc}"))
-            dropped.add(s)
-            continue
-        if only_feasible and noise == 0.0 and not (ep.final_info.get("episode_scores") or {}).get("feasible"):
-            dropped.add(s)
-            continue
-        ep.infos[0]["planning_time_s"] = policy.planning_time_s
-        for info in ep.infos[1:]:
-            info["planning_time_s"] = policy.planning_time_s
-            info["noise_std"] = noise
-        recorded.append(ep)
+    specs = [{"expert": expert, "task": task, "seed": s, "noises": noises, "index": j, "noise_seed": int(seed),
+              "only_feasible": bool(only_feasible), "env_kwargs": env_kwargs, "planner_options": planner_options}
+             for j, s in enumerate(seeds)]
+    results = fan_out(demonstration_task, specs, workers=workers, ray_address=ray_address, results_dir=partial,
+                      resume=resume, progress=progress, desc=f"demos {expert}/{task}")
+    recorded = [ep for r in results for ep in r["episodes"]]
+    dropped = sum(r["dropped"] for r in results)
+    failed = [(sp["seed"], r["failed"]) for sp, r in zip(specs, results) if r["failed"]]
     if not recorded:
         raise InvalidInputError(f"the expert {expert!r} had no feasible episode among {episodes} tasks; nothing "
                                 "to write (run without --only-feasible to keep them all)")
+    env = gym.make("pkm_env/Redundant3PRRR-v0", **env_kwargs)
     path = write_dataset(out, recorded, dataset_name=f"{expert}-{task}", env=env, algorithm_name=f"planner:{expert}",
-                         description=f"{expert} planner (options {planner_options or {}}) replayed through "
+                         description=f"{expert} planner (options {planner_options}) replayed through "
                                      f"pkm_env/Redundant3PRRR-v0 on {task} tasks "
                                      f"(first seed {seed}, noise std {noise_std}, {noisy_copies} noisy copies; "
-                                     f"{len(dropped)} of {episodes} tasks dropped as infeasible, {len(failed)} of them "
+                                     f"{dropped} of {episodes} tasks dropped as infeasible, {len(failed)} of them "
                                      f"because the planner failed: {failed[:5]})")
     env.close()
+    shutil.rmtree(partial, ignore_errors=True)
     return path

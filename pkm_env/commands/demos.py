@@ -20,11 +20,15 @@ def configure(parser) -> None:
                         help="planner option (repeatable), e.g. --option rho=0.85 (numbers parsed)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing output folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from baselines.parallel import add_fan_out_arguments
+
+    add_fan_out_arguments(parser)
 
 
 def run(args) -> int:
     """Record the demonstrations and print where they are."""
     from baselines.demonstrations import record_demonstrations
+    from baselines.parallel import fan_out_options
     from pkm_env.errors import InvalidInputError
 
     options = {}
@@ -39,6 +43,6 @@ def run(args) -> int:
     path = record_demonstrations(args.expert, args.task, args.episodes, args.out, seed=args.seed,
                                  noise_std=args.noise, noisy_copies=args.noisy_copies,
                                  only_feasible=args.only_feasible, planner_options=options, force=args.force,
-                                 progress=not args.no_progress)
+                                 progress=not args.no_progress, **fan_out_options(args))
     print(f"dataset written to {path}")
     return 0
