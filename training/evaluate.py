@@ -24,8 +24,8 @@ import numpy as np
 from pkm_env.errors import InvalidInputError
 from pkm_env.tasks import HELDOUT_SEEDS
 
-__all__ = ["SUITES", "suite_tasks", "make_eval_env", "evaluate_task", "evaluate_policy", "summarise",
-           "resolve_policy", "policy_task_scores", "main"]
+__all__ = ["SUITES", "suite_tasks", "make_eval_env", "evaluate_task", "evaluate_policy", "evaluate_suite",
+           "evaluation_task", "summarise", "resolve_policy", "policy_env_kwargs", "policy_task_scores", "main"]
 
 VALIDATION_SEEDS = range(9000, 9100)
 SUITES = ("heldout", "validation", "benchmarks")
@@ -142,22 +142,93 @@ def summarise(entries: list) -> dict:
     return out
 
 
-def evaluate_policy(policy, tasks: list, *, env_kwargs: dict | None = None, progress: bool = False) -> dict:
-    """Evaluate ``policy`` on ``tasks`` ``[(task_id, seed), ...]``; returns ``{"summary", "tasks"}``."""
-    env = make_eval_env(env_kwargs)
-    it = tasks
-    if progress:
-        from tqdm import tqdm
+#: per worker process: ``(policy, env)`` per ``(policy spec, env kwargs)``, reused from task to task
+_WORKER_CACHE: dict = {}
 
-        it = tqdm(tasks, desc="evaluate", unit="task")
-    entries = []
+
+def evaluation_task(spec: dict) -> dict:
+    """One task's entry (:func:`evaluate_task` plus ``compute_s``): the fan-out unit of :func:`evaluate_policy`.
+
+    ``spec``: ``policy`` (a planner name, ``shield:hold`` or a saved policy folder), ``env_kwargs``,
+    ``task_id``, ``seed``. The policy and the env are built once per worker process.
+    """
+    key = repr((spec["policy"], sorted(spec["env_kwargs"].items())))
+    if key not in _WORKER_CACHE:
+        _WORKER_CACHE[key] = (resolve_policy(spec["policy"]), make_eval_env(spec["env_kwargs"]))
+    policy, env = _WORKER_CACHE[key]
+    e = evaluate_task(env, policy, spec["task_id"], spec["seed"])
+    e["compute_s"] = e["inference_time_s"] + e["reset_time_s"]
+    return e
+
+
+def evaluate_policy(policy, tasks: list, *, env_kwargs: dict | None = None, progress: bool = False,
+                    workers: int = 1, ray_address: str | None = None, results_dir=None,
+                    resume: bool = False) -> dict:
+    """Evaluate ``policy`` on ``tasks`` ``[(task_id, seed), ...]``; returns ``{"summary", "tasks", "wall_time_s"}``.
+
+    ``policy``: a policy object (run here, serially), or its spec for :func:`resolve_policy` (a planner
+    name, ``shield:hold``, a saved policy folder), which can also run on ``workers`` processes or a Ray
+    cluster (``ray_address``; see :func:`baselines.parallel.fan_out`, also for ``results_dir`` and
+    ``resume``). The entries are in the order of ``tasks`` and do not depend on where they ran (except
+    the wall-time keys ``inference_time_s``, ``reset_time_s``, ``compute_s`` and their per-step means).
+    """
+    from baselines.parallel import fan_out
+
     t0 = time.perf_counter()
-    for task_id, seed in it:
-        e = evaluate_task(env, policy, task_id, seed)
-        e["compute_s"] = e["inference_time_s"] + e["reset_time_s"]
-        entries.append(e)
-    env.close()
+    env_kwargs = dict(env_kwargs or {})
+    if isinstance(policy, (str, Path)):
+        specs = [{"policy": str(policy), "env_kwargs": env_kwargs, "task_id": task_id, "seed": seed}
+                 for task_id, seed in tasks]
+        entries = fan_out(evaluation_task, specs, workers=workers, ray_address=ray_address, results_dir=results_dir,
+                          resume=resume, progress=progress, desc="evaluate")
+    else:
+        if workers != 1 or ray_address is not None or results_dir is not None:
+            raise InvalidInputError("a policy object is evaluated in this process only: pass its folder or planner "
+                                    "name to fan the tasks out (workers, ray_address, results_dir)")
+        env = make_eval_env(env_kwargs)
+        it = tasks
+        if progress:
+            from tqdm import tqdm
+
+            it = tqdm(tasks, desc="evaluate", unit="task")
+        entries = []
+        for task_id, seed in it:
+            e = evaluate_task(env, policy, task_id, seed)
+            e["compute_s"] = e["inference_time_s"] + e["reset_time_s"]
+            entries.append(e)
+        env.close()
     return {"summary": summarise(entries), "tasks": entries, "wall_time_s": time.perf_counter() - t0}
+
+
+def policy_env_kwargs(spec: str) -> dict:
+    """The env kwargs a policy was trained with (its ``meta.json``, without ``task``); ``{}`` for a planner."""
+    policy = resolve_policy(spec)
+    return {k: v for k, v in (getattr(policy, "meta", {}).get("env_kwargs") or {}).items() if k != "task"}
+
+
+def evaluate_suite(spec: str, suite: str, n: int | None = None, *, out=None, workers: int = 1,
+                   ray_address: str | None = None, resume: bool = False, progress: bool = True,
+                   command: str = "") -> dict:
+    """Evaluate the policy ``spec`` on a suite (:func:`suite_tasks`) and write the JSON to ``out`` if given.
+
+    With ``out``, each task's entry is kept in ``<out>.tasks/`` until the JSON is written, so that a run
+    stopped part-way continues with ``resume=True``. Returns the JSON's dict: ``summary``, ``tasks`` (in
+    suite order), ``wall_time_s``, ``policy``, ``suite``, ``env_kwargs``, ``command``.
+    """
+    import shutil
+
+    tasks = suite_tasks(suite, n)
+    env_kwargs = policy_env_kwargs(spec)
+    results_dir = Path(str(out) + ".tasks") if out is not None else None
+    if resume and results_dir is None:
+        raise InvalidInputError("--resume needs --out (the per-task results are kept next to it)")
+    result = evaluate_policy(spec, tasks, env_kwargs=env_kwargs, progress=progress, workers=workers,
+                             ray_address=ray_address, results_dir=results_dir, resume=resume)
+    result.update({"policy": spec, "suite": suite, "env_kwargs": env_kwargs, "command": command})
+    if out is not None:
+        Path(out).write_text(json.dumps(result, indent=2, default=float) + "\n")
+        shutil.rmtree(results_dir, ignore_errors=True)
+    return result
 
 
 def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturbance: bool = False,
@@ -197,6 +268,8 @@ def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturban
 
 def main(argv: list[str] | None = None) -> int:
     """Command line: evaluate a policy folder or planner name on a suite and write the JSON."""
+    from baselines.parallel import add_fan_out_arguments, fan_out_options
+
     parser = argparse.ArgumentParser(prog="python -m training.evaluate", description=__doc__.splitlines()[0])
     parser.add_argument("policy", help="saved policy folder, a planner name (truncated, ikr, ddp, ddp-effort) or "
                         "shield:hold (the lookahead shield alone)")
@@ -205,6 +278,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default=None, help="write the JSON here (default: print the summary)")
     parser.add_argument("--force", action="store_true", help="replace an existing --out file")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_fan_out_arguments(parser)
     args = parser.parse_args(argv)
     try:
         import torch
@@ -214,13 +289,13 @@ def main(argv: list[str] | None = None) -> int:
         pass
     if args.out and Path(args.out).exists() and not args.force:
         parser.error(f"--out {args.out!r} exists; pass --force to replace it")
-    policy = resolve_policy(args.policy)
-    env_kwargs = {k: v for k, v in (getattr(policy, "meta", {}).get("env_kwargs") or {}).items() if k != "task"}
-    result = evaluate_policy(policy, suite_tasks(args.suite, args.n), env_kwargs=env_kwargs, progress=True)
-    result.update({"policy": args.policy, "suite": args.suite, "env_kwargs": env_kwargs,
-                   "command": "python -m training.evaluate " + " ".join(argv if argv is not None else sys.argv[1:])})
-    if args.out:
-        Path(args.out).write_text(json.dumps(result, indent=2, default=float) + "\n")
+    command = "python -m training.evaluate " + " ".join(argv if argv is not None else sys.argv[1:])
+    try:
+        result = evaluate_suite(args.policy, args.suite, args.n, out=args.out, progress=not args.no_progress,
+                                command=command, **fan_out_options(args))
+    except ValueError as exc:           # InvalidInputError (bad policy, resume mismatch, ...): one line
+        print(f"python -m training.evaluate: error: {exc}", file=sys.stderr)
+        return 2
     print(json.dumps(result["summary"], indent=2))
     return 0
 

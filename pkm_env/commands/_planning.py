@@ -10,11 +10,11 @@ import numpy as np
 from ..errors import InvalidInputError
 
 
-def add_task_options(parser) -> None:
+def add_task_options(parser, required: bool = True) -> None:
     """``--task`` and ``--seed``."""
     from ..tasks import TASK_IDS
 
-    parser.add_argument("--task", required=True, help=f"task id: {', '.join(TASK_IDS)}")
+    parser.add_argument("--task", required=required, help=f"task id: {', '.join(TASK_IDS)}")
     parser.add_argument("--seed", type=int, default=None, help="seed of a 'random' task (required for it)")
 
 

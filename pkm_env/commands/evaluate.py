@@ -17,7 +17,15 @@ def configure(parser) -> None:
 
     parser.add_argument("--planner", required=True,
                         help="truncated, ikr, ddp, ddp-effort, or the path of a saved policy folder")
-    add_task_options(parser)
+    add_task_options(parser, required=False)
+    parser.add_argument("--suite", default=None, metavar="NAME",
+                        help="instead of --task: a whole suite (heldout, validation, benchmarks), as python -m "
+                             "training.evaluate; prints its summary (--json: every entry)")
+    parser.add_argument("--n", type=int, default=None, help="--suite: only the first N random tasks")
+    parser.add_argument("--out", default=None, metavar="FILE.json", help="--suite: write the JSON here")
+    from baselines.parallel import add_fan_out_arguments
+
+    add_fan_out_arguments(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--save-plan", metavar="FILE.npz", default=None,
                         help="store the scored motion (t, zeta, zetadot, zetaddot, X, Xdot, Xddot)")
@@ -42,6 +50,8 @@ def run(args) -> int:
     from ._planning import check_writable, parse_options, save_plan_npz
 
     check_writable(args.save_plan, args.force, "--save-plan file")
+    if args.suite is not None or args.task is None:
+        return _run_suite(args)
     import planners
 
     disturbance = not args.no_disturbance
@@ -69,4 +79,21 @@ def run(args) -> int:
     for k in _keys():
         v = out[k]
         print(f"{k:28s} {v:.6g}" if isinstance(v, float) else f"{k:28s} {v}")
+    return 0
+
+
+def _run_suite(args) -> int:
+    """``--suite NAME``: the suite's JSON (summary printed; every entry with ``--json``)."""
+    from baselines.parallel import fan_out_options
+    from training.evaluate import evaluate_suite
+
+    from ..errors import InvalidInputError
+    from ._planning import check_writable
+
+    if args.suite is None or args.task is not None:
+        raise InvalidInputError("give either --task ID or --suite NAME")
+    check_writable(args.out, args.force, "--out file")
+    res = evaluate_suite(args.planner, args.suite, args.n, out=args.out, progress=True,
+                         command=f"pkm evaluate --planner {args.planner} --suite {args.suite}", **fan_out_options(args))
+    print(json.dumps(res if args.json else res["summary"], indent=None if args.json else 2, default=float))
     return 0
