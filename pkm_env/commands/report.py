@@ -19,8 +19,11 @@ def configure(parser) -> None:
                         help="comma-separated method names (planners, fixed, policy:<zoo folder>); default all")
     parser.add_argument("--zoo", default=None, metavar="DIR",
                         help="folder of policy folders to include (default: training/zoo)")
-    parser.add_argument("--jobs", type=int, default=None, metavar="N",
-                        help="worker processes (default: the usable CPUs, at most 4); numbers do not depend on it")
+    parser.add_argument("--jobs", type=int, default=None, metavar="N", help="the same as --workers")
+    from baselines.parallel import add_fan_out_arguments
+
+    add_fan_out_arguments(parser)
+    parser.set_defaults(workers=None)    # pkm report: default the usable CPUs, at most 4; numbers do not depend on it
     parser.add_argument("--no-disturbance", action="store_true", help="skip the disturbed forward simulations")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -43,20 +46,22 @@ def run(args) -> int:
         from pkm_env.tasks import HELDOUT_SEEDS
 
         seeds = list(HELDOUT_SEEDS)[:args.heldout]
-    if args.jobs is not None and args.jobs < 1:
-        raise InvalidInputError(f"--jobs must be >= 1, got {args.jobs}")
-    jobs = args.jobs if args.jobs is not None else max(1, min(4, len(os.sched_getaffinity(0))))
+    from baselines.parallel import fan_out_options
+
+    args.workers = args.workers or args.jobs or max(1, min(4, len(os.sched_getaffinity(0))))
+    fan = fan_out_options(args)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
     command = "pkm report" + "".join(
         f" {flag}" + (f" {value}" if value is not True else "")
         for flag, value in (("--out", args.out), ("--quick", args.quick), ("--force", args.force),
                             ("--heldout", args.heldout), ("--methods", args.methods), ("--zoo", args.zoo),
-                            ("--jobs", args.jobs),
+                            ("--workers", args.workers), ("--ray", args.ray), ("--resume", args.resume),
                             ("--no-disturbance", args.no_disturbance))
         if value not in (None, False))
     res = build_report(args.out, quick=args.quick, force=args.force, methods=methods, heldout_seeds=seeds,
                        disturbance=False if args.no_disturbance else None, progress=not args.no_progress,
-                       jobs=jobs, command=command, zoo_dir=args.zoo)
+                       jobs=fan["workers"], ray_address=fan["ray_address"], resume=fan["resume"], command=command,
+                       zoo_dir=args.zoo)
     for f in res.findings:
         print(f"- {f.title}: {f.verdict}")
     print(f"report written to {res.folder}/report.md and report.html ({len(res.files)} files, "

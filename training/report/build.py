@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import shutil
 import sys
 import time
 from dataclasses import dataclass, field
@@ -19,8 +20,8 @@ import numpy as np
 
 from pkm_env.errors import InvalidInputError
 
-__all__ = ["MARKER", "BENCHMARK_TASKS", "ReportOutputError", "Entry", "ReportResult", "prepare_folder",
-           "run_entries", "record_of", "build_report"]
+__all__ = ["MARKER", "BENCHMARK_TASKS", "TASKS_DIR", "ReportOutputError", "Entry", "ReportResult", "prepare_folder",
+           "run_entries", "report_task", "record_of", "build_report"]
 
 #: name of the marker file that says "this folder was written by pkm report"
 MARKER = ".pkm-report"
@@ -77,7 +78,7 @@ def prepare_folder(out, *, force: bool = False) -> Path:
                 f = p / name
                 if f.is_file() and f.parent.resolve() == p.resolve():
                     f.unlink()
-        elif any(p.iterdir()) and not force:
+        elif any(f.name != TASKS_DIR for f in p.iterdir()) and not force:   # TASKS_DIR: a run to resume
             raise ReportOutputError(f"--out {str(p)!r} exists, is not empty and was not written by pkm report "
                                     f"(no {MARKER} file); choose another folder or pass --force to write into it")
     p.mkdir(parents=True, exist_ok=True)
@@ -134,59 +135,94 @@ def _run_one_task(robot, methods, task, disturbance: bool, keep: bool) -> list:
     return out
 
 
-#: state inherited by forked worker processes (set just before the pool starts)
-_WORKER = {}
+#: folder inside the report folder holding the per-task results until the report is written (``resume``)
+TASKS_DIR = ".pkm-report-tasks"
+#: per worker process: the robot per parameters and the loaded policy methods per folder
+_WORKER_CACHE: dict = {}
 
 
-def _worker_job(task_index: int) -> list:
-    w = _WORKER
-    task = w["tasks"][task_index]
-    return _run_one_task(w["robot"], w["methods"], task, w["disturbance"], task.task_id in w["keep"])
+def _recipe(method):
+    """A picklable, comparable description of ``method`` that a worker rebuilds it from; None: run it here."""
+    from .methods import FixedMethod, PlannerMethod, PolicyMethod
+
+    if type(method) is PlannerMethod:
+        return ("planner", method.name, dict(method.options))
+    if type(method) is FixedMethod:
+        return ("reference", method.name)
+    if type(method) is PolicyMethod and (method.folder / "meta.json").is_file():
+        return ("policy", str(method.folder.resolve()))
+    return None                              # a method object of another class, or a policy held in memory
+
+
+def _rebuild(recipe):
+    from .methods import FixedMethod, PlannerMethod, PolicyMethod
+
+    kind = recipe[0]
+    if kind == "planner":
+        return PlannerMethod(recipe[1], **recipe[2])
+    if kind == "reference":
+        return FixedMethod()
+    key = ("policy", recipe[1])
+    if key not in _WORKER_CACHE:             # loaded once per worker, as in the main process
+        _WORKER_CACHE[key] = PolicyMethod(recipe[1])
+    return _WORKER_CACHE[key]
+
+
+def report_task(spec: dict) -> list:
+    """The fan-out unit of :func:`run_entries`: every shipped method on one task, ``[(record, motion, scores, error)]``.
+
+    ``spec``: ``params`` (the robot's :class:`pkm_env.RobotParams`), ``methods`` (recipes, see
+    :func:`_recipe`), ``task`` (``(task_id, seed)``), ``disturbance``, ``keep`` (keep Motion and Scores).
+    """
+    from pkm_env import Robot
+    from pkm_env.tasks import make_task
+
+    key = ("robot", spec["params"])
+    if key not in _WORKER_CACHE:
+        _WORKER_CACHE[key] = Robot(spec["params"])
+    robot = _WORKER_CACHE[key]
+    task_id, seed = spec["task"]
+    task = make_task(task_id, robot=robot) if seed is None else make_task(task_id, seed=seed, robot=robot)
+    return _run_one_task(robot, [_rebuild(r) for r in spec["methods"]], task, spec["disturbance"], spec["keep"])
 
 
 def run_entries(robot, methods, tasks, *, disturbance: bool = True, keep_samples=BENCHMARK_TASKS,
-                progress: bool = True, jobs: int = 1) -> list[Entry]:
+                progress: bool = True, jobs: int = 1, ray_address: str | None = None, results_dir=None,
+                resume: bool = False) -> list[Entry]:
     """Run and score every method on every task, with a tqdm progress bar (one tick per task) on stderr.
 
     A method that raises on a task gives a row with NaN scores and the error message (the report lists it).
-    The Motion and Scores objects are kept only for tasks whose id is in ``keep_samples``. With
-    ``jobs > 1`` the tasks run in that many forked worker processes (planners and the reference only;
-    learned policies always run in this process); the entries come back in the same order, with the same
-    numbers, whatever ``jobs`` is.
+    The Motion and Scores objects are kept only for tasks whose id is in ``keep_samples``. The tasks are
+    fanned out with :func:`baselines.parallel.fan_out`: ``jobs`` worker processes (1: in this process), or
+    a Ray cluster (``ray_address``); ``results_dir`` and ``resume`` keep each task's results on disk so
+    that an interrupted run continues. Planners, the reference and policy folders run in the workers
+    (each rebuilt there); method objects of other classes and policies held in memory run in this
+    process. The entries come back in the same order, with the same numbers (all but the wall times),
+    wherever they ran.
     """
+    from baselines.parallel import fan_out
+
+    recipes = [_recipe(m) for m in methods]
+    shipped = [m for m, r in zip(methods, recipes) if r is not None]
+    local = [m for m, r in zip(methods, recipes) if r is None]
+    specs = [{"params": robot.params, "methods": [r for r in recipes if r is not None],
+              "task": (task.task_id, task.seed), "disturbance": bool(disturbance),
+              "keep": task.task_id in keep_samples} for task in tasks]
+    _WORKER_CACHE[("robot", robot.params)] = robot       # in this process (serial): the caller's objects
+    for m, r in zip(methods, recipes):
+        if r is not None and r[0] == "policy":
+            _WORKER_CACHE[r] = m
+    theirs = fan_out(report_task, specs, workers=jobs, ray_address=ray_address, results_dir=results_dir,
+                     resume=resume, progress=progress and not local, desc="pkm report") if shipped \
+        else [[] for _ in tasks]
     from tqdm import tqdm
 
-    forkable = [m for m in methods if m.kind != "policy"]
-    local = [m for m in methods if m.kind == "policy"]
-    bar = tqdm(total=len(tasks), desc="pkm report", unit="task", file=sys.stderr, disable=not progress,
-               dynamic_ncols=True)
-    results: dict[int, list] = {}
-    pool = None
-    if jobs > 1 and forkable:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
-
-        _WORKER.update(robot=robot, methods=forkable, tasks=tasks, disturbance=disturbance, keep=set(keep_samples))
-        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("fork"))
-        futures = {i: pool.submit(_worker_job, i) for i in range(len(tasks))}
-    try:
-        for i, task in enumerate(tasks):
-            bar.set_postfix_str(task.task_id + (f" #{task.seed}" if task.seed is not None else ""))
-            keep = task.task_id in keep_samples
-            mine = _run_one_task(robot, local, task, disturbance, keep) if local else []
-            theirs = futures[i].result() if pool is not None else _run_one_task(robot, forkable, task,
-                                                                                  disturbance, keep)
-            results[i] = (theirs, mine)
-            bar.update(1)
-    finally:
-        if pool is not None:
-            pool.shutdown(cancel_futures=True)
-            _WORKER.clear()
-        bar.close()
+    mine = [_run_one_task(robot, local, task, disturbance, task.task_id in keep_samples)
+            for task in tqdm(tasks, desc="pkm report (in this process)", unit="task", file=sys.stderr,
+                             disable=not (progress and local), dynamic_ncols=True)] if local else [[] for _ in tasks]
     entries = []
-    for i, task in enumerate(tasks):
-        theirs, mine = results[i]
-        rows = dict(zip([id(m) for m in forkable], theirs)) | dict(zip([id(m) for m in local], mine))
+    for task, th, mi in zip(tasks, theirs, mine):
+        rows = dict(zip([id(m) for m in shipped], th)) | dict(zip([id(m) for m in local], mi))
         for m in methods:
             rec, motion, scores, err = rows[id(m)]
             entries.append(Entry(m, task, rec, motion, scores, err))
@@ -214,7 +250,8 @@ def _write_tables(folder: Path, entries) -> list[str]:
 
 def build_report(out="report", *, quick: bool = False, force: bool = False, methods=None, task_ids=None,
                  heldout_seeds=None, disturbance: bool | None = None, progress: bool = True, zoo_dir=None,
-                 robot=None, include_fixed: bool = True, jobs: int = 1, command: str | None = None) -> ReportResult:
+                 robot=None, include_fixed: bool = True, jobs: int = 1, command: str | None = None,
+                 ray_address: str | None = None, resume: bool = False) -> ReportResult:
     """Build the comparison report into the folder ``out``.
 
     Parameters
@@ -246,6 +283,10 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
         planning times do when the workers share cores.
     command : str, optional
         The command line to print in the report's "Reproduce" section (default: built from ``quick``).
+    ray_address : str, optional
+        Run the tasks on Ray instead (a cluster address, or ``"local"``); see :func:`run_entries`.
+    resume : bool
+        Keep the per-task results an interrupted run left in ``out/.pkm-report-tasks`` and run the rest.
 
     Returns
     -------
@@ -282,7 +323,8 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
     if not (isinstance(jobs, int) and jobs >= 1):
         raise InvalidInputError(f"jobs must be an integer >= 1, got {jobs!r}")
     folder = prepare_folder(out, force=force)       # only once the inputs are known to be good
-    entries = run_entries(robot, meths, tasks, disturbance=disturbance, progress=progress, jobs=jobs)
+    entries = run_entries(robot, meths, tasks, disturbance=disturbance, progress=progress, jobs=jobs,
+                          ray_address=ray_address, results_dir=folder / TASKS_DIR, resume=resume)
     files = _write_tables(folder, entries)
     findings, doc_files = write_documents(folder, robot, meths, tasks, entries, unavailable,
                                           disturbance=disturbance, quick=quick, progress=progress,
@@ -290,4 +332,5 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
     files += doc_files
     elapsed = time.perf_counter() - t_start
     _write_marker(folder, files)
+    shutil.rmtree(folder / TASKS_DIR, ignore_errors=True)
     return ReportResult(folder, files, entries, unavailable, elapsed, findings)
