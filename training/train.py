@@ -1,5 +1,8 @@
 """Train a policy: behaviour cloning (``bc``, optionally PPO-fine-tuned), PPO or SAC, into one folder.
 
+PPO and SAC from scratch go through rl-zoo3's experiment manager (:mod:`training.rl_zoo`); behaviour
+cloning (and its PPO fine-tuning, which starts from the cloned weights) is this module's own.
+
 ``pkm train --algo {bc,ppo,sac} --config FILE --seed S --out DIR [--force]`` calls :func:`train`. The
 folder gets the policy files of :mod:`baselines.policies` (``policy.zip``, ``obs_norm.npz``,
 ``meta.json``), ``validation.json`` (the last periodic evaluation on validation seeds 9000-9099),
@@ -266,6 +269,11 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     """
     if algo not in ALGOS:
         raise InvalidInputError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
+    if algo != "bc":                             # RL from scratch: rl-zoo3's experiment manager
+        from .rl_zoo import train_rl
+
+        return train_rl(algo, config, seed=seed, out=out, force=force, n_timesteps=n_timesteps, progress=progress,
+                        command=command, threads=threads)
     th = require("torch", "train")
     sb3 = require("stable_baselines3", "train")
     from stable_baselines3.common.logger import configure

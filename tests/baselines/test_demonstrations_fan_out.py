@@ -1,6 +1,9 @@
 """pkm demos --workers / --ray / --resume: the same dataset as the serial run, every array equal."""
 
+import os
+import signal
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -55,21 +58,23 @@ def test_two_processes_give_the_serial_dataset(serial, tmp_path):
 
 def _kill_one_ray_worker_when(predicate, stop, killed):
     """Kill one Ray worker process that is running a task, once ``predicate()`` holds; its pid into ``killed``."""
-    import psutil
-
     while not stop.is_set():
         if predicate():
-            for p in psutil.process_iter(["cmdline"]):
-                cmd = " ".join(p.info["cmdline"] or [])
-                if cmd.startswith("ray::_call"):
-                    p.kill()
-                    killed.append(p.pid)
+            for proc in Path("/proc").glob("[0-9]*"):
+                try:
+                    cmd = (proc / "cmdline").read_bytes()
+                except OSError:
+                    continue
+                if cmd.startswith(b"ray::_call"):       # Ray's title of a worker running fan_out's task
+                    os.kill(int(proc.name), signal.SIGKILL)
+                    killed.append(int(proc.name))
                     return
         stop.wait(0.05)
 
 
 def test_ray_gives_the_serial_dataset_even_when_a_worker_is_killed(serial, tmp_path, ray_local):
-    pytest.importorskip("psutil")
+    if not Path("/proc").is_dir():
+        pytest.skip("finds the Ray worker through /proc (Linux)")
     partial = tmp_path / PARTIAL_DIR
     stop, killed = threading.Event(), []
     killer = threading.Thread(target=_kill_one_ray_worker_when,

@@ -23,6 +23,9 @@ def _config(tmp_path, algo):
                     "bc_batch_size": 64, "policy_kwargs": "dict(net_arch=[16, 16])"}}[algo]
     import yaml
 
+    if algo == "ppo":           # rl-zoo3's own format: env_kwargs a mapping, the periodic evaluation a callback
+        periodic = {k: common.pop(k) for k in ("eval_episodes", "eval_freq", "checkpoint_freq")}
+        common |= {"env_kwargs": {"task": "random"}, "callback": [{"training.rl_zoo.ValidationCallback": periodic}]}
     path = tmp_path / f"{algo}.yaml"
     path.write_text(yaml.safe_dump({ENV: common | extra}))
     return str(path)
