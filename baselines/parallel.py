@@ -197,12 +197,20 @@ def _run_serial(fn, specs, todo, finished) -> None:
         finished(i, result)
 
 
+#: one thread per worker for the numeric libraries (as Ray does for a 1-CPU task): workers, not threads, share the cores
+_ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS")}
+
+
+def _one_thread() -> None:
+    os.environ.update(_ONE_THREAD)          # before the task function's modules are imported in this worker
+
+
 def _process_pool(workers: int):
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
     method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
-    return ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(method))
+    return ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(method), initializer=_one_thread)
 
 
 def _run_processes(fn, specs, todo, finished, workers: int, retries: int) -> None:
