@@ -265,8 +265,11 @@ def _run_ray(fn, specs, todo, finished, workers: int, address: str, retries: int
 
     started, refs = False, {}
     if not ray.is_initialized():
-        if address == LOCAL_RAY:
-            ray.init(num_cpus=workers if workers > 1 else None, include_dashboard=False, log_to_driver=False)
+        if address == LOCAL_RAY:             # the workers import this very checkout, as this process does
+            root = str(Path(__file__).resolve().parents[1])
+            path = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p)
+            ray.init(num_cpus=workers if workers > 1 else None, include_dashboard=False, log_to_driver=False,
+                     runtime_env={"env_vars": {"PYTHONPATH": path}})
         else:
             ray.init(address=address, log_to_driver=False)
         started = True

@@ -213,7 +213,7 @@ def run_entries(robot, methods, tasks, *, disturbance: bool = True, keep_samples
         if r is not None and r[0] == "policy":
             _WORKER_CACHE[r] = m
     theirs = fan_out(report_task, specs, workers=jobs, ray_address=ray_address, results_dir=results_dir,
-                     resume=resume, progress=progress and not local, desc="pkm report") if shipped \
+                     resume=resume, progress=progress, desc="pkm report") if shipped \
         else [[] for _ in tasks]
     from tqdm import tqdm
 
