@@ -92,6 +92,8 @@ def _run_suite(args) -> int:
 
     if args.suite is None or args.task is not None:
         raise InvalidInputError("give either --task ID or --suite NAME")
+    if args.save_plan:
+        raise InvalidInputError("--save-plan stores one task's motion: use it with --task, not --suite")
     check_writable(args.out, args.force, "--out file")
     res = evaluate_suite(args.planner, args.suite, args.n, out=args.out, progress=True,
                          command=f"pkm evaluate --planner {args.planner} --suite {args.suite}", **fan_out_options(args))
