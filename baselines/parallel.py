@@ -62,11 +62,14 @@ def backend_name(workers: int = 1, ray_address: str | None = None) -> str:
     return "process" if workers > 1 else "serial"
 
 
-def add_fan_out_arguments(parser) -> None:
-    """``--workers N``, ``--ray [ADDRESS]`` and ``--resume`` of the commands that fan tasks out."""
-    parser.add_argument("--workers", type=int, default=1, metavar="N",
-                        help="local worker processes (default 1: serial, in this process); with --ray: the CPUs "
-                             "of the local Ray instance")
+def add_fan_out_arguments(parser, workers: int | None = 1, workers_help: str = "1: serial, in this process") -> None:
+    """``--workers N``, ``--ray [ADDRESS]`` and ``--resume`` of the commands that fan tasks out.
+
+    ``workers``: the default of ``--workers`` (``workers_help`` says what it means).
+    """
+    parser.add_argument("--workers", type=int, default=workers, metavar="N",
+                        help=f"local worker processes (default {workers_help}); with --ray: the CPUs of the "
+                             "local Ray instance")
     parser.add_argument("--ray", nargs="?", const=LOCAL_RAY, default=None, metavar="ADDRESS",
                         help="run the tasks on Ray: the cluster at ADDRESS (e.g. 10.0.0.1:6379, or 'auto'), or a "
                              "local instance when no address is given (extra ray)")

@@ -22,8 +22,7 @@ def configure(parser) -> None:
     parser.add_argument("--jobs", type=int, default=None, metavar="N", help="the same as --workers")
     from baselines.parallel import add_fan_out_arguments
 
-    add_fan_out_arguments(parser)
-    parser.set_defaults(workers=None)    # pkm report: default the usable CPUs, at most 4; numbers do not depend on it
+    add_fan_out_arguments(parser, workers=None, workers_help="the usable CPUs, at most 4; numbers do not depend on it")
     parser.add_argument("--no-disturbance", action="store_true", help="skip the disturbed forward simulations")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
