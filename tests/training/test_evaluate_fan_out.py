@@ -1,6 +1,7 @@
 """python -m training.evaluate / pkm evaluate --suite with --workers, --ray, --resume: the serial JSON."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -74,3 +75,13 @@ def test_resume_after_an_interruption(serial, tmp_path, monkeypatch, ray_local, 
         evaluate.main(ARGS + ["--out", str(out), "--force"])
     assert evaluate.main(["ddp"] + ARGS[1:] + ["--out", str(out), "--force", "--resume"]) == 2
     assert "holds the result of another task" in capsys.readouterr().err
+
+
+def test_a_saved_policy_folder_on_ray_gives_the_serial_entries(tmp_path, ray_local):
+    folder = str(Path(evaluate.__file__).parent / "zoo" / "bc-ddp-effort")
+    if not (Path(folder) / "meta.json").is_file():
+        pytest.skip("no shipped policy folder")
+    tasks, kw = [("line-singular", None)], evaluate.policy_env_kwargs(folder)
+    serial = evaluate.evaluate_policy(folder, tasks, env_kwargs=kw)
+    on_ray = evaluate.evaluate_policy(folder, tasks, env_kwargs=kw, ray_address="local")
+    assert json.dumps(_strip(on_ray["tasks"])) == json.dumps(_strip(serial["tasks"]))     # NaN as written
