@@ -11,9 +11,9 @@ from pkm_env.errors import InvalidInputError
 from pkm_env.tasks import TASK_IDS
 
 
-def add_task_options(parser) -> None:
+def add_task_options(parser, required: bool = True) -> None:
     """``--task`` and ``--seed``."""
-    parser.add_argument("--task", required=True, help=f"task id: {', '.join(TASK_IDS)}")
+    parser.add_argument("--task", required=required, help=f"task id: {', '.join(TASK_IDS)}")
     parser.add_argument("--seed", type=int, default=None, help="seed of a 'random' task (required for it)")
 
 

@@ -23,6 +23,9 @@ def configure(parser) -> None:
                         help="planner option (repeatable), e.g. --option rho=0.85 (numbers parsed)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing output folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    from baselines.parallel import add_fan_out_arguments
+
+    add_fan_out_arguments(parser)
 
 
 def run(args) -> int:
@@ -39,6 +42,6 @@ def run(args) -> int:
     path = record_demonstrations(args.expert, args.task, args.episodes, args.out, seed=args.seed,
                                  noise_std=args.noise, noisy_copies=args.noisy_copies,
                                  only_feasible=args.only_feasible, planner_options=options, force=args.force,
-                                 progress=not args.no_progress)
+                                 progress=not args.no_progress, **fan_out_options(args))
     print(f"dataset written to {path}")
     return 0
