@@ -7,7 +7,7 @@
 In-process (default): one Python process calls :func:`baselines.demonstrations.record_demonstrations`
 serially, then on a local Ray instance with ``--workers`` CPUs (``ray.init`` timed separately: a running
 cluster does not pay it), then on ``--workers`` local processes (their start-up included). With
-``--cli`` every mode is the command ``python -m pkm_env.cli demos ...`` in a fresh process, Ray's start
+``--cli`` every mode is the command ``python -m training.cli demos ...`` in a fresh process, Ray's start
 included (what a user of one machine sees). Every mode's dataset is checked equal to the serial one
 (every array, the wall-time column ``planning_time_s`` aside). The load average before and after each
 mode is printed: other work on the machine makes the figures noisy.
@@ -73,7 +73,7 @@ def _in_process(mode, args, out):
 def _cli(mode, args, out):
     flags = {"serial": [], "process": ["--workers", str(args.workers)],
              "ray": ["--ray", "--workers", str(args.workers)]}[mode]
-    cmd = [sys.executable, "-m", "pkm_env.cli", "demos", "--expert", args.expert, "--task", "random",
+    cmd = [sys.executable, "-m", "training.cli", "demos", "--expert", args.expert, "--task", "random",
            "--episodes", str(args.episodes), "--seed", str(args.seed), "--out", str(out), "--no-progress", *flags]
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, capture_output=True)

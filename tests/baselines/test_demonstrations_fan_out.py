@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("minari")
 
 from baselines.demonstrations import PARTIAL_DIR, find_dataset  # noqa: E402
-from pkm_env.cli import main  # noqa: E402
+from training.cli import main  # noqa: E402
 
 #: wall-time columns: the only ones that differ between two runs (serial or not)
 TIMING = {"planning_time_s"}

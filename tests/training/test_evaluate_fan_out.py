@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 import training.evaluate as evaluate
-from pkm_env.cli import main as pkm
+from training.cli import main as pkm
 
 #: wall-time keys: the only ones that differ between two runs (serial or not)
 TIMING = {"inference_time_s", "inference_time_per_step_s", "reset_time_s", "compute_s", "wall_time_s",

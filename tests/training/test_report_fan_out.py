@@ -7,7 +7,7 @@ import pytest
 pytest.importorskip("matplotlib")
 
 import training.report.build as build  # noqa: E402
-from pkm_env.cli import main  # noqa: E402
+from training.cli import main  # noqa: E402
 
 ARGS = ["report", "--quick", "--methods", "ikr,fixed", "--no-disturbance", "--no-progress"]
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from baselines.demonstrations import record_demonstrations
+from baselines.parallel import add_fan_out_arguments, fan_out_options
 from pkm_env.errors import InvalidInputError
 
 
@@ -23,8 +24,6 @@ def configure(parser) -> None:
                         help="planner option (repeatable), e.g. --option rho=0.85 (numbers parsed)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing output folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    from baselines.parallel import add_fan_out_arguments
-
     add_fan_out_arguments(parser)
 
 

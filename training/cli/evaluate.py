@@ -11,11 +11,12 @@ import json
 import os
 
 import planners
+from baselines.parallel import add_fan_out_arguments, fan_out_options
 from pkm_env import Robot
 from pkm_env.errors import InvalidInputError
 from pkm_env.scores import SCORE_KEYS, score_motion
 from pkm_env.tasks import make_task
-from training.evaluate import policy_task_scores
+from training.evaluate import evaluate_suite, policy_task_scores
 
 from ._planning import add_option_argument, add_task_options, check_writable, parse_options, save_plan_npz
 
@@ -30,8 +31,6 @@ def configure(parser) -> None:
                              "training.evaluate; prints its summary (--json: every entry)")
     parser.add_argument("--n", type=int, default=None, help="--suite: only the first N random tasks")
     parser.add_argument("--out", default=None, metavar="FILE.json", help="--suite: write the JSON here")
-    from baselines.parallel import add_fan_out_arguments
-
     add_fan_out_arguments(parser)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     parser.add_argument("--save-plan", metavar="FILE.npz", default=None,
@@ -79,12 +78,6 @@ def run(args) -> int:
 
 def _run_suite(args) -> int:
     """``--suite NAME``: the suite's JSON (summary printed; every entry with ``--json``)."""
-    from baselines.parallel import fan_out_options
-    from training.evaluate import evaluate_suite
-
-    from ..errors import InvalidInputError
-    from ._planning import check_writable
-
     if args.suite is None or args.task is not None:
         raise InvalidInputError("give either --task ID or --suite NAME")
     if args.save_plan:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import sys
 
+from baselines.parallel import add_fan_out_arguments, fan_out_options
 from pkm_env.errors import InvalidInputError
 from pkm_env.tasks import HELDOUT_SEEDS
 from training.report import build_report
@@ -24,8 +25,6 @@ def configure(parser) -> None:
     parser.add_argument("--zoo", default=None, metavar="DIR",
                         help="folder of policy folders to include (default: training/zoo)")
     parser.add_argument("--jobs", type=int, default=None, metavar="N", help="the same as --workers")
-    from baselines.parallel import add_fan_out_arguments
-
     add_fan_out_arguments(parser, workers=None, workers_help="the usable CPUs, at most 4; numbers do not depend on it")
     parser.add_argument("--no-disturbance", action="store_true", help="skip the disturbed forward simulations")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -43,8 +42,6 @@ def run(args) -> int:
     seeds = None
     if args.heldout is not None:
         seeds = list(HELDOUT_SEEDS)[:args.heldout]
-    from baselines.parallel import fan_out_options
-
     args.workers = args.workers or args.jobs or max(1, min(4, len(os.sched_getaffinity(0))))
     fan = fan_out_options(args)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods else None
