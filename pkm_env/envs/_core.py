@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from . import _kernel
+from .action_modes import DEFAULT_ACTION_MODE, KAPPA_GUARD, REACH_GUARD, AccelerationMode, check_action_mode
 
 __all__ = ["Core", "DEFAULT_REWARD_WEIGHTS", "OBS_SIZE", "PREVIEW_TIMES", "EFFORT_RATIO_CAP"]
 
@@ -43,7 +44,7 @@ STEP_KEYS = {"reward": float, "terminated": bool, "truncated": bool, "stroke_exi
              **{"reward_" + key: float for key in DEFAULT_REWARD_WEIGHTS},
              "cost": float, "cost_effort": float, "cost_rigidity": float, "peak_effort_ratio": float,
              "min_rigidity": float, "singularity_crossed": bool, "action_clipped": int,
-             "action_clipped_total": int, "t": float}
+             "action_clipped_total": int, "t": float, "action_infeasible": bool}
 _BOOL_KEYS = [k for k, v in STEP_KEYS.items() if v is bool]
 _INT_KEYS = [k for k, v in STEP_KEYS.items() if v is int]
 
@@ -93,11 +94,18 @@ class Core:
     """``n`` environments as arrays (see the module docstring). Not a public class."""
 
     def __init__(self, params, n: int, dt: float, rigidity_threshold: float, reward_weights: dict,
-                 record: bool):
+                 record: bool, action_mode: str = DEFAULT_ACTION_MODE):
         self.params = params
         self.k = _kernel.KernelConstants(params)
         self.n = n
         self.dt, self.K = check_dt(dt)
+        self.action_mode = check_action_mode(action_mode)
+        self.accel = AccelerationMode(self.k, self.dt) if action_mode == "acceleration" else None
+        self._acc, self._infeasible = np.zeros((n, 3)), np.zeros(n, bool)
+        if self.accel is not None:      # the constants of _numba_step.accel_nb
+            am = self.accel
+            self._am = np.concatenate([[am.decel, am.amax, am.zmax], am.fmax, am.viscous,
+                                       [REACH_GUARD, KAPPA_GUARD]])
         self.offsets = np.arange(1, self.K + 1) * SUB_DT
         self.offsets[-1] = self.dt
         self.offsets2 = self.offsets[:, None] ** 2 * 0.5
@@ -208,18 +216,34 @@ class Core:
         :data:`STEP_KEYS` (see :meth:`info_arrays`).
         """
         if self.backend == "numba":
+            acc_mode = self.accel is not None
+            if acc_mode:
+                _nb.accel_nb(self._c, self.k.ug, self.k.origin, self.k.sigma_i, self.offsets, action, self.zeta,
+                             self.zd, self.step_idx, self.X0, self.dX, self.T, self._am, self._acc, self._infeasible)
+                self._O[-1] = self._infeasible
             _nb.step_nb(self._c, self.k.ug, self.k.origin, self.k.sigma_i, self.k.coulomb, self.k.viscous,
                         self.k.inv_effort_limits, self.k.inv_theta_speed_limits, self.offsets, action,
                         self.zeta, self.zd, self.step_idx, self.X0, self.dX, self.T, self.kappa, self.det,
                         self.margin, self.ratio, self.L0, self.clipped_total, self.s_peak, self.s_kmin,
                         self.s_ksum, self.s_count, self.s_stroke, self.s_speed, self.s_cross, self.s_reach,
                         self.record, self.zeta_hist if self.record else self._dummy_hist,
-                        self.v_hist if self.record else self._dummy_hist, self._O)
+                        self.v_hist if self.record else self._dummy_hist, self._O, acc_mode, self._acc)
             return self._O
         out = self._step_numpy(action)
         for j, key in enumerate(STEP_KEYS):
             self._O[j] = out[key]
         return self._O
+
+    def accelerations(self, a: np.ndarray):
+        """``action_mode="acceleration"``: the zetaddot (n, 3) [m/s^2] that ``a`` (n, 3) in [-1, 1] selects.
+
+        The interval holds at the step's start and its K sub-samples. Returns ``(zetaddot, infeasible)``,
+        infeasible (n,) bool: the force limit is not guaranteed (``AccelerationMode.interval``).
+        """
+        s = np.concatenate([[0.0], self.offsets])
+        X, Xd, Xdd = _kernel.quintic_path(self.X0, self.dX, self.T, (self.step_idx * self.dt)[:, None] + s)
+        acc, guaranteed = self.accel.accelerations(a, self.zeta, self.zd, X, Xd, Xdd, s)
+        return acc, ~guaranteed
 
     @staticmethod
     def info_arrays(O: np.ndarray) -> dict:
@@ -246,8 +270,13 @@ class Core:
         self.clipped_total += clipped
         # _apply_action: the command, reached linearly over the step (constant zetaddot)
         v0 = self.zd.copy()
-        v1 = a * self.vmax
-        acc = (v1 - v0) / self.dt
+        if self.accel is None:
+            v1 = a * self.vmax
+            acc = (v1 - v0) / self.dt
+            infeasible = np.zeros(n, bool)
+        else:               # the acceleration picked inside the admissible interval
+            acc, infeasible = self.accelerations(a)
+            v1 = v0 + acc * self.dt
         # _integrate: the zeta motion and the robot at the K sub-samples
         z = self.zeta[:, None, :] + v0[:, None, :] * self.offsets_c + acc[:, None, :] * self.offsets2
         zdv = v0[:, None, :] + acc[:, None, :] * self.offsets_c
@@ -329,7 +358,7 @@ class Core:
         out.update({"cost": excess + low, "cost_effort": excess, "cost_rigidity": low,
                     "peak_effort_ratio": peak, "min_rigidity": kmin, "singularity_crossed": crossing,
                     "action_clipped": clipped, "action_clipped_total": self.clipped_total.copy(),
-                    "t": self.step_idx * self.dt})
+                    "t": self.step_idx * self.dt, "action_infeasible": infeasible})
         return out
 
     # ----------------------------------------------------------- observation

@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["step_nb", "rest_nb"]
+__all__ = ["step_nb", "rest_nb", "accel_nb"]
 
 #: fast-math flags that keep NaN and inf semantics (the step tests x != x and uses inf); reassociation
 #: changes round-off only (tested against the numpy backend)
@@ -257,8 +257,11 @@ def rest_nb(c, ug, origin, sig, X, z, L0, reach, kappa, det, d2):
 def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
             zeta, zd, step_idx, X0, dX, T, kappa_s, det_s, margin, ratio_s, L0, clipped_total,
             s_peak, s_kmin, s_ksum, s_count, s_stroke, s_speed, s_cross, s_reach,
-            record, zh, vh, O):
+            record, zh, vh, O, acc_mode, acc_in):
     """Advance all envs; writes the state in place and the step's outputs in ``O`` (22, n).
+
+    ``acc_mode``: the zetaddot of the step is ``acc_in`` (n, 3) (``action_mode="acceleration"``, from
+    :func:`accel_nb`) instead of ``(action * vmax - zetadot) / dt``; ``action`` still counts the clipping.
 
     Per block of :data:`B` envs: a scalar loop over the envs sets up their rows of ``W``, then per
     sub-sample a vectorised loop computes the path, one the robot and the running maxima/minima, and a
@@ -290,7 +293,7 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
                 v0 = zd[i, m]
                 W[(ZE0 + m) * B + j] = zeta[i, m]
                 W[(V00 + m) * B + j] = v0
-                W[(ACC0 + m) * B + j] = (ac * vmax - v0) / dt
+                W[(ACC0 + m) * B + j] = acc_in[i, m] if acc_mode else (ac * vmax - v0) / dt
                 W[(XS0 + m) * B + j] = X0[i, m]
                 W[(DX0 + m) * B + j] = dX[i, m]
             clipped_total[i] += clipped
@@ -414,7 +417,7 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
             dv2 = 0.0
             for m in range(3):
                 v0 = W[(V00 + m) * B + j]
-                v1 = min(max(action[i, m], -1.0), 1.0) * vmax
+                v1 = v0 + W[(ACC0 + m) * B + j] * dt if acc_mode else min(max(action[i, m], -1.0), 1.0) * vmax
                 zeta[i, m] = W[(LZ0 + m) * B + j]
                 zd[i, m] = v1
                 dd = math.sqrt(W[(D20 + m) * B + j])
@@ -455,3 +458,103 @@ def step_nb(c, ug, origin, sig, coul, visc, inv_lim, inv_tlim, offsets, action,
             O[13, i], O[14, i], O[15, i] = excess + low, excess, low
             O[16, i], O[17, i], O[18, i] = peak, kmin, crossing
             O[20, i], O[21, i] = clipped_total[i], step_idx[i] * dt
+
+
+# ------------------------------------------------------------------ action_mode="acceleration"
+@njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
+def _upper_stroke(z, v, dt, zmax, decel):
+    """``action_modes._upper_stroke`` for one axis."""
+    r = zmax - z - 0.5 * v * dt
+    if r >= 0.0:
+        half = 0.5 * decel * dt
+        return (-half + math.sqrt(half * half + 2.0 * decel * r) - v) / dt
+    return -v * v / (2.0 * max(zmax - z, 1e-300))
+
+
+@njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
+def _combine(plo, phi, slo, shi):
+    """``action_modes.combine`` for one axis."""
+    if slo > shi:
+        slo = shi = 0.5 * (slo + shi)
+    return min(max(slo, plo), phi), min(max(shi, plo), phi)
+
+
+@njit(cache=True, fastmath=FM, error_model="numpy")
+def accel_nb(c, ug, origin, sig, offsets, action, zeta, zd, step_idx, X0, dX, T, am, acc, infeasible):
+    """``action_modes.AccelerationMode.accelerations`` of every env (the numpy code, same order).
+
+    ``am``: ``decel, amax, zmax, fmax (3), viscous (3), reach guard, kappa guard``. Writes ``acc`` (n, 3)
+    [m/s^2] and ``infeasible`` (n,) bool. The robot is evaluated by :func:`sample` at the step's start and
+    its K sub-samples, each at zero and the three unit accelerations.
+    """
+    cc, g, o, sg = _consts(c, ug, origin, sig)
+    n, K = action.shape[0], offsets.shape[0]
+    dt, vmax = c[DT], c[VMAX]
+    decel, amax, zmax, rg, kg = am[0], am[1], am[2], am[9], am[10]
+    adiff, lsum = c[ADIFF], c[LSUM]
+    inf = np.inf
+    klo, khi, flo, fhi = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    F = np.empty((4, 3))
+    Lr = np.empty(3)
+    for i in range(n):
+        for m in range(3):
+            z, v = zeta[i, m], zd[i, m]
+            lo, hi = -_upper_stroke(-z, -v, dt, zmax, decel), _upper_stroke(z, v, dt, zmax, decel)
+            lo, hi = _combine(lo, hi, (-vmax - v) / dt, (vmax - v) / dt)
+            klo[m], khi[m] = _combine(lo, hi, -amax, amax)
+            flo[m], fhi[m] = -inf, inf
+        guarded = True
+        t0, iT = step_idx[i] * dt, 1.0 / T[i]
+        for p in range(K + 1):
+            s = 0.0 if p == 0 else offsets[p - 1]
+            sq, ds, dds = _quintic(t0 + s, iT)
+            dsT, ddsT = ds * iT, dds * (iT * iT)
+            al = X0[i, 2] + sq * dX[i, 2]
+            ex, ey = math.cos(al), math.sin(al)
+            ok = True
+            for e in range(4):
+                u0, u1, u2 = 1.0 if e == 1 else 0.0, 1.0 if e == 2 else 0.0, 1.0 if e == 3 else 0.0
+                hs = 0.5 * s * s
+                reach, kap, _det, singular, _e0, _e1, _e2, f0, f1, f2, _t0, _t1, _t2, q0, q1, q2 = sample(
+                    cc, g, o, sg, X0[i, 0] + sq * dX[i, 0], X0[i, 1] + sq * dX[i, 1], ex, ey,
+                    dsT * dX[i, 0], dsT * dX[i, 1], dsT * dX[i, 2], ddsT * dX[i, 0], ddsT * dX[i, 1], ddsT * dX[i, 2],
+                    zeta[i, 0] + zd[i, 0] * s + u0 * hs, zeta[i, 1] + zd[i, 1] * s + u1 * hs,
+                    zeta[i, 2] + zd[i, 2] * s + u2 * hs, zd[i, 0] + u0 * s, zd[i, 1] + u1 * s, zd[i, 2] + u2 * s,
+                    u0, u1, u2)
+                F[e, 0], F[e, 1], F[e, 2] = f0, f1, f2
+                if not reach or singular:
+                    ok = False
+                    guarded = False
+                else:
+                    d0, d1, d2 = math.sqrt(q0), math.sqrt(q1), math.sqrt(q2)
+                    mg = min(min(min(d0 - adiff, lsum - d0), min(d1 - adiff, lsum - d1)),
+                             min(d2 - adiff, lsum - d2))
+                    if not (mg >= rg and kap >= kg):
+                        guarded = False
+            if not ok:
+                continue                # a singular or unreachable point constrains nothing (numpy: non-finite)
+            for r in range(3):
+                for jj in range(3):
+                    Lr[jj] = F[1 + jj, r] - F[0, r]
+                Lr[r] += am[6 + r] * s
+                f_0 = F[0, r] + am[6 + r] * zd[i, r]
+                dhi, dlo = 0.0, 0.0
+                for jj in range(3):
+                    if jj != r:
+                        x, y = Lr[jj] * klo[jj], Lr[jj] * khi[jj]
+                        dhi += max(x, y)
+                        dlo += min(x, y)
+                d = Lr[r]
+                clo, chi = -am[3 + r] - f_0 - dlo, am[3 + r] - f_0 - dhi
+                lo, hi = (clo / d, chi / d) if d > 0.0 else (chi / d, clo / d)
+                if d != 0.0 and abs(lo) < inf and abs(hi) < inf:
+                    flo[r], fhi[r] = max(flo[r], lo), min(fhi[r], hi)
+        meets = True
+        for r in range(3):
+            if not (flo[r] <= fhi[r] and flo[r] <= khi[r] and fhi[r] >= klo[r]):
+                meets = False
+            lo, hi = _combine(klo[r], khi[r], flo[r], fhi[r])
+            a = min(max(action[i, r], -1.0), 1.0)
+            pv = min(max(0.0, lo), hi)
+            acc[i, r] = pv + a * (hi - pv) if a >= 0.0 else pv + a * (pv - lo)
+        infeasible[i] = not (guarded and meets)

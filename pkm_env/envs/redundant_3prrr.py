@@ -10,6 +10,7 @@ from ..errors import InvalidInputError
 from ..robot import Robot
 from ..tasks import HELDOUT_SEEDS, TASK_IDS, Task, make_task
 from . import _core
+from .action_modes import check_action_mode
 
 __all__ = ["Redundant3PRRR", "draw_training_seed", "select_task", "TaskCache", "check_common", "init_common"]
 
@@ -69,11 +70,11 @@ def select_task(spec, options, rng: np.random.Generator, cache: TaskCache, pool:
 
 
 def init_common(env, n, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores, disturbance,
-                task_pool, render_mode):
+                task_pool, render_mode, action_mode="velocity"):
     """Set the attributes shared by the single (``n = 1``) and the vector env, after :func:`check_common`.
 
     ``task_pool``, ``robot``, the task cache, ``task_spec``, ``episode_scores``, ``disturbance``,
-    ``render_mode``, the batched core of ``n`` envs and ``dt``.
+    ``render_mode``, ``action_mode``, the batched core of ``n`` envs and ``dt``.
     """
     env.task_pool = check_pool(task_pool)
     env.robot = Robot(robot_params)
@@ -83,7 +84,8 @@ def init_common(env, n, task, robot_params, dt, rigidity_threshold, reward_weigh
     env.disturbance = bool(disturbance)
     env.render_mode = render_mode
     env._core = _core.Core(env.robot.params, n, dt, float(rigidity_threshold), _core.check_weights(reward_weights),
-                           record=episode_scores == "exact")
+                           record=episode_scores == "exact", action_mode=check_action_mode(action_mode))
+    env.action_mode = action_mode
     env.dt = env._core.dt
 
 
@@ -126,6 +128,46 @@ class Redundant3PRRR(gym.Env):
     | 0 | commanded zetadot_1 at the end of the step / speed limit | 1 (0.17 m/s) | -1 | 1 |
     | 1 | commanded zetadot_2 at the end of the step / speed limit | 1 (0.17 m/s) | -1 | 1 |
     | 2 | commanded zetadot_3 at the end of the step / speed limit | 1 (0.17 m/s) | -1 | 1 |
+
+    This is the default `action_mode="velocity"` (the paper's command).
+
+    ## Action Space, acceleration mode
+    `action_mode="acceleration"` (after Kiemel et al. 2020, "Learning robot trajectories subject to kinematic
+    joint constraints"): the same `Box(-1, 1, (3,), float32)`, clipped and counted as above, but entry i picks
+    the acceleration of zeta_i, constant over the step, inside its admissible interval `[lo_i, hi_i]`,
+    computed from the state at the step's start (`pkm_env.envs.action_modes`). The map is linear on each side
+    of 0: -1 gives `lo_i`, +1 gives `hi_i`, and 0 gives zero acceleration (the speed is held) wherever the
+    interval contains 0, else the bound nearest to 0. So "do nothing" is the action 0 in every state, which
+    is what a freshly initialised policy outputs. With 0 as the midpoint, the action that holds the speed
+    would move with the interval, which the agent does not observe.
+
+    | Num | Action | Unit | Min | Max |
+    |-----|--------|------|-----|-----|
+    | 0 | zetaddot_1: -1 lo_1, 0 zero (else the bound nearest 0), +1 hi_1 | 1 (interval) | -1 | 1 |
+    | 1 | zetaddot_2: -1 lo_2, 0 zero (else the bound nearest 0), +1 hi_2 | 1 (interval) | -1 | 1 |
+    | 2 | zetaddot_3: -1 lo_3, 0 zero (else the bound nearest 0), +1 hi_3 | 1 (interval) | -1 | 1 |
+
+    The interval intersects the limits below in order of priority: a later limit never overrides an
+    earlier one (where they conflict, the value of the earlier interval that violates the later one least).
+    The force is affine in zetaddot at a fixed state; it is evaluated at the step's start and sub-samples.
+
+    | Limit | Held by construction? | How |
+    |-------|-----------------------|-----|
+    | stroke, abs(zeta_i) <= 0.30 m | yes: no `"stroke"` termination | can stop at D = 0.5 F_max / m_zz (0.58 m/s^2) |
+    | zeta speed, abs(zetadot_i) <= 0.17 m/s | yes, at every instant | speed linear within a step |
+    | abs(zetaddot_i) <= 2 F_max / m_zz (2.3 m/s^2) | yes | bounds the axes' coupling |
+    | zeta force, abs(F_i) <= 500 N | yes at every 1 ms sub-sample unless `action_infeasible` | 2 % margin |
+    | revolute torques, abs(tau_i) <= 0.9 N m | no: to be learned | the path demands them |
+    | rigidity, type II singularity crossings | no: to be learned | efforts grow like 1 / kappa_inv |
+    | reach (every chain closes), theta speeds | no: to be learned | `"unreachable"` remains |
+
+    `info["action_infeasible"]` (always False with `"velocity"`) marks a step whose force limit is not
+    guaranteed. Either the force interval was empty on some axis (the path demands more than the drive can
+    give, or braking for the stroke needs more force), or the step comes within 1 mm of the reach limit or
+    below kappa_inv = 0.001, where the prediction is not reliable. The acceleration then still keeps the
+    stroke and the speed limits and violates the force limit least. Uniform random actions on `random` tasks
+    get it in about 0.6 % of their steps, and a zeta force over its limit only in such steps
+    (`tests/pkm_env/test_action_modes.py`). The observation is the same in both modes.
 
     ## Observation Space
     `Box(low, high, (32,), float32)`; each entry is scaled to O(1) and clipped to its bounds.
@@ -227,6 +269,7 @@ class Redundant3PRRR(gym.Env):
     | `task_pool` | `None` | - | int N: `random` tasks from the first N training seeds, each built once |
     | `crosscheck` | `None` | - | `"pymunk"`: drive the pymunk model along the motion each step (slow) |
     | `render_mode` | `None` | - | `"rgb_array"` or `"human"` |
+    | `action_mode` | `"velocity"` | - | `"velocity"` (zeta speed command) or `"acceleration"` (limit-aware, above) |
 
     ## Version History
     - v0: initial version.
@@ -236,10 +279,10 @@ class Redundant3PRRR(gym.Env):
 
     def __init__(self, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
                  reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None, crosscheck=None,
-                 render_mode=None):
+                 render_mode=None, action_mode="velocity"):
         check_common(task, episode_scores, crosscheck, rigidity_threshold, render_mode, self.metadata)
         init_common(self, 1, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores, disturbance,
-                    task_pool, render_mode)
+                    task_pool, render_mode, action_mode)
         self.crosscheck = crosscheck
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         lo, hi = _core.observation_bounds()
@@ -267,7 +310,7 @@ class Redundant3PRRR(gym.Env):
         if self.render_mode == "human":
             self.render()
         return self._core.observation()[0], {"task_id": task.task_id, "task_seed": task.seed,
-                                             "duration": task.duration, "t": 0.0}
+                                             "duration": task.duration, "t": 0.0, "action_mode": self.action_mode}
 
     def step(self, action):
         """One control step of ``dt``; returns ``obs, reward, terminated, truncated, info``."""

@@ -47,6 +47,9 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         Extra truncation after this many steps (``gymnasium.make_vec`` passes the registered 300).
     render_mode : {None, "rgb_array"}
         ``render()`` returns a tuple of frames, one per env.
+    action_mode : {"velocity", "acceleration"}
+        As for the single env: ``"velocity"`` (default) commands the zeta speeds, ``"acceleration"`` picks
+        each zeta acceleration inside its admissible interval (:mod:`pkm_env.envs.action_modes`).
 
     """
 
@@ -54,7 +57,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
 
     def __init__(self, num_envs=1, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
                  reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None,
-                 autoreset_mode="next_step", max_episode_steps=None, render_mode=None):
+                 autoreset_mode="next_step", max_episode_steps=None, render_mode=None, action_mode="velocity"):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise InvalidInputError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         check_common(task, episode_scores, None, rigidity_threshold, render_mode, self.metadata)
@@ -66,7 +69,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
             raise InvalidInputError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
         self.num_envs = int(num_envs)
         init_common(self, self.num_envs, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores,
-                    disturbance, task_pool, render_mode)
+                    disturbance, task_pool, render_mode, action_mode)
         self.autoreset_mode = mode
         self.max_episode_steps = max_episode_steps
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
