@@ -479,65 +479,97 @@ def _combine(plo, phi, slo, shi):
     return min(max(slo, plo), phi), min(max(shi, plo), phi)
 
 
+@njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
+def _zeta_forces(cc, g, o, sg, X0, dX, i, t, iT, ex, ey, zeta, zd, s, u0, u1, u2, rg, kg, adiff, lsum):
+    """The zeta forces of env ``i`` at ``s`` after the step's start ``t``, ``u(alpha) = (ex, ey)``, with the
+    zetaddot ``(u0, u1, u2)`` (the state moving with it). Returns ``valid, guarded, F1, F2, F3`` (valid:
+    reachable and not singular; guarded: also above the reach and rigidity guards).
+    """
+    sq, ds, dds = _quintic(t + s, iT)
+    dsT, ddsT = ds * iT, dds * (iT * iT)
+    hs = 0.5 * s * s
+    reach, kap, _det, singular, _e0, _e1, _e2, f0, f1, f2, _t0, _t1, _t2, q0, q1, q2 = sample(
+        cc, g, o, sg, X0[i, 0] + sq * dX[i, 0], X0[i, 1] + sq * dX[i, 1], ex, ey,
+        dsT * dX[i, 0], dsT * dX[i, 1], dsT * dX[i, 2], ddsT * dX[i, 0], ddsT * dX[i, 1], ddsT * dX[i, 2],
+        zeta[i, 0] + zd[i, 0] * s + u0 * hs, zeta[i, 1] + zd[i, 1] * s + u1 * hs, zeta[i, 2] + zd[i, 2] * s + u2 * hs,
+        zd[i, 0] + u0 * s, zd[i, 1] + u1 * s, zd[i, 2] + u2 * s, u0, u1, u2)
+    valid = reach and not singular
+    d0, d1, d2 = math.sqrt(q0), math.sqrt(q1), math.sqrt(q2)
+    mg = min(min(min(d0 - adiff, lsum - d0), min(d1 - adiff, lsum - d1)), min(d2 - adiff, lsum - d2))
+    return valid, valid and mg >= rg and kap >= kg, f0, f1, f2
+
+
 @njit(cache=True, fastmath=FM, error_model="numpy")
 def accel_nb(c, ug, origin, sig, offsets, action, zeta, zd, step_idx, X0, dX, T, am, acc, infeasible):
     """``action_modes.AccelerationMode.accelerations`` of every env (the numpy code, same order).
 
     ``am``: ``decel, amax, zmax, fmax (3), viscous (3), reach guard, kappa guard``. Writes ``acc`` (n, 3)
-    [m/s^2] and ``infeasible`` (n,) bool. The robot is evaluated by :func:`sample` at the step's start and
-    its K sub-samples, each at zero and the three unit accelerations.
+    [m/s^2] and ``infeasible`` (n,) bool. The robot is evaluated by :func:`sample` at zero zetaddot at the
+    step's start and its K sub-samples, and at the three unit zetaddots at the start and the end, in loops
+    over the envs that LLVM vectorises (``u(alpha)`` rotated from the start as in :func:`step_nb`); then a
+    scalar loop per env intersects the intervals.
     """
     cc, g, o, sg = _consts(c, ug, origin, sig)
     n, K = action.shape[0], offsets.shape[0]
+    P = K + 1
     dt, vmax = c[DT], c[VMAX]
     decel, amax, zmax, rg, kg = am[0], am[1], am[2], am[9], am[10]
     adiff, lsum = c[ADIFF], c[LSUM]
     inf = np.inf
-    klo, khi, flo, fhi = np.empty(3), np.empty(3), np.empty(3), np.empty(3)
-    F = np.empty((4, 3))
-    Lr = np.empty(3)
-    for i in range(n):
+    t0, iT = np.empty(n), np.empty(n)
+    EX, EY = np.empty((P, n)), np.empty((P, n))
+    for i in range(n):                  # start times and u(alpha) at every sample (scalar)
+        t0[i], iT[i] = step_idx[i] * dt, 1.0 / T[i]
+        a_ref = X0[i, 2] + _quintic(t0[i], iT[i])[0] * dX[i, 2]
+        ex, ey = math.cos(a_ref), math.sin(a_ref)
+        EX[0, i], EY[0, i] = ex, ey
+        for p in range(1, P):
+            al = X0[i, 2] + _quintic(t0[i] + offsets[p - 1], iT[i])[0] * dX[i, 2]
+            if abs(al - a_ref) < 0.1:
+                EX[p, i], EY[p, i] = rotate(ex, ey, al - a_ref)
+            else:
+                EX[p, i], EY[p, i] = math.cos(al), math.sin(al)
+    F0 = np.empty((P, 3, n))
+    ok0 = np.empty((P, n), np.bool_)
+    Le = np.empty((2, 3, 3, n))         # [start/end, i, m]: dF_i per unit zetaddot_m
+    gd = np.ones(n, np.bool_)
+    lok = np.ones(n, np.bool_)
+    for p in range(P):
+        s = 0.0 if p == 0 else offsets[p - 1]
+        for i in range(n):              # zero zetaddot (vectorised)
+            ok, gi, f0, f1, f2 = _zeta_forces(cc, g, o, sg, X0, dX, i, t0[i], iT[i], EX[p, i], EY[p, i], zeta, zd,
+                                              s, 0.0, 0.0, 0.0, rg, kg, adiff, lsum)
+            F0[p, 0, i], F0[p, 1, i], F0[p, 2, i], ok0[p, i] = f0, f1, f2, ok
+            gd[i] = gd[i] and gi
+        if p == 0 or p == K:
+            q = 0 if p == 0 else 1
+            for e in range(3):
+                u0, u1, u2 = 1.0 if e == 0 else 0.0, 1.0 if e == 1 else 0.0, 1.0 if e == 2 else 0.0
+                for i in range(n):      # unit zetaddot e (vectorised)
+                    ok, gi, f0, f1, f2 = _zeta_forces(cc, g, o, sg, X0, dX, i, t0[i], iT[i], EX[p, i], EY[p, i],
+                                                      zeta, zd, s, u0, u1, u2, rg, kg, adiff, lsum)
+                    gd[i] = gd[i] and gi
+                    lok[i] = lok[i] and ok and ok0[p, i]
+                    Le[q, 0, e, i], Le[q, 1, e, i] = f0 - F0[p, 0, i], f1 - F0[p, 1, i]
+                    Le[q, 2, e, i] = f2 - F0[p, 2, i]
+    klo, khi, flo, fhi, Lr = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
+    for i in range(n):                  # the intervals (scalar)
         for m in range(3):
             z, v = zeta[i, m], zd[i, m]
             lo, hi = -_upper_stroke(-z, -v, dt, zmax, decel), _upper_stroke(z, v, dt, zmax, decel)
             lo, hi = _combine(lo, hi, (-vmax - v) / dt, (vmax - v) / dt)
             klo[m], khi[m] = _combine(lo, hi, -amax, amax)
             flo[m], fhi[m] = -inf, inf
-        guarded = True
-        t0, iT = step_idx[i] * dt, 1.0 / T[i]
-        for p in range(K + 1):
+        for p in range(P):
+            if not (lok[i] and ok0[p, i]):
+                continue                # a singular or unreachable sample constrains nothing (numpy: non-finite)
             s = 0.0 if p == 0 else offsets[p - 1]
-            sq, ds, dds = _quintic(t0 + s, iT)
-            dsT, ddsT = ds * iT, dds * (iT * iT)
-            al = X0[i, 2] + sq * dX[i, 2]
-            ex, ey = math.cos(al), math.sin(al)
-            ok = True
-            for e in range(4):
-                u0, u1, u2 = 1.0 if e == 1 else 0.0, 1.0 if e == 2 else 0.0, 1.0 if e == 3 else 0.0
-                hs = 0.5 * s * s
-                reach, kap, _det, singular, _e0, _e1, _e2, f0, f1, f2, _t0, _t1, _t2, q0, q1, q2 = sample(
-                    cc, g, o, sg, X0[i, 0] + sq * dX[i, 0], X0[i, 1] + sq * dX[i, 1], ex, ey,
-                    dsT * dX[i, 0], dsT * dX[i, 1], dsT * dX[i, 2], ddsT * dX[i, 0], ddsT * dX[i, 1], ddsT * dX[i, 2],
-                    zeta[i, 0] + zd[i, 0] * s + u0 * hs, zeta[i, 1] + zd[i, 1] * s + u1 * hs,
-                    zeta[i, 2] + zd[i, 2] * s + u2 * hs, zd[i, 0] + u0 * s, zd[i, 1] + u1 * s, zd[i, 2] + u2 * s,
-                    u0, u1, u2)
-                F[e, 0], F[e, 1], F[e, 2] = f0, f1, f2
-                if not reach or singular:
-                    ok = False
-                    guarded = False
-                else:
-                    d0, d1, d2 = math.sqrt(q0), math.sqrt(q1), math.sqrt(q2)
-                    mg = min(min(min(d0 - adiff, lsum - d0), min(d1 - adiff, lsum - d1)),
-                             min(d2 - adiff, lsum - d2))
-                    if not (mg >= rg and kap >= kg):
-                        guarded = False
-            if not ok:
-                continue                # a singular or unreachable point constrains nothing (numpy: non-finite)
+            w = s / offsets[K - 1]
             for r in range(3):
                 for jj in range(3):
-                    Lr[jj] = F[1 + jj, r] - F[0, r]
+                    Lr[jj] = Le[0, r, jj, i] + w * (Le[1, r, jj, i] - Le[0, r, jj, i])
                 Lr[r] += am[6 + r] * s
-                f_0 = F[0, r] + am[6 + r] * zd[i, r]
+                f_0 = F0[p, r, i] + am[6 + r] * zd[i, r]
                 dhi, dlo = 0.0, 0.0
                 for jj in range(3):
                     if jj != r:
@@ -557,4 +589,4 @@ def accel_nb(c, ug, origin, sig, offsets, action, zeta, zd, step_idx, X0, dX, T,
             a = min(max(action[i, r], -1.0), 1.0)
             pv = min(max(0.0, lo), hi)
             acc[i, r] = pv + a * (hi - pv) if a >= 0.0 else pv + a * (pv - lo)
-        infeasible[i] = not (guarded and meets)
+        infeasible[i] = not (gd[i] and meets)

@@ -19,11 +19,11 @@ kinematic one (the path itself demands more than the drive can give), the accele
 nearest to the force interval (the midpoint of an empty one) that keeps stroke and speed.
 
 The force is affine in the accelerations at a fixed state (inverse dynamics is linear in them):
-:func:`zeta_force_map` evaluates it at zero and at the three unit accelerations at every sample, the
-state moving with the acceleration (a secant, exact at those four). The coupling of the axes
+:func:`zeta_force_map` evaluates it at zero acceleration at every sample and at the three unit
+accelerations at the step's first and last sample, the state moving with the acceleration (a secant). The coupling of the axes
 (``dF_i / dzetaddot_j``, j != i, a few kg against ~433 kg on the diagonal) is bounded over the
 acceleration box of the other axes (interval arithmetic), so every axis gets its own interval and the
-three choices can be made independently. Cost: 4 (K + 1) robot evaluations per env-step on top of the
+three choices can be made independently. Cost: K + 7 robot evaluations per env-step on top of the
 step's K.
 
 Shapes: every function broadcasts over leading batch axes ``(...)`` (the envs); chain quantities have a
@@ -142,33 +142,49 @@ class ForceMap(NamedTuple):
 def zeta_force_map(k: _kernel.KernelConstants, X, Xd, Xdd, zeta, zd, s) -> ForceMap:
     """The zeta forces at the times ``s`` of a step as an affine map of its constant acceleration.
 
-    Each sample ``j`` is evaluated at zero acceleration and at the three unit accelerations ``e_m``, the
-    state moving with them (``zeta + zd s + a s^2 / 2``, ``zd + a s``): inverse dynamics is linear in the
+    ``F0`` is evaluated at every sample at zero acceleration; ``L`` at the first and the last sample at
+    the three unit accelerations ``e_m``, the state moving with them (``zeta + zd s + a s^2 / 2``,
+    ``zd + a s``), and linearly interpolated in ``s`` in between. Inverse dynamics is linear in the
     accelerations at a fixed state, and the state's change within a step (< 0.1 mm, < 0.02 m/s) enters as
-    a secant, exact at ``a = 0`` and ``a = e_m``. No friction (the caller adds it).
+    a secant, exact at ``a = e_m``. No friction (the caller adds it).
 
     X, Xd, Xdd : (..., P, 3) the path at the times s [m, m, rad] and rates; zeta, zd : (..., 3) [m], [m/s]
-    at the step's start; s : (P,) [s] after the start. Returns :class:`ForceMap`.
+    at the step's start; s : (P,) [s] after the start, increasing. Returns :class:`ForceMap`.
     """
     if k.friction:
         k = copy.copy(k)
         k.friction = False
-    acc = np.concatenate([np.zeros((1, 3)), np.eye(3)])                        # (4, 3)
-    sx = np.asarray(s, dtype=float)[:, None, None]                             # (P, 1, 1)
+    s = np.asarray(s, dtype=float)
     zeta, zd = np.asarray(zeta, dtype=float), np.asarray(zd, dtype=float)
-    z = zeta[..., None, None, :] + zd[..., None, None, :] * sx + acc * (0.5 * sx * sx)   # (..., P, 4, 3)
-    v = zd[..., None, None, :] + acc * sx
-    shape = np.broadcast_shapes(z.shape, np.shape(X)[:-1] + (1, 3))
-    path = [np.broadcast_to(np.asarray(a, dtype=float)[..., None, :], shape) for a in (X, Xd, Xdd)]
-    ev = _kernel.evaluate(k, *path, np.broadcast_to(z, shape), np.broadcast_to(v, shape), np.broadcast_to(acc, shape))
-    F = ev.efforts[..., 3:]                                                    # (..., P, 4, 3)
-    F0 = F[..., 0, :]
+    X, Xd, Xdd = (np.asarray(a, dtype=float) for a in (X, Xd, Xdd))
+    z0 = zeta[..., None, :] + zd[..., None, :] * s[:, None]                   # (..., P, 3) coasting
+    v0 = np.broadcast_to(zd[..., None, :], z0.shape)
+    shape = np.broadcast_shapes(z0.shape, X.shape)
+    bc = (lambda a: np.broadcast_to(a, shape))
+    ev0 = _kernel.evaluate(k, bc(X), bc(Xd), bc(Xdd), bc(z0), bc(v0), np.zeros(shape))
+    F0 = ev0.efforts[..., 3:]
+    ends = [0, len(s) - 1]
+    se = s[ends][:, None, None]                                                # (2, 1, 1)
+    eye = np.eye(3)
+    z1 = zeta[..., None, None, :] + zd[..., None, None, :] * se + eye * (0.5 * se * se)   # (..., 2, 3, 3)
+    v1 = zd[..., None, None, :] + eye * se
+    shape1 = shape[:-2] + (2, 3, 3)
+    bc1 = (lambda a: np.broadcast_to(a[..., ends, None, :], shape1))
+    ev1 = _kernel.evaluate(k, bc1(X), bc1(Xd), bc1(Xdd), np.broadcast_to(z1, shape1), np.broadcast_to(v1, shape1),
+                           np.broadcast_to(eye, shape1))
     with np.errstate(invalid="ignore"):
-        L = np.swapaxes(F[..., 1:, :] - F0[..., None, :], -1, -2)
-        d = np.sqrt(ev.d2)
-        margin = np.minimum(d - abs(k.l2 - k.l3), k.l2 + k.l3 - d).min(-1)      # (..., P, 4)
-        guarded = (np.isfinite(F).all(-1) & (margin >= REACH_GUARD) & (ev.kappa >= KAPPA_GUARD)).all((-1, -2))
+        Le = np.swapaxes(ev1.efforts[..., 3:] - F0[..., ends, None, :], -1, -2)   # (..., 2, 3, 3) [i, m]
+        w = ((s - s[0]) / (s[-1] - s[0]) if len(s) > 1 else np.zeros(1))[:, None, None]
+        L = Le[..., :1, :, :] + w * (Le[..., 1:, :, :] - Le[..., :1, :, :])
+        guarded = _guarded(k, ev0, F0).all(-1) & _guarded(k, ev1, ev1.efforts[..., 3:]).all((-1, -2))
     return ForceMap(F0, L, guarded)
+
+
+def _guarded(k, ev, F):
+    """Samples (...) with finite forces, reach margin >= REACH_GUARD and kappa_inv >= KAPPA_GUARD."""
+    d = np.sqrt(ev.d2)
+    margin = np.minimum(d - abs(k.l2 - k.l3), k.l2 + k.l3 - d).min(-1)
+    return np.isfinite(F).all(-1) & (margin >= REACH_GUARD) & (ev.kappa >= KAPPA_GUARD)
 
 
 def force_interval(F0, L, box: Interval, fmax) -> Interval:

@@ -35,21 +35,29 @@ def random_states(robot, n, seed):
 # ------------------------------------------------------------------ the interval module
 @pytest.mark.parametrize("preset", ["prototype", "with_friction"])
 def test_force_map_equals_inverse_dynamics(preset):
+    """Exact at zero zetaddot everywhere, at the unit ones at the ends (any one at s = 0), close in between."""
     robot = pkm_env.Robot(preset)
     k = KernelConstants(robot.params)
     X, Xd, Xdd, zeta, zd = random_states(robot, 200, 1)
     s = np.array([0.0, 0.004, DT])
     path = [np.repeat(a[:, None], 3, axis=1) for a in (X, Xd, Xdd)]   # the same path sample at every s
     fm = am.zeta_force_map(k, *path, zeta, zd, s)
+    assert fm.guarded.mean() > 0.9
     fric = robot.params.friction_coulomb[3:], robot.params.friction_viscous[3:]
     rng = np.random.default_rng(2)
+    n = len(X)
     for j, sj in enumerate(s):
-        for a in [np.zeros((len(X), 3))] + [np.broadcast_to(e, (len(X), 3)) for e in np.eye(3)] \
-                + ([rng.normal(size=(len(X), 3))] if sj == 0 else []):       # at s = 0 exactly affine in a
+        cases = [np.zeros((n, 3))] + [np.broadcast_to(e, (n, 3)) for e in np.eye(3)]
+        if sj == 0:
+            cases.append(rng.normal(size=(n, 3)))           # at a fixed state: affine in zetaddot
+        for a in cases:
             z, v = zeta + zd * sj + 0.5 * a * sj * sj, zd + a * sj
             ref = robot.inverse_dynamics(X, Xd, Xdd, z, v, a)[:, 3:] - fric[0] * np.sign(v) - np.multiply(fric[1], v)
             got = fm.F0[:, j] + np.einsum("nik,nk->ni", fm.L[:, j], a)
-            np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-8)
+            if sj in (0.0, DT) or not a.any():
+                np.testing.assert_allclose(got, ref, rtol=1e-9, atol=1e-8)
+            else:           # interpolated in s: within 0.1 % of the 500 N limit (the margin is 2 %)
+                np.testing.assert_allclose(got[fm.guarded], ref[fm.guarded], rtol=0, atol=0.5)
 
 
 def test_stroke_interval_keeps_the_stroke_and_the_stop():
