@@ -481,9 +481,10 @@ def _combine(plo, phi, slo, shi):
 
 @njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
 def _zeta_forces(cc, g, o, sg, X0, dX, i, t, iT, ex, ey, zeta, zd, s, u0, u1, u2, rg, kg, adiff, lsum):
-    """The zeta forces of env ``i`` at ``s`` after the step's start ``t``, ``u(alpha) = (ex, ey)``, with the
-    zetaddot ``(u0, u1, u2)`` (the state moving with it). Returns ``valid, guarded, F1, F2, F3`` (valid:
-    reachable and not singular; guarded: also above the reach and rigidity guards).
+    """The zeta forces of env ``i`` at ``s`` after the step's start ``t``, with ``u(alpha) = (ex, ey)``.
+
+    The zetaddot is ``(u0, u1, u2)`` (the state moving with it). Returns ``valid, guarded, F1, F2, F3``
+    (valid: reachable and not singular; guarded: also above the reach and rigidity guards).
     """
     sq, ds, dds = _quintic(t + s, iT)
     dsT, ddsT = ds * iT, dds * (iT * iT)

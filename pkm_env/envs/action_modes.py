@@ -20,11 +20,11 @@ nearest to the force interval (the midpoint of an empty one) that keeps stroke a
 
 The force is affine in the accelerations at a fixed state (inverse dynamics is linear in them):
 :func:`zeta_force_map` evaluates it at zero acceleration at every sample and at the three unit
-accelerations at the step's first and last sample, the state moving with the acceleration (a secant). The coupling of the axes
-(``dF_i / dzetaddot_j``, j != i, a few kg against ~433 kg on the diagonal) is bounded over the
-acceleration box of the other axes (interval arithmetic), so every axis gets its own interval and the
-three choices can be made independently. Cost: K + 7 robot evaluations per env-step on top of the
-step's K.
+accelerations at the step's first and last sample, the state moving with the acceleration (a secant).
+The coupling of the axes (``dF_i / dzetaddot_j``, j != i, a few kg against ~433 kg on the diagonal) is
+bounded over the acceleration box of the other axes (interval arithmetic), so every axis gets its own
+interval and the three choices can be made independently. Cost: K + 7 robot evaluations per env-step
+on top of the step's K.
 
 Shapes: every function broadcasts over leading batch axes ``(...)`` (the envs); chain quantities have a
 trailing axis of 3 (zeta_1..3).
@@ -160,8 +160,7 @@ def zeta_force_map(k: _kernel.KernelConstants, X, Xd, Xdd, zeta, zd, s) -> Force
     z0 = zeta[..., None, :] + zd[..., None, :] * s[:, None]                   # (..., P, 3) coasting
     v0 = np.broadcast_to(zd[..., None, :], z0.shape)
     shape = np.broadcast_shapes(z0.shape, X.shape)
-    bc = (lambda a: np.broadcast_to(a, shape))
-    ev0 = _kernel.evaluate(k, bc(X), bc(Xd), bc(Xdd), bc(z0), bc(v0), np.zeros(shape))
+    ev0 = _kernel.evaluate(k, *(np.broadcast_to(a, shape) for a in (X, Xd, Xdd, z0, v0)), np.zeros(shape))
     F0 = ev0.efforts[..., 3:]
     ends = [0, len(s) - 1]
     se = s[ends][:, None, None]                                                # (2, 1, 1)
@@ -169,9 +168,8 @@ def zeta_force_map(k: _kernel.KernelConstants, X, Xd, Xdd, zeta, zd, s) -> Force
     z1 = zeta[..., None, None, :] + zd[..., None, None, :] * se + eye * (0.5 * se * se)   # (..., 2, 3, 3)
     v1 = zd[..., None, None, :] + eye * se
     shape1 = shape[:-2] + (2, 3, 3)
-    bc1 = (lambda a: np.broadcast_to(a[..., ends, None, :], shape1))
-    ev1 = _kernel.evaluate(k, bc1(X), bc1(Xd), bc1(Xdd), np.broadcast_to(z1, shape1), np.broadcast_to(v1, shape1),
-                           np.broadcast_to(eye, shape1))
+    ev1 = _kernel.evaluate(k, *(np.broadcast_to(a[..., ends, None, :], shape1) for a in (X, Xd, Xdd)),
+                           *(np.broadcast_to(a, shape1) for a in (z1, v1, eye)))
     with np.errstate(invalid="ignore"):
         Le = np.swapaxes(ev1.efforts[..., 3:] - F0[..., ends, None, :], -1, -2)   # (..., 2, 3, 3) [i, m]
         w = ((s - s[0]) / (s[-1] - s[0]) if len(s) > 1 else np.zeros(1))[:, None, None]
