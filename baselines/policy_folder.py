@@ -5,7 +5,8 @@
 ``policy_<i>.zip``  further members of an ensemble (``meta.json`` ``ensemble_size`` > 1): mean action
 ``obs_norm.npz``    observation normalisation (:class:`~baselines.normalization.ObsNormalizer`)
 ``meta.json``       ``format``, ``algo``, ``sb3_class``, ``env_id``, ``env_kwargs``, ``observation_shape``,
-                    ``action_shape``, ``seed``, ``command``, ``training_time_s`` (and more)
+                    ``action_shape``, ``action_mode`` (absent: ``"velocity"``), ``seed``, ``command``,
+                    ``training_time_s`` (and more)
 ``actor.npz``       optional torch-free copy of the actors (:mod:`baselines.numpy_policy`)
 ``eval.json``       the evaluation written by ``training/evaluate.py`` (optional for loading)
 ==================  ===========================================================================
@@ -90,6 +91,7 @@ def save_policy(model, normalizer: ObsNormalizer, path, *, meta: dict, members: 
             "action_shape": list(model.action_space.shape),
             "observation_space": _space_dict(model.observation_space),
             "action_space": _space_dict(model.action_space), "ensemble_size": 1 + len(members),
+            "action_mode": (meta.get("env_kwargs") or {}).get("action_mode", "velocity"),
             "saved_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
     full.update(meta)
     (p / "meta.json").write_text(json.dumps(full, indent=2, default=_json_default) + "\n")
@@ -149,7 +151,16 @@ def checked_observation(policy, obs) -> np.ndarray:
 
 
 def check_spaces(policy, env) -> None:
-    """Raise :class:`CheckpointError` unless ``env``'s spaces equal the policy's (shape and bounds)."""
+    """Raise :class:`CheckpointError` unless ``env``'s spaces and ``action_mode`` equal the policy's.
+
+    A folder without ``action_mode`` in its ``meta.json`` was trained with ``"velocity"`` (the only mode
+    before it was recorded); an env that does not say its mode is not checked for it.
+    """
+    trained = getattr(policy, "meta", {}).get("action_mode", "velocity")
+    mode = getattr(getattr(env, "unwrapped", env), "action_mode", None)
+    if mode is not None and mode != trained:
+        raise CheckpointError(f"policy {policy.name!r} was trained with action_mode={trained!r}, the env has "
+                              f"action_mode={mode!r}; make the env with action_mode={trained!r}")
     for what, mine, theirs in (("observation", policy.observation_space, env.observation_space),
                                ("action", policy.action_space, env.action_space)):
         same = (tuple(mine.shape) == tuple(theirs.shape)
