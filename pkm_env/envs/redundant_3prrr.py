@@ -167,7 +167,11 @@ class Redundant3PRRR(gym.Env):
     below kappa_inv = 0.001, where the prediction is not reliable. The acceleration then still keeps the
     stroke and the speed limits and violates the force limit least. Uniform random actions on `random` tasks
     get it in about 0.6 % of their steps, and a zeta force over its limit only in such steps
-    (`tests/pkm_env/test_action_modes.py`). The observation is the same in both modes.
+    (`tests/pkm_env/test_action_modes.py`, presets `prototype` and `with_friction`). The force bound
+    relies on the reflected drive inertia: without it (`links_only`) the state moves too far within a
+    step for the linear prediction, and the bound is not guaranteed. The observation is the same in both
+    modes. The interval costs K + 7 more robot evaluations per step (compiled: about 4-5x the CPU time of
+    a velocity-mode step at 1024 envs, measured on a loaded machine).
 
     ## Observation Space
     `Box(low, high, (32,), float32)`; each entry is scaled to O(1) and clipped to its bounds.

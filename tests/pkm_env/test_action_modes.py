@@ -128,10 +128,11 @@ def test_unknown_action_mode_lists_the_valid_ones():
 
 
 # ------------------------------------------------------------------ the env
-def test_random_actions_keep_the_limits():
-    """~100,000 steps of uniform random actions on random tasks (numba backend where available)."""
+@pytest.mark.parametrize("preset", ["prototype", "with_friction"])
+def test_random_actions_keep_the_limits(preset):
+    """100,000 steps of uniform random actions on random tasks (numba backend where available)."""
     n, steps = 500, 200
-    env = Redundant3PRRRVectorEnv(n, task="random", task_pool=12, action_mode="acceleration")
+    env = Redundant3PRRRVectorEnv(n, task="random", task_pool=12, action_mode="acceleration", robot_params=preset)
     env.reset(seed=0)
     c = env._core
     rng = np.random.default_rng(1)
