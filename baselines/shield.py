@@ -37,11 +37,14 @@ from pathlib import Path
 
 import numpy as np
 
-from pkm_env.envs import _core, _kernel
+from pkm_env.envs import numba_available
+from pkm_env.evaluator import evaluate, quintic_path, robot_constants
 from pkm_env.params import RobotParams
 
+from .errors import CheckpointError
+
 try:  # the compiled filter (extra "fast"); PKM_ENV_BACKEND=numpy forces numpy here as in the env
-    if _core._nb is None:
+    if not numba_available():
         raise ImportError
     from . import _shield_nb as _nb
 except ImportError:
@@ -155,8 +158,9 @@ class LookaheadShield:
         self.config = config if isinstance(config, ShieldConfig) else ShieldConfig(**(config or {}))
         self.params = robot_params if robot_params is not None else RobotParams()
         self.dt = float(dt)
-        self._k = _kernel.KernelConstants(self.params)
-        self._inv_lim = 1.0 / self.params.effort_limit_array
+        self._kc = robot_constants(self.params)
+        self._kv = np.array(self._kc)                                    # the compiled kernels' argument
+        self._inv_lim = self._kc.inv_effort_limits
         self._s = np.concatenate([[0.0], self.config.horizon_s])       # s = 0: now (the reference det sign)
         self._ramp = self._s <= self.dt + 1e-12
         self.task = None
@@ -168,7 +172,6 @@ class LookaheadShield:
         self._zmax, self._vmax = float(self.params.zeta_max), float(self.params.zeta_speed_limit)
         if _nb is not None:
             c = self.config
-            self._kc = _nb.constants(self._k)
             self._cfg = np.array([c.rigidity_floor, c.effort_margin, c.accel_step, c.effort_weight, c.dead_weight,
                                   c.closeness_weight])
             self._out = np.empty(3, np.float32)
@@ -200,7 +203,7 @@ class LookaheadShield:
         v1 = np.asarray(commands, float).reshape(-1, 3) * self._vmax     # (C, 3)
         if self.backend == "numba":
             out = np.empty(len(v1), bool), np.empty(len(v1)), np.empty(len(v1))
-            _nb.outcome_nb(self._kc, self._X0, self._dX, self._T, self.step_index * self.dt, z0, v0, v1,
+            _nb.outcome_nb(self._kv, self._X0, self._dX, self._T, self.step_index * self.dt, z0, v0, v1,
                            self._horizon, self.dt, *out)
             return out
         return self._outcome_numpy(z0, v0, v1)
@@ -215,9 +218,9 @@ class LookaheadShield:
         zd = np.where(ramp, v0 + acc * S, v1[:, None] + 0.0 * S)
         zdd = np.where(ramp, acc + 0.0 * S, 0.0)
         t = self.step_index * dt + self._s
-        X, Xd, Xdd = _kernel.quintic_path(self._X0, self._dX, np.asarray(self._T), t)
+        X, Xd, Xdd = quintic_path(self._X0, self._dX, np.asarray(self._T), t)
         X, Xd, Xdd = (np.broadcast_to(a, zeta.shape) for a in (X, Xd, Xdd))
-        ev = _kernel.evaluate(self._k, X, Xd, Xdd, zeta, zd, zdd)
+        ev = evaluate(self.params, X, Xd, Xdd, zeta, zd, zdd)
         with np.errstate(invalid="ignore"):
             ratio = np.abs(ev.efforts[:, 1:]) * self._inv_lim
         peak = np.nan_to_num(ratio.max(-1), nan=np.inf).max(-1)
@@ -233,7 +236,7 @@ class LookaheadShield:
             raise RuntimeError("LookaheadShield.predict before reset(task): the shield needs the episode's task")
         cfg = self.config
         if self.backend == "numba":
-            replaced = _nb.filter_nb(self._kc, self._X0, self._dX, self._T, self.step_index * self.dt, obs,
+            replaced = _nb.filter_nb(self._kv, self._X0, self._dX, self._T, self.step_index * self.dt, obs,
                                      np.asarray(action, np.float32).reshape(3), self._horizon, self.dt, self._zmax,
                                      self._vmax, self._dirs, self._cfg, self._out)
             self.replaced += int(replaced)
@@ -278,8 +281,6 @@ def save_shielded_policy(base, out, *, config: ShieldConfig | dict | None = None
     entry can shield a sibling). ``out`` must exist and be empty or hold only a previous shield folder's
     files (see :func:`baselines.policies.prepare_output_dir`). Returns ``out``.
     """
-    from .errors import CheckpointError
-
     base, out = Path(base).resolve(), Path(out)
     base_meta_file = base / "meta.json"
     if not base_meta_file.is_file() or not (base / "policy.zip").is_file():
@@ -303,8 +304,7 @@ def load_shielded_policy(path, *, env=None, device: str = "cpu") -> LookaheadShi
     Raises :class:`baselines.errors.CheckpointError` if ``meta.json`` is corrupt, is not a shield folder,
     its settings are invalid or its base policy cannot be loaded.
     """
-    from .errors import CheckpointError
-    from .policies import load_policy
+    from .policies import load_policy  # noqa: PLC0415 - policies imports this module (B splits it, issue 11)
 
     p = Path(path)
     try:

@@ -48,14 +48,14 @@ class DynamicsTerms(NamedTuple):
 
 def _chain_blocks(params: RobotParams, theta, beta):
     """Entries of the chain mass matrix M_i (eq. 10): returns (m_zz, m_zt, m_zb, m_tt, m_tb, m_bb), each (..., 3)."""
-    p = params
-    g = p.gamma_array
-    m_zz = np.full(theta.shape, p.m1 + p.m2 + p.m3 + p.drive_mass_zeta)
-    m_zt = (p.m2 * p.s2 + p.m3 * p.l2) * np.sin(g - theta)
-    m_zb = p.m3 * p.s3 * np.sin(g - beta)
-    m_tt = np.full(theta.shape, p.m2 * p.s2**2 + p.I2 + p.m3 * p.l2**2 + p.drive_inertia_theta)
-    m_tb = p.m3 * p.l2 * p.s3 * np.cos(theta - beta)
-    m_bb = np.full(theta.shape, p.m3 * p.s3**2 + p.I3)
+    k = params.mass_constants
+    g = params.gamma_array
+    m_zz = np.full(theta.shape, k["m_zz"])
+    m_zt = k["c_zt"] * np.sin(g - theta)
+    m_zb = k["c_zb"] * np.sin(g - beta)
+    m_tt = np.full(theta.shape, k["m_tt"])
+    m_tb = k["c_tb"] * np.cos(theta - beta)
+    m_bb = np.full(theta.shape, k["m_bb"])
     return m_zz, m_zt, m_zb, m_tt, m_tb, m_bb
 
 
@@ -117,16 +117,16 @@ def _chain_bias(params: RobotParams, theta, beta, theta_dot, beta_dot):
     ``-l2 thd^2 u(theta) - s3 bd^2 u(beta)`` (link 3); projecting them with K_2, K_3 of eq. (8) gives
     ``Mdot qdot - dT/dq`` of eq. (17).
     """
-    p = params
-    g = p.gamma_array
+    k = params.mass_constants
+    g = params.gamma_array
     td2, bd2 = theta_dot**2, beta_dot**2
     # link 2 bias acceleration a2 = -s2 td2 u(theta); link 3: a3 = -l2 td2 u(theta) - s3 bd2 u(beta)
     # row zeta:  u(gamma) . (m2 a2 + m3 a3)
-    b_z = (-(p.m2 * p.s2 + p.m3 * p.l2) * td2 * np.cos(theta - g) - p.m3 * p.s3 * bd2 * np.cos(beta - g))
+    b_z = (-k["c_zt"] * td2 * np.cos(theta - g) - k["c_zb"] * bd2 * np.cos(beta - g))
     # row theta: s2 u'(theta) . m2 a2 + l2 u'(theta) . m3 a3 ; u'(th).u(th) = 0, u'(th).u(b) = sin(b - th)
-    b_t = -p.m3 * p.l2 * p.s3 * bd2 * np.sin(beta - theta)
+    b_t = -k["c_tb"] * bd2 * np.sin(beta - theta)
     # row beta: s3 u'(beta) . m3 a3 ; u'(b).u(th) = sin(th - b)
-    b_b = -p.m3 * p.s3 * p.l2 * td2 * np.sin(theta - beta)
+    b_b = -k["c_tb"] * td2 * np.sin(theta - beta)
     return b_z, b_t, b_b
 
 
@@ -225,12 +225,20 @@ def inverse_dynamics(params: RobotParams, X, Xdot, Xddot, zeta, zetadot, zetaddo
         On an unreachable pose or bad input (NaN, wrong shape).
 
     """
+    cm = chain_motion(params, X, Xdot, Xddot, zeta, zetadot, zetaddot)
+    shape = cm.theta.shape
+    X, Xdd, zd, zdd = (np.broadcast_to(np.asarray(a, dtype=float), shape) for a in (X, Xddot, zetadot, zetaddot))
+    return _motion_efforts(params, cm, X, Xdd, zd, zdd, wrench, singular_tol)
+
+
+def _motion_efforts(params: RobotParams, cm, X, Xdd, zd, zdd, wrench, singular_tol):
+    """The body of :func:`inverse_dynamics` from a :class:`ChainMotion` ``cm`` (broadcast arrays, no checks).
+
+    NaN efforts where ``cm`` holds NaN angles (an unreachable sample), inf where singular.
+    """
     p = params
-    cm = chain_motion(p, X, Xdot, Xddot, zeta, zetadot, zetaddot)
     th, be, td, bd, tdd, bdd = cm
     shape = th.shape
-    X, Xd, Xdd, zd, zdd = (np.broadcast_to(np.asarray(a, dtype=float), shape)
-                           for a in (X, Xdot, Xddot, zetadot, zetaddot))
     m_zz, m_zt, m_zb, m_tt, m_tb, m_bb = _chain_blocks(p, th, be)
     b_z, b_t, b_b = _chain_bias(p, th, be, td, bd)
     # generalised inertial + velocity forces on each chain coordinate: M_i qddot_i + b_i

@@ -55,8 +55,7 @@ def reachability_margin(params: RobotParams, X, zeta) -> np.ndarray:
     """
     X, zeta = _pose_and_zeta(X, zeta)
     rho, *_ = _rho(params, X, zeta)
-    d = np.sqrt(np.sum(rho * rho, axis=-1))
-    return np.minimum(d - abs(params.l2 - params.l3), params.l2 + params.l3 - d)
+    return _margin(params, np.sum(rho * rho, axis=-1))
 
 
 def is_reachable(params: RobotParams, X, zeta) -> np.ndarray:
@@ -100,10 +99,7 @@ def inverse_kinematics(params: RobotParams, X, zeta, *, on_unreachable: str = "r
     if on_unreachable not in ("raise", "nan"):
         raise InvalidInputError(f"on_unreachable must be 'raise' or 'nan', got {on_unreachable!r}")
     X, zeta = _pose_and_zeta(X, zeta)
-    rho, _, _, _ = _rho(params, X, zeta)
-    d2 = np.sum(rho * rho, axis=-1)
-    e3 = d2 + params.l2**2 - params.l3**2
-    disc = 4.0 * params.l2**2 * d2 - e3 * e3
+    rho, d2, e3, disc = _closure(params, X, zeta)
     bad = disc < 0.0
     if np.any(bad) and on_unreachable == "raise":
         d = np.sqrt(d2)
@@ -117,11 +113,71 @@ def inverse_kinematics(params: RobotParams, X, zeta, *, on_unreachable: str = "r
             f"{where}: chain {chain} needs |C-A| in [{abs(params.l2 - params.l3):.4f}, "
             f"{params.l2 + params.l3:.4f}] m, off by {excess[idx]:.3e} m",
             chain=chain, excess_m=float(excess[idx]))
-    sq = np.sqrt(np.where(bad, np.nan, np.maximum(disc, 0.0)))
+    theta, beta = _angles(params, rho, e3, disc)
+    return theta, beta
+
+
+def _angles(params: RobotParams, rho, e3, disc):
+    """Eqs. (4)-(5) from ``rho = C_i - A_i`` (..., 3, 2), ``e3`` and ``disc`` (..., 3): ``theta, beta``.
+
+    NaN for the chains with ``disc < 0`` (they cannot close); theta wrapped to (-pi, pi].
+    """
+    sq = np.sqrt(np.where(disc < 0.0, np.nan, np.maximum(disc, 0.0)))
     theta = np.arctan2(rho[..., 1], rho[..., 0]) + params.sigma_array * np.arctan2(sq, e3)
     theta = wrap_angle(theta)
     beta = np.arctan2(rho[..., 1] - params.l2 * np.sin(theta), rho[..., 0] - params.l2 * np.cos(theta))
     return theta, beta
+
+
+def _closure(params: RobotParams, X, zeta):
+    """``rho = C_i - A_i`` (..., 3, 2), ``d2 = |rho|^2``, ``e3 = d2 + l2^2 - l3^2`` and ``disc = 4 l2^2 d2 - e3^2``."""
+    rho, _, _, _ = _rho(params, X, zeta)
+    d2 = np.sum(rho * rho, axis=-1)
+    e3 = d2 + params.l2**2 - params.l3**2
+    return rho, d2, e3, 4.0 * params.l2**2 * d2 - e3 * e3
+
+
+def _chain_geometry(params: RobotParams, X, zeta):
+    """``theta, beta, d2, disc`` (..., 3) of broadcast, validated-elsewhere X, zeta; NaN angles where unreachable."""
+    rho, d2, e3, disc = _closure(params, X, zeta)
+    theta, beta = _angles(params, rho, e3, disc)
+    return theta, beta, d2, disc
+
+
+def _margin(params: RobotParams, d2):
+    """Reach margin (..., 3) [m] from ``d2 = |C_i - A_i|^2`` (see :func:`reachability_margin`)."""
+    d = np.sqrt(d2)
+    return np.minimum(d - abs(params.l2 - params.l3), params.l2 + params.l3 - d)
+
+
+def _kappa_det(params: RobotParams, X, beta):
+    """``kappa_inv`` and ``det(A_hat) / l3^3`` (...) from the pose X (..., 3) and the passive angles (..., 3).
+
+    The rows of ``A_hat / l3`` are ``[cos b_i, sin b_i, -cos(b_i - gamma_i - alpha)]``; the singular values
+    in closed form: eigenvalues of the symmetric 3x3 ``A_hat^T A_hat`` (trigonometric solution), the
+    smallest one from ``det(A_hat)^2`` for accuracy near a singularity. NaN where beta is NaN.
+    """
+    ag = X[..., 2:3] + params.gamma_array
+    c0, c1, c2 = np.cos(beta), np.sin(beta), -np.cos(beta - ag)
+    det = (c0[..., 0] * (c1[..., 1] * c2[..., 2] - c1[..., 2] * c2[..., 1])
+           - c1[..., 0] * (c0[..., 1] * c2[..., 2] - c0[..., 2] * c2[..., 1])
+           + c2[..., 0] * (c0[..., 1] * c1[..., 2] - c0[..., 2] * c1[..., 1]))
+    # M = A_hat^T A_hat (columns are c0, c1, c2 over the three rows)
+    m00, m11, m22 = np.sum(c0 * c0, -1), np.sum(c1 * c1, -1), np.sum(c2 * c2, -1)
+    m01, m02, m12 = np.sum(c0 * c1, -1), np.sum(c0 * c2, -1), np.sum(c1 * c2, -1)
+    q = (m00 + m11 + m22) / 3.0
+    p1 = m01**2 + m02**2 + m12**2
+    p2 = (m00 - q) ** 2 + (m11 - q) ** 2 + (m22 - q) ** 2 + 2.0 * p1
+    pp = np.sqrt(np.maximum(p2 / 6.0, 1e-300))
+    b00, b11, b22 = (m00 - q) / pp, (m11 - q) / pp, (m22 - q) / pp
+    b01, b02, b12 = m01 / pp, m02 / pp, m12 / pp
+    r = 0.5 * (b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02))
+    e_max = q + 2.0 * pp * np.cos(np.arccos(np.clip(r, -1.0, 1.0)) / 3.0)
+    s_rest = 3.0 * q - e_max                                                 # e_mid + e_min
+    prod = det * det / e_max                                                 # e_mid * e_min
+    e_mid = 0.5 * (s_rest + np.sqrt(np.maximum(s_rest * s_rest - 4.0 * prod, 0.0)))
+    e_min = prod / np.maximum(e_mid, 1e-300)
+    return np.sqrt(np.maximum(e_min, 0.0) / e_max), det
 
 
 def forward_kinematics(params: RobotParams, theta, zeta, X0=None, *, tol: float = 1e-13,
@@ -223,20 +279,21 @@ def jacobian(params: RobotParams, X, zeta) -> np.ndarray:
 
 def det_A_hat(params: RobotParams, X, zeta) -> np.ndarray:
     """Signed ``det(A @ diag(1, 1, 1/h))`` [m^5]; changes sign across a type II singularity. Shape (...)."""
-    A, _ = velocity_matrices(params, X, zeta)
-    return np.linalg.det(A) / params.h
+    X, zeta = _pose_and_zeta(X, zeta)
+    _, beta = inverse_kinematics(params, X, zeta)
+    return _kappa_det(params, X, beta)[1] * params.l3**3
 
 
 def rigidity(params: RobotParams, X, zeta) -> np.ndarray:
     """Rigidity index ``kappa_inv = sigma_min / sigma_max`` of ``A_hat = A diag(1, 1, 1/h)`` (SPEC 2).
 
     X : (..., 3) array_like, [m, m, rad]; zeta : (..., 3) array_like, [m].
-    Returns (...) ndarray in [0, 1]; 0 at a type II (parallel) singularity.
+    Returns (...) ndarray in [0, 1]; 0 at a type II (parallel) singularity. The singular values in closed
+    form (see ``_kappa_det``; ``tests/pkm_env/test_kinematics.py`` checks them against an SVD).
     """
-    A, _ = velocity_matrices(params, X, zeta)
-    A_hat = A * np.array([1.0, 1.0, 1.0 / params.h])
-    s = np.linalg.svd(A_hat, compute_uv=False)
-    return s[..., -1] / s[..., 0]
+    X, zeta = _pose_and_zeta(X, zeta)
+    _, beta = inverse_kinematics(params, X, zeta)
+    return _kappa_det(params, X, beta)[0]
 
 
 class ChainMotion(NamedTuple):
@@ -276,6 +333,11 @@ def chain_motion(params: RobotParams, X, Xdot, Xddot, zeta, zetadot, zetaddot) -
                                                ("zetadot", zetadot), ("zetaddot", zetaddot)]]
     X, Xd, Xdd, z, zd, zdd = broadcast_batch(**{str(i): (a, 1) for i, a in enumerate(arrs)})
     theta, beta = inverse_kinematics(params, X, z)
+    return _chain_rates(params, X, Xd, Xdd, zd, zdd, theta, beta)
+
+
+def _chain_rates(params: RobotParams, X, Xd, Xdd, zd, zdd, theta, beta) -> ChainMotion:
+    """:func:`chain_motion` from known chain angles (broadcast arrays, no validation)."""
     ug = params.guide_directions                                            # (3, 2)
     ag = X[..., 2:3] + params.gamma_array
     uag = np.stack([np.cos(ag), np.sin(ag)], axis=-1)                      # u(alpha + gamma)

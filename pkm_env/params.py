@@ -185,9 +185,23 @@ class RobotParams:
         theta_i: ``m2 s2^2 + I2 + m3 l2^2 + drive_inertia_theta`` (link 2 about A_i, link 3 as a point mass
         at B_i, the rotor); zeta_i: ``m1 + m2 + m3 + drive_mass_zeta`` (the diagonal of M_i, eq. 10).
         """
-        j_theta = self.m2 * self.s2**2 + self.I2 + self.m3 * self.l2**2 + self.drive_inertia_theta
-        j_zeta = self.m1 + self.m2 + self.m3 + self.drive_mass_zeta
-        return np.array([j_theta] * 3 + [j_zeta] * 3)
+        k = self.mass_constants
+        return np.array([k["m_tt"]] * 3 + [k["m_zz"]] * 3)
+
+    @property
+    def mass_constants(self) -> dict:
+        """The chain mass constants of eq. (10) under the project's one set of names [kg, kg m, kg m^2].
+
+        ``m_zz = m1 + m2 + m3 + drive_mass_zeta``, ``m_tt = m2 s2^2 + I2 + m3 l2^2 + drive_inertia_theta``,
+        ``m_bb = m3 s3^2 + I3`` (the diagonal of M_i) and the coefficients of its off-diagonal entries
+        ``M_zt = c_zt sin(gamma_i - theta_i)``, ``M_zb = c_zb sin(gamma_i - beta_i)``,
+        ``M_tb = c_tb cos(theta_i - beta_i)``: ``c_zt = m2 s2 + m3 l2``, ``c_zb = m3 s3``, ``c_tb = m3 l2 s3``.
+        """
+        return {"m_zz": self.m1 + self.m2 + self.m3 + self.drive_mass_zeta,
+                "m_tt": self.m2 * self.s2**2 + self.I2 + self.m3 * self.l2**2 + self.drive_inertia_theta,
+                "m_bb": self.m3 * self.s3**2 + self.I3,
+                "c_zt": self.m2 * self.s2 + self.m3 * self.l2, "c_zb": self.m3 * self.s3,
+                "c_tb": self.m3 * self.l2 * self.s3}
 
     @property
     def kp_array(self) -> np.ndarray:

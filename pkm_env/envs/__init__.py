@@ -1,10 +1,12 @@
 """Gymnasium environments of the 3PRRR: the single env, the native vector env, wrappers and the SB3 adapter."""
 
+from ._core import numba_available
 from .redundant_3prrr import Redundant3PRRR
 from .vector import Redundant3PRRRVectorEnv
 from .wrappers import SafetyCostWrapper
 
-__all__ = ["Redundant3PRRR", "Redundant3PRRRVectorEnv", "SafetyCostWrapper", "ENV_ID", "register_envs"]
+__all__ = ["Redundant3PRRR", "Redundant3PRRRVectorEnv", "SafetyCostWrapper", "ENV_ID", "register_envs",
+           "numba_available"]
 
 ENV_ID = "pkm_env/Redundant3PRRR-v0"
 #: ceil(3 s / 0.01 s): the longest task (``random``, up to 3 s) at the default dt

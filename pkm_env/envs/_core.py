@@ -2,8 +2,11 @@
 
 One :class:`Core` holds ``n`` environments as arrays over a leading axis; :class:`Redundant3PRRR` uses
 ``n = 1`` and :class:`Redundant3PRRRVectorEnv` ``n = num_envs``, so both compute with the same code and
-agree step for step. The order of a step follows Gymnasium's MuJoCo v5 envs:
-``_apply_action -> _integrate -> observation -> reward``.
+agree step for step. A step is four named stages, the same in both backends (numpy here, numba in
+:mod:`pkm_env.envs._numba_step`): :meth:`Core.apply_action` (the zeta ramp of the command),
+:meth:`Core.evaluate_substeps` (the robot at the sub-samples, by the evaluator
+:mod:`pkm_env.evaluator`), :meth:`Core.accumulate_scores` (the episode's running scores) and
+:meth:`Core.reward` (:func:`pkm_env.envs._reward.reward_terms`, the one reward function of both backends).
 
 Zeta motion within a control step of ``dt`` (SPEC section 3: 430 kg of reflected drive mass per axis, so
 a velocity jump would need an infinite force): the commanded velocity ``v1`` is reached linearly from the
@@ -15,13 +18,16 @@ from __future__ import annotations
 
 import math
 import os
+from typing import NamedTuple
 
 import numpy as np
 
 from ..errors import InvalidInputError
-from . import _kernel
+from ..evaluator import evaluate, quintic_path, robot_constants
+from . import _reward
 
-__all__ = ["Core", "DEFAULT_REWARD_WEIGHTS", "OBS_SIZE", "PREVIEW_TIMES", "EFFORT_RATIO_CAP"]
+__all__ = ["Core", "DEFAULT_REWARD_WEIGHTS", "OBS_SIZE", "PREVIEW_TIMES", "EFFORT_RATIO_CAP", "ActionRamp",
+           "SubSamples", "numba_available"]
 
 #: [s] sub-sample spacing: the SPEC section 6 sampling of the scores
 SUB_DT = 1e-3
@@ -54,6 +60,37 @@ try:  # the optional compiled step (extra "fast"); PKM_ENV_BACKEND=numpy forces 
     from . import _numba_step as _nb
 except ImportError:
     _nb = _nbo = None
+
+
+def numba_available() -> bool:
+    """True when the compiled backend (extra ``fast``) is in use (not disabled by ``PKM_ENV_BACKEND=numpy``)."""
+    return _nb is not None
+
+
+class ActionRamp(NamedTuple):
+    """Stage 1 of a step, :meth:`Core.apply_action`: the zeta command and its ramp, each (n, 3) unless noted."""
+
+    clipped: np.ndarray     #: (n,) int, action entries clipped to [-1, 1]
+    v0: np.ndarray          #: [m/s] zetadot at the step's start
+    v1: np.ndarray          #: [m/s] the command, reached at the step's end
+    acc: np.ndarray         #: [m/s^2] the constant zetaddot of the step
+
+
+class SubSamples(NamedTuple):
+    """Stage 2 of a step, :meth:`Core.evaluate_substeps`: the robot at the K sub-samples of every env."""
+
+    t: np.ndarray           #: (n, K) [s]
+    zeta: np.ndarray        #: (n, K, 3) [m]
+    zetadot: np.ndarray     #: (n, K, 3) [m/s]
+    reach: np.ndarray       #: (n, K) bool
+    ratio: np.ndarray       #: (n, K, 6) |effort| / limit (inf if unreachable or singular)
+    r0: np.ndarray          #: (n, 6) ratios of the t = 0 sample on a first step, else 0
+    ratio_act: np.ndarray   #: (n, 6) the step's maximum ratio per actuator
+    kappa: np.ndarray       #: (n, K) kappa_inv (0 if unreachable)
+    det: np.ndarray         #: (n, K) det(A_hat) / l3^3 (NaN if unreachable)
+    margin: np.ndarray      #: (n, K, 3) [m] reach margins
+    theta_ratio: np.ndarray  #: (n, K, 3) |thetadot| / limit (NaN if unreachable)
+    crossing: np.ndarray    #: (n, K) bool, det(A_hat) changed sign (or is 0) at the sub-sample
 
 
 def observation_bounds():
@@ -95,7 +132,7 @@ class Core:
     def __init__(self, params, n: int, dt: float, rigidity_threshold: float, reward_weights: dict,
                  record: bool):
         self.params = params
-        self.k = _kernel.KernelConstants(params)
+        self.kc = robot_constants(params)
         self.n = n
         self.dt, self.K = check_dt(dt)
         self.offsets = np.arange(1, self.K + 1) * SUB_DT
@@ -127,12 +164,8 @@ class Core:
         if record:
             self._grow_history(math.ceil(3.0 / self.dt))      # the longest built-in task; grows if needed
         self.backend = "numba" if _nb is not None else "numpy"
-        p, w = params, reward_weights
-        self._c = np.array([p.l2, p.l3, p.h, self.k.k_e3, self.k.four_l2sq, self.k.k2, self.k.k3, self.k.k4,
-                            self.k.m_zz, self.k.m_tt, self.k.m_bb, p.mN, p.IN, p.zeta_max, self.vmax, self.dt,
-                            self.rigidity_threshold, abs(p.l2 - p.l3), p.l2 + p.l3, float(self.k.friction)]
-                           + [w[key] for key in DEFAULT_REWARD_WEIGHTS] + [EFFORT_RATIO_CAP]
-                           + [1.0 / p.l2, 1.0 / p.l3, 1.0 / (2.0 * p.l2)])
+        self.sc = _reward.step_constants(self.dt, self.vmax, self.rigidity_threshold, EFFORT_RATIO_CAP, reward_weights)
+        self._kv, self._sv = np.array(self.kc), np.array(self.sc)      # the compiled kernels' arguments
         # rows padded: a row stride of a multiple of 4 KiB (n = 1024) made the step's writes conflict in the cache
         self._O = np.zeros((len(STEP_KEYS), n + 8))[:, :n]
         self._lo, self._hi = observation_bounds()
@@ -168,19 +201,19 @@ class Core:
         if self.backend == "numba":
             L0, reach, d2 = np.empty((m, 6, 3)), np.empty(m, bool), np.empty((m, 3))
             kappa, det = np.empty(m), np.empty(m)
-            _nb.rest_nb(self._c, self.k.ug, self.k.origin, self.k.sigma_i, self.X0[idx], np.ascontiguousarray(z0),
-                        L0, reach, kappa, det, d2)
+            _nb.rest_nb(self._kv, self.X0[idx], np.ascontiguousarray(z0), L0, reach, kappa, det, d2)
+            margin = self._margin(d2)
         else:
             X = np.repeat(self.X0[idx][:, None, :], 3, axis=1)
             zero = np.zeros((m, 3, 3))
             zeta = np.repeat(z0[:, None, :], 3, axis=1)
-            ev = _kernel.evaluate(self.k, X, zero, zero, zeta, zero, np.broadcast_to(np.eye(3), (m, 3, 3)))
-            reach, L0, det, d2 = ev.reachable[:, 0], np.swapaxes(ev.efforts, 1, 2), ev.det[:, 0], ev.d2[:, 0]
+            ev = evaluate(self.params, X, zero, zero, zeta, zero, np.broadcast_to(np.eye(3), (m, 3, 3)))
+            reach, L0, det, margin = ev.reachable[:, 0], np.swapaxes(ev.efforts, 1, 2), ev.det[:, 0], ev.margin[:, 0]
             kappa = np.where(reach, ev.kappa[:, 0], 0.0)
         self.L0[idx] = L0
         self.kappa[idx] = kappa
         self.det[idx] = det
-        self.margin[idx] = self._margin(d2)
+        self.margin[idx] = margin
         self.s_peak[idx] = 0.0
         self.s_kmin[idx] = self.kappa[idx]
         self.s_ksum[idx] = self.kappa[idx]
@@ -196,8 +229,7 @@ class Core:
 
     def _margin(self, d2):
         d = np.sqrt(d2)
-        p = self.params
-        return np.minimum(d - abs(p.l2 - p.l3), p.l2 + p.l3 - d)
+        return np.minimum(d - self.kc.reach_min, self.kc.reach_max - d)
 
     # ------------------------------------------------------------------ step
     def step(self, action: np.ndarray) -> np.ndarray:
@@ -208,9 +240,8 @@ class Core:
         :data:`STEP_KEYS` (see :meth:`info_arrays`).
         """
         if self.backend == "numba":
-            _nb.step_nb(self._c, self.k.ug, self.k.origin, self.k.sigma_i, self.k.coulomb, self.k.viscous,
-                        self.k.inv_effort_limits, self.k.inv_theta_speed_limits, self.offsets, action,
-                        self.zeta, self.zd, self.step_idx, self.X0, self.dX, self.T, self.kappa, self.det,
+            _nb.step_nb(self._kv, self._sv, self.offsets, action, self.zeta, self.zd, self.step_idx, self.X0,
+                        self.dX, self.T, self.kappa, self.det,
                         self.margin, self.ratio, self.L0, self.clipped_total, self.s_peak, self.s_kmin,
                         self.s_ksum, self.s_count, self.s_stroke, self.s_speed, self.s_cross, self.s_reach,
                         self.record, self.zeta_hist if self.record else self._dummy_hist,
@@ -239,97 +270,101 @@ class Core:
         return info
 
     def _step_numpy(self, action: np.ndarray) -> dict:
-        """The step in numpy (the reference for the numba backend)."""
-        k, n = self.k, self.n
+        """The step in numpy (the reference for the numba backend): the four stages."""
+        ramp = self.apply_action(action)
+        sub = self.evaluate_substeps(ramp)
+        self.accumulate_scores(sub)
+        stroke_exit = (np.abs(sub.zeta) > self.params.zeta_max).any(axis=(1, 2))
+        unreachable = ~sub.reach.all(-1)
+        # new state
+        self.det[:] = sub.det[:, -1]
+        self.zeta[:] = sub.zeta[:, -1]
+        self.zd[:] = ramp.v1
+        self.kappa[:] = sub.kappa[:, -1]
+        self.margin[:] = sub.margin[:, -1]
+        self.ratio[:] = np.minimum(sub.ratio_act, EFFORT_RATIO_CAP)
+        self.step_idx += 1
+        if self.record:
+            j = np.minimum(self.step_idx, self.zeta_hist.shape[1] - 1)
+            self.zeta_hist[np.arange(self.n), j] = self.zeta
+            self.v_hist[np.arange(self.n), j] = ramp.v1
+        terminated = stroke_exit | unreachable
+        truncated = ~terminated & (self.step_idx * self.dt >= self.T - _T_EPS)
+        out = {"terminated": terminated, "truncated": truncated, "stroke_exit": stroke_exit,
+               "unreachable": unreachable}
+        out.update(self.reward(ramp, sub, terminated))
+        out.update({"action_clipped": ramp.clipped, "action_clipped_total": self.clipped_total.copy(),
+                    "t": self.step_idx * self.dt})
+        return out
+
+    def apply_action(self, action: np.ndarray) -> ActionRamp:
+        """Stage 1: clip ``action`` (n, 3) and ramp zetadot linearly to the command over the step."""
         a = np.clip(action, -1.0, 1.0)
         clipped = np.count_nonzero(a != action, axis=-1)
         self.clipped_total += clipped
-        # _apply_action: the command, reached linearly over the step (constant zetaddot)
         v0 = self.zd.copy()
         v1 = a * self.vmax
-        acc = (v1 - v0) / self.dt
-        # _integrate: the zeta motion and the robot at the K sub-samples
+        return ActionRamp(clipped, v0, v1, (v1 - v0) / self.dt)
+
+    def evaluate_substeps(self, ramp: ActionRamp) -> SubSamples:
+        """Stage 2: the zeta motion and the robot (:func:`pkm_env.evaluator.evaluate`) at the K sub-samples."""
+        v0, acc = ramp.v0, ramp.acc
         z = self.zeta[:, None, :] + v0[:, None, :] * self.offsets_c + acc[:, None, :] * self.offsets2
         zdv = v0[:, None, :] + acc[:, None, :] * self.offsets_c
         zdd = np.broadcast_to(acc[:, None, :], z.shape)
         t = (self.step_idx * self.dt)[:, None] + self.offsets                     # (n, K)
-        X, Xd, Xdd = _kernel.quintic_path(self.X0, self.dX, self.T, t)
-        ev = _kernel.evaluate(k, X, Xd, Xdd, z, zdv, zdd)
+        X, Xd, Xdd = quintic_path(self.X0, self.dX, self.T, t)
+        ev = evaluate(self.params, X, Xd, Xdd, z, zdv, zdd)
+        inv_lim = self.kc.inv_effort_limits
         reach = ev.reachable                                                       # (n, K)
-        ratio = np.abs(ev.efforts) * k.inv_effort_limits                           # (n, K, 6)
+        with np.errstate(invalid="ignore"):
+            ratio = np.abs(ev.efforts) * inv_lim                                   # (n, K, 6)
         ratio = np.where(reach[..., None], ratio, np.inf)
         first = self.step_idx == 0
         if first.any():     # the t = 0 sample, evaluated with this step's zetaddot
-            r0 = np.abs(np.einsum("nij,nj->ni", self.L0, acc)) * k.inv_effort_limits
+            r0 = np.abs(np.einsum("nij,nj->ni", self.L0, acc)) * inv_lim
             r0 = np.where(first[:, None], r0, 0.0)
         else:
-            r0 = 0.0
+            r0 = np.zeros((self.n, 6))
         ratio_act = np.maximum(ratio.max(axis=1), r0)                              # (n, 6)
         kappa = np.where(reach, ev.kappa, 0.0)
         signs = np.sign(np.concatenate([self.det[:, None], ev.det], axis=1))
-        stroke_exit = (np.abs(z) > self.params.zeta_max).any(axis=(1, 2))
-        unreachable = ~reach.all(-1)
-        # running scores over the samples with t <= duration
-        valid = t <= self.T[:, None] + _T_EPS
-        if valid.all():
-            self.s_peak[:] = np.maximum(self.s_peak, ratio_act.max(-1))
-        else:
-            vpeak = np.where(valid[..., None], ratio, 0.0).max(axis=(1, 2))
-            self.s_peak[:] = np.maximum(self.s_peak, np.maximum(vpeak, np.max(r0, axis=-1) if first.any() else 0.0))
-        self.s_kmin[:] = np.minimum(self.s_kmin, np.where(valid, kappa, np.inf).min(-1))
-        self.s_ksum += np.where(valid, kappa, 0.0).sum(-1)
-        self.s_count += valid.sum(-1)
-        self.s_stroke &= ~(valid[..., None] & (np.abs(z) > self.params.zeta_max * (1 + 1e-9))).any(axis=(1, 2))
-        tdr = np.where(reach[..., None], np.abs(ev.theta_dot) * k.inv_theta_speed_limits, np.nan)
-        sp_ok = (tdr <= 1 + 1e-9).all(-1)
-        sp_ok &= (np.abs(zdv) <= self.vmax * (1 + 1e-9)).all(-1)
-        self.s_speed &= ~(valid & ~sp_ok).any(-1)
         cross = (signs[:, 1:] == 0) | (signs[:, 1:] * signs[:, :-1] < 0)           # (n, K)
-        crossing = cross.any(-1)
-        self.s_cross |= (valid & cross).any(-1)
-        self.s_reach &= ~(valid & ~reach).any(-1)
-        # new state
-        self.det[:] = ev.det[:, -1]
-        self.zeta[:] = z[:, -1]
-        self.zd[:] = v1
-        self.kappa[:] = kappa[:, -1]
-        self.margin[:] = self._margin(ev.d2[:, -1])
-        self.ratio[:] = np.minimum(ratio_act, EFFORT_RATIO_CAP)
-        self.step_idx += 1
-        if self.record:
-            j = np.minimum(self.step_idx, self.zeta_hist.shape[1] - 1)
-            self.zeta_hist[np.arange(n), j] = self.zeta
-            self.v_hist[np.arange(n), j] = v1
-        terminated = stroke_exit | unreachable
-        truncated = ~terminated & (self.step_idx * self.dt >= self.T - _T_EPS)
-        # reward and cost
-        w = self.w
-        peak = np.minimum(ratio_act.max(-1), EFFORT_RATIO_CAP)
-        kmin = np.where(crossing, 0.0, kappa.min(-1))
-        low = np.maximum(0.0, 1.0 - kmin / self.rigidity_threshold)
-        excess = np.maximum(0.0, peak - 1.0)
-        stroke_use = np.abs(z).max(axis=(1, 2)) / self.params.zeta_max
-        speed_use = np.maximum(np.abs(zdv).max(axis=(1, 2)) / self.vmax,
-                               np.nan_to_num(tdr, nan=1.0).max(axis=(1, 2)))
-        dv = (v1 - v0) / self.vmax
-        terms = {
-            "reward_rigidity": w["rigidity"] * kmin,
-            "reward_low_rigidity": -w["low_rigidity"] * low,
-            "reward_effort": -w["effort"] * excess,
-            "reward_effort_shaping": -w["effort_shaping"] * peak * peak,
-            "reward_stroke": -w["stroke"] * np.clip((stroke_use - 0.9) / 0.1, 0.0, 2.0),
-            "reward_speed": -w["speed"] * np.clip((speed_use - 0.9) / 0.1, 0.0, 2.0),
-            "reward_smoothness": -w["smoothness"] * (dv * dv).mean(-1),
-            "reward_termination": -w["termination"] * terminated,
-        }
-        reward = sum(terms.values())
-        out = {"reward": reward, "terminated": terminated, "truncated": truncated,
-               "stroke_exit": stroke_exit, "unreachable": unreachable}
-        out.update(terms)
-        out.update({"cost": excess + low, "cost_effort": excess, "cost_rigidity": low,
-                    "peak_effort_ratio": peak, "min_rigidity": kmin, "singularity_crossed": crossing,
-                    "action_clipped": clipped, "action_clipped_total": self.clipped_total.copy(),
-                    "t": self.step_idx * self.dt})
+        tdr = np.where(reach[..., None], np.abs(ev.theta_dot) * self.kc.inv_theta_speed_limits, np.nan)
+        return SubSamples(t, z, zdv, reach, ratio, r0, ratio_act, kappa, ev.det, ev.margin, tdr, cross)
+
+    def accumulate_scores(self, sub: SubSamples) -> None:
+        """Stage 3: the episode's running scores over the sub-samples with t <= duration (SPEC section 6)."""
+        valid = sub.t <= self.T[:, None] + _T_EPS
+        if valid.all():
+            self.s_peak[:] = np.maximum(self.s_peak, sub.ratio_act.max(-1))
+        else:
+            vpeak = np.where(valid[..., None], sub.ratio, 0.0).max(axis=(1, 2))
+            self.s_peak[:] = np.maximum(self.s_peak, np.maximum(vpeak, np.max(sub.r0, axis=-1)))
+        self.s_kmin[:] = np.minimum(self.s_kmin, np.where(valid, sub.kappa, np.inf).min(-1))
+        self.s_ksum += np.where(valid, sub.kappa, 0.0).sum(-1)
+        self.s_count += valid.sum(-1)
+        zmax = self.params.zeta_max
+        self.s_stroke &= ~(valid[..., None] & (np.abs(sub.zeta) > zmax * (1 + 1e-9))).any(axis=(1, 2))
+        sp_ok = (sub.theta_ratio <= 1 + 1e-9).all(-1)
+        sp_ok &= (np.abs(sub.zetadot) <= self.vmax * (1 + 1e-9)).all(-1)
+        self.s_speed &= ~(valid & ~sp_ok).any(-1)
+        self.s_cross |= (valid & sub.crossing).any(-1)
+        self.s_reach &= ~(valid & ~sub.reach).any(-1)
+
+    def reward(self, ramp: ActionRamp, sub: SubSamples, terminated: np.ndarray) -> dict:
+        """Stage 4: the reward, its terms, the cost and the step's diagnostics (:func:`_reward.reward_terms`)."""
+        peak = np.minimum(sub.ratio_act.max(-1), EFFORT_RATIO_CAP)
+        crossing = sub.crossing.any(-1)
+        kmin = np.where(crossing, 0.0, sub.kappa.min(-1))
+        stroke_use = np.abs(sub.zeta).max(axis=(1, 2)) / self.params.zeta_max
+        speed_use = np.maximum(np.abs(sub.zetadot).max(axis=(1, 2)) / self.vmax,
+                               np.nan_to_num(sub.theta_ratio, nan=1.0).max(axis=(1, 2)))
+        dv = (ramp.v1 - ramp.v0) / self.vmax
+        values = _reward.reward_terms(self.sc, kmin, peak, stroke_use, speed_use, (dv * dv).mean(-1),
+                                      terminated.astype(float))
+        out = dict(zip(_reward.REWARD_OUTPUTS, values))
+        out.update({"peak_effort_ratio": peak, "min_rigidity": kmin, "singularity_crossed": crossing})
         return out
 
     # ----------------------------------------------------------- observation
@@ -337,12 +372,13 @@ class Core:
         """(n, OBS_SIZE) float32, the table of the env's docstring (a new array)."""
         if self.backend == "numba":
             obs = np.empty((self.n, OBS_SIZE), np.float32)
-            _nbo.observation_nb(self._c, self.preview, POSE_SCALE, PREVIEW_SCALE, MARGIN_SCALE, self._lo, self._hi,
+            _nbo.observation_nb(self._kv, self._sv, self.preview, POSE_SCALE, PREVIEW_SCALE, MARGIN_SCALE, self._lo,
+                                self._hi,
                                self.zeta, self.zd, self.step_idx, self.X0, self.dX, self.T, self.kappa,
                                self.margin, self.ratio, obs)
             return obs
         t = self.step_idx * self.dt
-        X, _, _ = _kernel.quintic_path(self.X0, self.dX, self.T, t[:, None] + self.preview)   # (n, 5, 3)
+        X, _, _ = quintic_path(self.X0, self.dX, self.T, t[:, None] + self.preview)   # (n, 5, 3)
         obs = np.concatenate([
             self.zeta / self.params.zeta_max, self.zd / self.vmax, X[:, 0] / POSE_SCALE,
             ((X[:, 1:] - X[:, :1]) / PREVIEW_SCALE).reshape(self.n, -1),

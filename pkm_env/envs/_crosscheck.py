@@ -19,7 +19,7 @@ import math
 
 import numpy as np
 
-from . import _kernel
+from ..evaluator import quintic_path
 from ._core import EFFORT_RATIO_CAP
 
 __all__ = ["PymunkCrossCheck", "ENGINE_DT", "EFFORT_FLOOR"]
@@ -85,7 +85,7 @@ class PymunkCrossCheck:
         zdot = zd0 + acc * s
         zdd = np.broadcast_to(acc, zeta.shape)
         t = (c.step_idx[i] - 1) * c.dt + self.offsets
-        X, Xd, Xdd = _kernel.quintic_path(c.X0[i], c.dX[i], np.asarray(c.T[i]), t)
+        X, Xd, Xdd = quintic_path(c.X0[i], c.dX[i], np.asarray(c.T[i]), t)
         q, _, _ = self.robot.full_coordinates(X, Xd, Xdd, zeta, zdot, zdd)
         # the engine runs one sample behind: the driver velocity of a sample needs the next sample, so the
         # step's last sample is driven next time (the boundary sample, where zetaddot jumps, is not compared)

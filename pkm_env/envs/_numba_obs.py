@@ -8,28 +8,36 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ._numba_step import DT, FM, VMAX, ZMAX
+from ..evaluator import cache
+from ..evaluator.numba_backend import FM, quintic_nb, unpack_robot
+from . import _reward
+from ._numba_step import unpack_step
 
 __all__ = ["observation_nb"]
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
-def observation_nb(c, preview, pose_scale, preview_scale, margin_scale, lo, hi,
+def observation_nb(kv, sv, preview, pose_scale, preview_scale, margin_scale, lo, hi,
                    zeta, zd, step_idx, X0, dX, T, kappa_s, margin, ratio_s, obs):
-    """The observation table of the env's docstring into ``obs`` (n, 32) float32."""
+    """The observation table of the env's docstring into ``obs`` (n, 32) float32.
+
+    ``kv, sv``: ``np.array`` of the env's :class:`pkm_env.evaluator.RobotConstants` and
+    :class:`pkm_env.envs._reward.StepConstants`.
+    """
     n, P, Q = zeta.shape[0], preview.shape[0], obs.shape[1]
     Xp = np.empty((P, 3))
     v = np.empty(Q)
-    dt = c[DT]
+    kc, sc = unpack_robot(kv), unpack_step(sv)
+    dt = sc.dt
     # the per-env constants out of the loop, as reciprocals (the loop then has one division per env)
-    izmax, ivmax, imargin = 1.0 / c[ZMAX], 1.0 / c[VMAX], 1.0 / margin_scale
+    izmax, ivmax, imargin = 1.0 / kc.zeta_max, 1.0 / sc.vmax, 1.0 / margin_scale
     ipose, iprev = 1.0 / pose_scale, 1.0 / preview_scale
     for i in range(n):
         t = step_idx[i] * dt
         iT = 1.0 / T[i]
         for k in range(P):
             tau = min(max((t + preview[k]) * iT, 0.0), 1.0)
-            sq = tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * (tau * tau))
+            sq = quintic_nb(tau)[0]
             for m in range(3):
                 Xp[k, m] = X0[i, m] + sq * dX[i, m]
         for m in range(3):
@@ -52,3 +60,6 @@ def observation_nb(c, preview, pose_scale, preview_scale, margin_scale, lo, hi,
             if x != x:
                 x = 0.0
             obs[i, q] = np.float32(min(max(x, lo[q]), hi[q]))
+
+
+cache.guard(__name__.rsplit(".", 1)[-1], [observation_nb], depends=[_reward.__file__])

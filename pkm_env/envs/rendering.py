@@ -12,7 +12,7 @@ import numpy as np
 
 from .. import kinematics
 from ..errors import InvalidInputError
-from . import _kernel
+from ..evaluator import quintic_path
 
 __all__ = ["Renderer", "WIDTH", "HEIGHT"]
 
@@ -70,12 +70,12 @@ class Renderer:
             return self._finish()
         # the path, and the pose now
         ts = np.linspace(0.0, task.duration, 60)
-        Xp, _, _ = _kernel.quintic_path(core.X0[i], core.dX[i], np.asarray(core.T[i]), ts)
+        Xp, _, _ = quintic_path(core.X0[i], core.dX[i], np.asarray(core.T[i]), ts)
         pts = self._px(Xp[:, :2])
         if np.ptp(pts, axis=0).max() >= 1.0:
             draw.lines(s, _PATH, False, pts.tolist(), 2)
         t = float(core.step_idx[i] * core.dt)
-        X, _, _ = _kernel.quintic_path(core.X0[i], core.dX[i], np.asarray(core.T[i]), np.array([t]))
+        X, _, _ = quintic_path(core.X0[i], core.dX[i], np.asarray(core.T[i]), np.array([t]))
         X, zeta = X[0], core.zeta[i]
         theta, _ = kinematics.inverse_kinematics(p, X, zeta, on_unreachable="nan")
         A, B, C = kinematics.chain_points(p, X, zeta, np.nan_to_num(theta))

@@ -1,4 +1,4 @@
-"""The single env: API checkers, kernel against the model, motion, scores, determinism, pickling, rendering."""
+"""The single env: API checkers, motion, scores, determinism, pickling, rendering."""
 
 import math
 import pickle
@@ -10,7 +10,6 @@ import pytest
 
 import pkm_env
 from pkm_env.envs import ENV_ID, SafetyCostWrapper, register_envs
-from pkm_env.envs._kernel import KernelConstants, evaluate
 from pkm_env.envs.redundant_3prrr import Redundant3PRRR, draw_training_seed
 from pkm_env.errors import InvalidInputError
 from pkm_env.scores import score_motion
@@ -34,30 +33,6 @@ def run_episode(env, actions, **reset_kw):
         if te or tr:
             break
     return out
-
-
-# ------------------------------------------------------------------ kernel vs the model
-@pytest.mark.parametrize("preset", ["prototype", "with_friction"])
-def test_kernel_matches_model(preset):
-    robot = pkm_env.Robot(preset)
-    k = KernelConstants(robot.params)
-    rng = np.random.default_rng(1)
-    n = 400
-    X = rng.uniform([-0.1, -0.1, -1.0], [0.1, 0.1, 1.0], (n, 3))
-    zeta = rng.uniform(-0.2, 0.2, (n, 3))
-    Xd, Xdd, zd, zdd = (rng.normal(size=(n, 3)) * s for s in (0.3, 3.0, 0.1, 1.0))
-    ok = robot.is_reachable(X, zeta)
-    ev = evaluate(k, X, Xd, Xdd, zeta, zd, zdd)
-    np.testing.assert_array_equal(ev.reachable, np.all(robot.reachability_margin(X, zeta) >= 0, axis=-1))
-    X, Xd, Xdd, zeta, zd, zdd = (a[ok] for a in (X, Xd, Xdd, zeta, zd, zdd))
-    ev = evaluate(k, X, Xd, Xdd, zeta, zd, zdd)
-    ref = robot.inverse_dynamics(X, Xd, Xdd, zeta, zd, zdd)
-    scale = np.abs(ref) + 1e-3 * robot.params.effort_limit_array
-    assert np.max(np.abs(ev.efforts - ref) / scale) < 1e-9
-    np.testing.assert_allclose(ev.kappa, robot.rigidity(X, zeta), atol=1e-7)
-    np.testing.assert_allclose(ev.det * robot.params.l3**3, robot.det_A_hat(X, zeta), rtol=1e-9, atol=1e-15)
-    np.testing.assert_allclose(ev.theta_dot, robot.chain_motion(X, Xd, Xdd, zeta, zd, zdd).theta_dot,
-                               rtol=1e-9, atol=1e-9)
 
 
 # ------------------------------------------------------------------ checkers
@@ -314,7 +289,7 @@ def test_numba_trig_free_helpers():
     pytest.importorskip("numba")
     from numba import njit
 
-    from pkm_env.envs import _numba_step as nb
+    from pkm_env.evaluator import numba_backend as nb
 
     @njit
     def run(r, a_ref, a):
@@ -337,9 +312,9 @@ def test_numba_trig_free_helpers():
 
 def test_numba_and_numpy_backends_agree():
     pytest.importorskip("numba")
-    from pkm_env.envs import _core
+    from pkm_env.envs import numba_available
 
-    if _core._nb is None:
+    if not numba_available():
         pytest.skip("numba backend disabled (PKM_ENV_BACKEND=numpy)")
     envs = [Redundant3PRRR(task="random", episode_scores="fast") for _ in range(2)]
     envs[1]._core.backend = "numpy"

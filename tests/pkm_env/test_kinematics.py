@@ -209,7 +209,9 @@ def test_rotate_singular_zeta0_det_changes_sign_near_minus_40_deg(robot):
     assert r.min() < 1e-3 and np.all((r >= 0) & (r <= 1))
     # and det(A_hat) equals det(A) / h computed from the SPEC rows directly
     A, _ = robot.velocity_matrices(X[::400], np.zeros(3))
-    np.testing.assert_allclose(det[::400], np.linalg.det(A) / robot.params.h, rtol=1e-12)
+    # (atol: near the crossing det(A_hat) is a difference of terms 1e4 times larger)
+    np.testing.assert_allclose(det[::400], np.linalg.det(A) / robot.params.h, rtol=1e-12,
+                               atol=1e-12 * np.abs(det).max())
 
 
 def test_line_singular_zeta0_is_poorly_conditioned_all_along(robot):

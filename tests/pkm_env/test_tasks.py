@@ -77,8 +77,10 @@ def test_rigidity_grid_matches_model(robot, rng):
     XX, ZZ = np.broadcast_arrays(X[:, None], Z[None])
     ok = robot.is_reachable(XX, ZZ)
     assert 0.2 < ok.mean() < 1.0
-    np.testing.assert_allclose(k[ok], robot.rigidity(XX[ok], ZZ[ok]), atol=1e-12)
-    np.testing.assert_array_equal(s[ok], np.sign(robot.det_A_hat(XX[ok], ZZ[ok])))
+    A_hat = robot.velocity_matrices(XX[ok], ZZ[ok])[0] @ np.diag([1, 1, 1 / robot.params.h])   # independent: SVD
+    sv = np.linalg.svd(A_hat, compute_uv=False)
+    np.testing.assert_allclose(k[ok], sv[:, -1] / sv[:, 0], atol=1e-12)
+    np.testing.assert_array_equal(s[ok], np.sign(np.linalg.det(A_hat)))
     assert np.all(k[~ok] == 0) and np.all(s[~ok] == 0)
 
 

@@ -60,7 +60,7 @@ def test_native_blocks_and_vector_lanes_equal_single_envs(dt, params):
     task 0 turns by more than 0.1 rad within a step (the cos/sin fallback of the Taylor rotation). Against
     single envs (the scalar path, and their episode scores) and against the numpy backend, with and
     without joint friction."""
-    from pkm_env.envs import _core
+    from pkm_env.envs import numba_available
 
     n = 37
     kw = dict(task="random", episode_scores="fast", task_pool=8, dt=dt, robot_params=params)
@@ -87,7 +87,7 @@ def test_native_blocks_and_vector_lanes_equal_single_envs(dt, params):
                 assert s1[key].dtype == s2[key].dtype, key
                 np.testing.assert_allclose(s1[key][m].astype(float), s2[key][m].astype(float), rtol=1e-12,
                                            atol=1e-12, err_msg=key)
-        if _core._nb is not None:
+        if numba_available():
             r3 = ref.step(a)
             np.testing.assert_allclose(r1[0], r3[0], rtol=1e-5, atol=1e-6)
             np.testing.assert_allclose(r1[1], r3[1], rtol=1e-9, atol=1e-8)

@@ -1,0 +1,64 @@
+"""The env's reward and cost (one function for both backends) and the step's constants layout.
+
+:func:`reward_terms` is written with numpy ufuncs on values that may be arrays (the numpy step calls it
+on (n,) arrays) or floats (the numba step compiles this very function with ``njit(inline="always")`` and
+calls it per env): the reward formula exists once. The terms are documented in the env's docstring.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+__all__ = ["StepConstants", "step_constants", "reward_terms", "REWARD_OUTPUTS"]
+
+#: outputs of :func:`reward_terms`, in order
+REWARD_OUTPUTS = ("reward", "reward_rigidity", "reward_low_rigidity", "reward_effort", "reward_effort_shaping",
+                  "reward_stroke", "reward_speed", "reward_smoothness", "reward_termination", "cost",
+                  "cost_effort", "cost_rigidity")
+
+
+class StepConstants(NamedTuple):
+    """Numbers of one env's step besides the robot's (:class:`pkm_env.evaluator.RobotConstants`)."""
+
+    dt: float                    #: [s] control period
+    vmax: float                  #: [m/s] zeta speed limit (the action's unit)
+    rigidity_threshold: float    #: kappa_inv below which the low-rigidity term acts
+    cap: float                   #: cap of the effort ratios in the observation, reward and cost
+    w_rigidity: float
+    w_low_rigidity: float
+    w_effort: float
+    w_effort_shaping: float
+    w_stroke: float
+    w_speed: float
+    w_smoothness: float
+    w_termination: float
+
+
+def step_constants(dt: float, vmax: float, rigidity_threshold: float, cap: float, weights: dict) -> StepConstants:
+    """:class:`StepConstants` from the env's settings; ``weights`` holds every key of the default reward weights."""
+    return StepConstants(float(dt), float(vmax), float(rigidity_threshold), float(cap),
+                         **{"w_" + key: float(v) for key, v in weights.items()})
+
+
+def reward_terms(sc, kmin, peak, stroke_use, speed_use, smoothness, terminated):
+    """The reward, its 8 terms and the cost of one control step (arrays of one shape, or floats).
+
+    kmin : min kappa_inv over the step's sub-samples (0 if det(A_hat) changed sign); peak : the step's
+    peak effort ratio (capped); stroke_use : max |zeta| / zeta_max; speed_use : max speed / limit;
+    smoothness : mean over the zeta of ((v1 - v0) / vmax)^2; terminated : 1.0 or 0.0 (or bool).
+    Returns the 12 values of :data:`REWARD_OUTPUTS`.
+    """
+    low = np.maximum(0.0, 1.0 - kmin / sc.rigidity_threshold)
+    excess = np.maximum(0.0, peak - 1.0)
+    t0 = sc.w_rigidity * kmin
+    t1 = -sc.w_low_rigidity * low
+    t2 = -sc.w_effort * excess
+    t3 = -sc.w_effort_shaping * peak * peak
+    t4 = -sc.w_stroke * np.minimum(np.maximum((stroke_use - 0.9) / 0.1, 0.0), 2.0)
+    t5 = -sc.w_speed * np.minimum(np.maximum((speed_use - 0.9) / 0.1, 0.0), 2.0)
+    t6 = -sc.w_smoothness * smoothness
+    t7 = -sc.w_termination * terminated
+    reward = t0 + t1 + t2 + t3 + t4 + t5 + t6 + t7
+    return reward, t0, t1, t2, t3, t4, t5, t6, t7, excess + low, excess, low
