@@ -7,8 +7,10 @@ compares the two).
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import lapack
 
-from .dynamics import ACTUATED_IDX
+from .dynamics import ACTUATED_IDX, friction_efforts
+from .evaluator import kappa_det
 from .params import RobotParams
 
 __all__ = ["StateDynamics"]
@@ -24,18 +26,15 @@ class StateDynamics:
 
     def __init__(self, params: RobotParams):
         p = self.params = params
-        self.c_zt = p.m2 * p.s2 + p.m3 * p.l2
-        self.c_zb = p.m3 * p.s3
-        self.c_tb = p.m3 * p.l2 * p.s3
+        mc = p.mass_constants
+        self.c_zt, self.c_zb, self.c_tb = mc["c_zt"], mc["c_zb"], mc["c_tb"]
         self.gamma = p.gamma_array
         self.ug = p.guide_directions
         self.origins = p.guide_origins
         K0 = np.zeros((18, 18))
         for i in range(3):
             z, t, b = 3 * i, 3 * i + 1, 3 * i + 2
-            K0[z, z] = p.m1 + p.m2 + p.m3 + p.drive_mass_zeta
-            K0[t, t] = p.m2 * p.s2**2 + p.I2 + p.m3 * p.l2**2 + p.drive_inertia_theta
-            K0[b, b] = p.m3 * p.s3**2 + p.I3
+            K0[z, z], K0[t, t], K0[b, b] = mc["m_zz"], mc["m_tt"], mc["m_bb"]
             for r in (2 * i, 2 * i + 1):           # constant entries of G (zeta and x, y columns) and G^T
                 K0[12 + r, z] = K0[z, 12 + r] = self.ug[i, r - 2 * i]
             K0[12 + 2 * i, 9] = K0[9, 12 + 2 * i] = -1.0
@@ -59,9 +58,7 @@ class StateDynamics:
         gcoef = np.repeat([-p.l2, p.l2, -p.l3, p.l3, p.h, p.h], 3)
         self._sel = np.concatenate([sel, sel, gsel, gsel])
         self._coef = np.concatenate([coef, coef, gcoef, gcoef])
-        self.fc = np.asarray(p.friction_coulomb)
-        self.fv = np.asarray(p.friction_viscous)
-        self.has_friction = bool(np.any(self.fc) or np.any(self.fv))
+        self.has_friction = bool(np.any(p.friction_coulomb) or np.any(p.friction_viscous))
         self._lapack_solve = _lapack_solver()
 
     def trig(self, q: np.ndarray):
@@ -107,8 +104,7 @@ class StateDynamics:
         f[2:9:3] = self.c_tb * td2 * s[15:18]
         tau = efforts
         if self.has_friction:
-            Thd = qdot[ACTUATED_IDX]
-            tau = efforts - (self.fc * np.sign(Thd) + self.fv * Thd)
+            tau = efforts - friction_efforts(self.params, qdot[ACTUATED_IDX])
         f[ACTUATED_IDX] += tau
         f[9:12] = wrench
         # -Gdot qdot = l2 td^2 u(th) + l3 bd^2 u(be) - h ad^2 u'(ag)
@@ -142,12 +138,10 @@ class StateDynamics:
         return abs(det) / fro2**1.5, det, float(np.min(np.abs(s[15:18])))
 
     def rigidity(self, q: np.ndarray):
-        """``(kappa_inv, det(A_hat), min_i |sin(beta_i - theta_i)|)`` at q (exact, by SVD)."""
-        s, c = self.trig(q)
-        l3 = self.params.l3
-        A_hat = np.stack([l3 * c[3:6], l3 * s[3:6], -l3 * (c[3:6] * c[6:9] + s[3:6] * s[6:9])], axis=-1)
-        sv = np.linalg.svd(A_hat, compute_uv=False)
-        return sv[-1] / sv[0], np.linalg.det(A_hat), float(np.min(np.abs(s[15:18])))
+        """``(kappa_inv, det(A_hat), min_i |sin(beta_i - theta_i)|)`` at q (exact: the evaluator's ``kappa_det``)."""
+        kappa, det = kappa_det(self.params, q[9:12], q[2:9:3])
+        s, _ = self.trig(q)
+        return float(kappa), float(det) * self.params.l3**3, float(np.min(np.abs(s[15:18])))
 
     def project(self, q: np.ndarray, qdot: np.ndarray, tol: float = 1e-13, max_iter: int = 6):
         """Project ``q`` onto g = 0 (Gauss-Newton, min-norm) and ``qdot`` onto G qdot = 0 (M-weighted).
@@ -173,8 +167,6 @@ class StateDynamics:
 
 def _lapack_solver():
     """``solve(A, b)`` by LAPACK ``dgesv`` without numpy.linalg's per-call overhead."""
-    from scipy.linalg import lapack
-
     dgesv = lapack.dgesv
 
     def solve(A, b):

@@ -150,6 +150,15 @@ def _margin(params: RobotParams, d2):
     return np.minimum(d - abs(params.l2 - params.l3), params.l2 + params.l3 - d)
 
 
+def _a_hat_columns(params: RobotParams, X, beta):
+    """Columns of ``A_hat / l3`` (eq. 6 scaled by diag(1, 1, 1/h)), each (..., 3) over the chains i.
+
+    ``cos b_i``, ``sin b_i`` and ``-cos(b_i - gamma_i - alpha)``: row i of ``A_hat / l3`` is their entry i.
+    """
+    ag = X[..., 2:3] + params.gamma_array
+    return np.cos(beta), np.sin(beta), -np.cos(beta - ag)
+
+
 def _kappa_det(params: RobotParams, X, beta):
     """``kappa_inv`` and ``det(A_hat) / l3^3`` (...) from the pose X (..., 3) and the passive angles (..., 3).
 
@@ -157,8 +166,7 @@ def _kappa_det(params: RobotParams, X, beta):
     in closed form: eigenvalues of the symmetric 3x3 ``A_hat^T A_hat`` (trigonometric solution), the
     smallest one from ``det(A_hat)^2`` for accuracy near a singularity. NaN where beta is NaN.
     """
-    ag = X[..., 2:3] + params.gamma_array
-    c0, c1, c2 = np.cos(beta), np.sin(beta), -np.cos(beta - ag)
+    c0, c1, c2 = _a_hat_columns(params, X, beta)
     det = (c0[..., 0] * (c1[..., 1] * c2[..., 2] - c1[..., 2] * c2[..., 1])
            - c1[..., 0] * (c0[..., 1] * c2[..., 2] - c0[..., 2] * c2[..., 1])
            + c2[..., 0] * (c0[..., 1] * c1[..., 2] - c0[..., 2] * c1[..., 1]))

@@ -33,8 +33,10 @@ import numpy as np
 
 from ._state_dynamics import StateDynamics
 from ._validation import as_batch
-from .dynamics import ACTUATED_IDX, X_IDX
+from .dynamics import ACTUATED_IDX, BETA_IDX, X_IDX
 from .errors import InvalidInputError
+from .evaluator import kappa_det
+from .kinematics import full_coordinates
 from .params import RobotParams
 
 __all__ = ["SimulationEvent", "Trajectory", "StateDynamics", "consistent_state", "forward_dynamics"]
@@ -121,8 +123,6 @@ def consistent_state(params: RobotParams, X, zeta, Xdot=None, zetadot=None):
     X : (3,) [m, m, rad]; zeta : (3,) [m]; Xdot : (3,) [m/s, m/s, rad/s] (default 0); zetadot : (3,) [m/s].
     Raises :class:`UnreachableError` if the pose cannot be reached with this zeta.
     """
-    from .kinematics import full_coordinates
-
     X = as_batch("X", X, (3,))
     zeta = as_batch("zeta", zeta, (3,))
     Xdot = np.zeros(3) if Xdot is None else as_batch("Xdot", Xdot, (3,))
@@ -273,8 +273,5 @@ def _integrate(sd: StateDynamics, t, q, qd, efforts, wfn, max_step, singular_tol
 
 
 def _rigidity_of(sd: StateDynamics, q: np.ndarray) -> np.ndarray:
-    """kappa_inv (K,) of every sample, one batched SVD."""
-    l3, be, ag = sd.params.l3, q[:, 2:9:3], q[:, 11:12] + sd.gamma
-    A_hat = np.stack([l3 * np.cos(be), l3 * np.sin(be), -l3 * np.cos(be - ag)], axis=-1)
-    sv = np.linalg.svd(A_hat, compute_uv=False)
-    return sv[:, -1] / sv[:, 0]
+    """kappa_inv (K,) of every sample (:func:`pkm_env.evaluator.kappa_det`, batched)."""
+    return kappa_det(sd.params, q[:, X_IDX], q[:, BETA_IDX])[0]

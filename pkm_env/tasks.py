@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InvalidInputError, UnreachableError
+from .evaluator import quintic, rigidity_sign
 from .params import RobotParams
 
 __all__ = ["TASK_IDS", "HELDOUT_SEEDS", "Task", "make_task", "quintic", "rigidity_grid", "branch_start"]
@@ -35,19 +36,6 @@ _RANDOM_ALPHA = 60.0 * _DEG
 _RANDOM_DURATION = (1.0, 3.0)
 _RANDOM_MIN_BOUND = 0.05
 _RANDOM_MAX_DRAWS = 200
-
-
-def quintic(tau):
-    """Quintic rest-to-rest time law and its derivatives with respect to ``tau`` in [0, 1].
-
-    tau : (...) array_like, dimensionless (clipped to [0, 1]).
-    Returns ``s, ds/dtau, d2s/dtau2``, each (...).
-    """
-    tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
-    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-    ds = 30.0 * tau**2 * (1.0 - tau) ** 2
-    dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
-    return s, ds, dds
 
 
 @dataclass(frozen=True, eq=False)
@@ -120,54 +108,16 @@ class Task:
 def rigidity_grid(params: RobotParams, X, zeta, *, mask_stroke: bool = True):
     """kappa_inv and the sign of det(A_hat) for every pair of poses and zeta, unreachable ones masked.
 
-    A fast kernel for grid searches: the chain angles by eq. (4) in atan2 form, then the singular values of
-    ``A_hat`` in closed form (eigenvalues of the symmetric 3x3 ``A_hat^T A_hat``, the smallest one from
-    ``det(A_hat)^2`` for accuracy near a singularity). Tested against :func:`kinematics.rigidity`.
+    The evaluator's :func:`pkm_env.evaluator.rigidity_sign` over the grid of pairs (tested against an SVD).
 
     X : (P, 3) array_like, [m, m, rad]; zeta : (G, 3) array_like, [m]; ``mask_stroke=False`` evaluates
     zeta outside the stroke too. Returns ``kappa`` (P, G) (0 where unreachable or outside the stroke)
     and ``sign`` (P, G) in {-1, 0, +1}
     (0 where unreachable).
     """
-    p = params
-    X = np.asarray(X, dtype=float)[:, None, None, :]                         # (P, 1, 1, 3)
+    X = np.asarray(X, dtype=float)[:, None, :]                               # (P, 1, 3)
     zeta = np.asarray(zeta, dtype=float)[None, :, :]                         # (1, G, 3)
-    g = p.gamma_array
-    ag = X[..., 2] + g                                                       # (P, 1, 3)
-    org, dirs = p.guide_origins, p.guide_directions
-    rx = X[..., 0] - p.h * np.sin(ag) - org[:, 0] - zeta * dirs[:, 0]       # (P, G, 3) C_i - A_i
-    ry = X[..., 1] + p.h * np.cos(ag) - org[:, 1] - zeta * dirs[:, 1]
-    d2 = rx * rx + ry * ry
-    e3 = d2 + p.l2**2 - p.l3**2
-    disc = 4.0 * p.l2**2 * d2 - e3 * e3
-    ok = np.all(disc >= 0.0, axis=-1)
-    if mask_stroke:
-        ok = ok & np.all(np.abs(zeta) <= p.zeta_max + 1e-12, axis=-1)
-    theta = np.arctan2(ry, rx) + p.sigma_array * np.arctan2(np.sqrt(np.maximum(disc, 0.0)), e3)
-    beta = np.arctan2(ry - p.l2 * np.sin(theta), rx - p.l2 * np.cos(theta))
-    # rows of A_hat / l3: [cos b, sin b, -cos(b - gamma - alpha)]
-    c0, c1, c2 = np.cos(beta), np.sin(beta), -np.cos(beta - ag)
-    det = (c0[..., 0] * (c1[..., 1] * c2[..., 2] - c1[..., 2] * c2[..., 1])
-           - c1[..., 0] * (c0[..., 1] * c2[..., 2] - c0[..., 2] * c2[..., 1])
-           + c2[..., 0] * (c0[..., 1] * c1[..., 2] - c0[..., 2] * c1[..., 1]))
-    # M = A_hat^T A_hat (columns are c0, c1, c2 over the three rows)
-    m00, m11, m22 = np.sum(c0 * c0, -1), np.sum(c1 * c1, -1), np.sum(c2 * c2, -1)
-    m01, m02, m12 = np.sum(c0 * c1, -1), np.sum(c0 * c2, -1), np.sum(c1 * c2, -1)
-    q = (m00 + m11 + m22) / 3.0
-    p1 = m01**2 + m02**2 + m12**2
-    p2 = (m00 - q) ** 2 + (m11 - q) ** 2 + (m22 - q) ** 2 + 2.0 * p1
-    pp = np.sqrt(np.maximum(p2 / 6.0, 1e-300))
-    b00, b11, b22 = (m00 - q) / pp, (m11 - q) / pp, (m22 - q) / pp
-    b01, b02, b12 = m01 / pp, m02 / pp, m12 / pp
-    r = 0.5 * (b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02))
-    e_max = q + 2.0 * pp * np.cos(np.arccos(np.clip(r, -1.0, 1.0)) / 3.0)
-    s_rest = 3.0 * q - e_max                                                 # e_mid + e_min
-    prod = det * det / e_max                                                 # e_mid * e_min
-    e_mid = 0.5 * (s_rest + np.sqrt(np.maximum(s_rest * s_rest - 4.0 * prod, 0.0)))
-    e_min = prod / np.maximum(e_mid, 1e-300)
-    kappa = np.where(ok, np.sqrt(np.maximum(e_min, 0.0) / e_max), 0.0)
-    sign = np.where(ok, np.sign(det), 0).astype(int)
-    return kappa, sign
+    return rigidity_sign(params, X, zeta, mask_stroke=mask_stroke)
 
 
 def _grid(zeta_max: float, n: int, center=None, half: float | None = None) -> np.ndarray:

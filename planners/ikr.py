@@ -21,11 +21,13 @@ global optimisation) and demands large accelerations: with the 430 kg reflected 
 
 from __future__ import annotations
 
-import functools
 import time
 
 import numpy as np
 
+from pkm_env.evaluator import a_hat_columns, chain_angles
+
+from . import _require_positive
 from ._common import PLAN_DT
 
 __all__ = ["plan_ikr", "phi", "DEFAULTS"]
@@ -34,12 +36,6 @@ DEFAULTS = {"gain": 20.0, "w_stroke": 0.0, "d_stroke": 0.03, "w_reach": 1.0, "d_
             "fd_step": 1e-5, "substeps": 1, "ramp_s": 0.05,
             "max_rate": 1.0}
 _OFFSETS = np.concatenate([np.eye(3), -np.eye(3)])
-
-
-@functools.lru_cache(maxsize=16)
-def _constants(params):
-    """Arrays derived from the parameters, computed once per robot."""
-    return params.gamma_array, params.guide_origins, params.guide_directions, params.sigma_array
 
 
 def phi(params, X, zeta, *, w_stroke=1.0, d_stroke=0.03, w_reach=1.0, d_reach=0.02):
@@ -52,19 +48,10 @@ def phi(params, X, zeta, *, w_stroke=1.0, d_stroke=0.03, w_reach=1.0, d_reach=0.
     p = params
     X = np.asarray(X, dtype=float)
     zeta = np.asarray(zeta, dtype=float)
-    gamma, org, dirs, sigma = _constants(p)
-    ag = X[..., 2:3] + gamma                                                 # X (3,) or one per row (G, 3)
-    rx = X[..., 0:1] - p.h * np.sin(ag) - org[:, 0] - zeta * dirs[:, 0]     # (G, 3) C_i - A_i
-    ry = X[..., 1:2] + p.h * np.cos(ag) - org[:, 1] - zeta * dirs[:, 1]
-    d2 = rx * rx + ry * ry
-    d = np.sqrt(d2)
-    margin = np.minimum(d - abs(p.l2 - p.l3), p.l2 + p.l3 - d)
-    e3 = d2 + p.l2**2 - p.l3**2
-    disc = np.maximum(4.0 * p.l2**2 * d2 - e3 * e3, 0.0)
-    theta = np.arctan2(ry, rx) + sigma * np.arctan2(np.sqrt(disc), e3)
-    beta = np.arctan2(ry - p.l2 * np.sin(theta), rx - p.l2 * np.cos(theta))
+    ch = chain_angles(p, X, zeta)                                            # (G, 3) each
+    margin = ch.margin
     # rows of A_hat / l3, one per chain: (cos b_i, sin b_i, w_i), w_i = -cos(b_i - alpha - gamma_i)
-    cb, sb, w = np.cos(beta), np.sin(beta), -np.cos(beta - ag)
+    cb, sb, w = a_hat_columns(p, X, ch.beta)
     a0, a1, a2 = cb[:, 0], sb[:, 0], w[:, 0]
     b0, b1, b2 = cb[:, 1], sb[:, 1], w[:, 1]
     c0, c1, c2 = cb[:, 2], sb[:, 2], w[:, 2]
@@ -73,8 +60,9 @@ def phi(params, X, zeta, *, w_stroke=1.0, d_stroke=0.03, w_reach=1.0, d_reach=0.
     ab = (a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0)
     det = a0 * bc[0] + a1 * bc[1] + a2 * bc[2]
     adj2 = sum(v * v for v in bc + ca + ab)
-    rigid = 3.0 * np.abs(det) / np.sqrt((3.0 + np.sum(w * w, axis=-1)) * adj2)
-    rigid = np.where(np.all(margin >= 0.0, axis=-1), rigid, 0.0)
+    with np.errstate(invalid="ignore"):
+        rigid = 3.0 * np.abs(det) / np.sqrt((3.0 + np.sum(w * w, axis=-1)) * adj2)
+    rigid = np.where(ch.reachable & np.all(margin >= 0.0, axis=-1), rigid, 0.0)
     s = np.maximum((np.abs(zeta) - (p.zeta_max - d_stroke)) / d_stroke, 0.0)
     r = np.maximum((d_reach - margin) / d_reach, 0.0)
     return rigid - w_stroke * np.sum(s * s, axis=-1) - w_reach * np.sum(r * r, axis=-1)
@@ -120,8 +108,6 @@ def plan_ikr(robot, task, *, gain: float = DEFAULTS["gain"], w_stroke: float = D
         [m] start; default ``task.start_zeta``.
 
     """
-    from . import _require_positive
-
     _require_positive(gain=gain, d_stroke=d_stroke, d_reach=d_reach, fd_step=fd_step, max_rate=max_rate)
     if int(substeps) < 1:
         raise ValueError(f"substeps must be an integer >= 1, got {substeps!r}")

@@ -18,6 +18,10 @@ API
 ``evaluate(params, X, Xd, Xdd, zeta, zd, zdd, *, matrices=False) -> Evaluation``
     numpy: ``efforts (..., 6)`` (inf if singular, NaN if unreachable), ``reachable``, ``kappa``, ``det``
     (det(A_hat) / l3^3), ``margin (..., 3)``, ``theta``, ``beta``, ``theta_dot``, and ``A``, ``B`` on request.
+``chain_angles(params, X, zeta) -> ChainAngles``, ``a_hat_columns(params, X, beta)``
+    numpy: ``theta``, ``beta``, ``margin``, ``reachable`` without the dynamics; the columns of ``A_hat / l3``.
+``kappa_det(params, X, beta) -> (kappa, det)``
+    numpy: kappa_inv and det(A_hat) / l3^3 from the pose and the passive angles (the simulation, the figures).
 ``rigidity_sign(params, X, zeta, *, mask_stroke=True) -> (kappa, sign)``
     numpy: kappa_inv and sign of det(A_hat), 0 where unreachable (the random-task start search).
 ``quintic(tau)``, ``quintic_path(X_start, dX, duration, t)``
@@ -37,7 +41,17 @@ Both backends are checked against each other on random states (``tests/pkm_env/t
 from __future__ import annotations
 
 from .constants import RobotConstants, robot_constants
-from .numpy_backend import Evaluation, evaluate, quintic, quintic_path, rigidity_sign
+from .numpy_backend import (
+           ChainAngles,
+           Evaluation,
+           a_hat_columns,
+           chain_angles,
+           evaluate,
+           kappa_det,
+           quintic,
+           quintic_path,
+           rigidity_sign,
+)
 
-__all__ = ["RobotConstants", "robot_constants", "Evaluation", "evaluate", "rigidity_sign", "quintic",
-           "quintic_path"]
+__all__ = ["RobotConstants", "robot_constants", "Evaluation", "evaluate", "ChainAngles", "chain_angles",
+           "kappa_det", "a_hat_columns", "rigidity_sign", "quintic", "quintic_path"]

@@ -17,7 +17,8 @@ from .. import dynamics as _dyn
 from .. import kinematics as _kin
 from ..params import RobotParams
 
-__all__ = ["Evaluation", "evaluate", "rigidity_sign", "quintic", "quintic_path"]
+__all__ = ["Evaluation", "ChainAngles", "evaluate", "chain_angles", "kappa_det", "a_hat_columns", "rigidity_sign",
+           "quintic", "quintic_path"]
 
 
 class Evaluation(NamedTuple):
@@ -34,6 +35,37 @@ class Evaluation(NamedTuple):
     theta_dot: np.ndarray   #: (..., 3) [rad/s]
     A: np.ndarray | None    #: (..., 3, 3) matrix A of eq. (6) if ``matrices=True``
     B: np.ndarray | None    #: (..., 3, 6) matrix B of eq. (6) if ``matrices=True``
+
+
+class ChainAngles(NamedTuple):
+    """The chains at a batch of poses and zeta, from :func:`chain_angles`."""
+
+    theta: np.ndarray       #: (..., 3) [rad] (NaN where the chain cannot close)
+    beta: np.ndarray        #: (..., 3) [rad]
+    margin: np.ndarray      #: (..., 3) [m] reach margins
+    reachable: np.ndarray   #: (...) bool, every chain closes
+
+
+def chain_angles(params: RobotParams, X, zeta) -> ChainAngles:
+    """Eqs. (4)-(5) and the reach margins at (X, zeta) (broadcast, not validated; NaN where unreachable)."""
+    X, zeta = np.broadcast_arrays(np.asarray(X, dtype=float), np.asarray(zeta, dtype=float))
+    with np.errstate(invalid="ignore"):
+        theta, beta, d2, disc = _kin._chain_geometry(params, X, zeta)
+    return ChainAngles(theta, beta, _kin._margin(params, d2), np.all(disc >= 0.0, axis=-1))
+
+
+def kappa_det(params: RobotParams, X, beta):
+    """``kappa_inv`` and ``det(A_hat) / l3^3`` (...) from poses X (..., 3) and passive angles beta (..., 3).
+
+    The singular values of ``A_hat`` in closed form (the formula of :func:`pkm_env.kinematics.rigidity`).
+    """
+    with np.errstate(invalid="ignore"):
+        return _kin._kappa_det(params, np.asarray(X, dtype=float), np.asarray(beta, dtype=float))
+
+
+def a_hat_columns(params: RobotParams, X, beta):
+    """``cos b_i``, ``sin b_i``, ``-cos(b_i - gamma_i - alpha)``, each (..., 3): the columns of ``A_hat / l3``."""
+    return _kin._a_hat_columns(params, np.asarray(X, dtype=float), beta)
 
 
 def evaluate(params: RobotParams, X, Xd, Xdd, zeta, zd, zdd, *, matrices: bool = False) -> Evaluation:

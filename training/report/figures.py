@@ -11,6 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from pkm_env import kinematics as kin
+from pkm_env.evaluator import chain_angles, kappa_det
+
 __all__ = ["FIGURE_SIZES_PX", "DPI", "method_style", "workspace_figure", "efforts_figure", "zeta_figure",
            "rigidity_figure", "disturbance_figure", "heldout_figure"]
 
@@ -72,23 +75,14 @@ def zeta0_det_grid(robot, alpha: float, half_width: float = 0.35, n: int = 211, 
     Returns ``x`` (n,), ``y`` (n,) [m] and ``det`` (n, n) [m^5] indexed ``[iy, ix]`` (NaN where a chain
     cannot close), plus ``kappa`` (n, n), kappa_inv (NaN where unreachable).
     """
-    from pkm_env import kinematics as kin
-
     p = robot.params
     x = center[0] + np.linspace(-half_width, half_width, n)
     y = center[1] + np.linspace(-half_width, half_width, n)
     xx, yy = np.meshgrid(x, y)
     X = np.stack([xx, yy, np.full_like(xx, alpha)], axis=-1)
-    zeta = np.zeros(3)
-    theta, beta = kin.inverse_kinematics(p, X, zeta, on_unreachable="nan")
-    ok = np.all(np.isfinite(theta), axis=-1)
-    A, _ = kin.velocity_matrices(p, X, zeta, theta=np.where(ok[..., None], theta, 0.0),
-                                 beta=np.where(ok[..., None], beta, 0.0))
-    det = np.where(ok, np.linalg.det(A) / p.h, np.nan)
-    A_hat = A * np.array([1.0, 1.0, 1.0 / p.h])
-    s = np.linalg.svd(A_hat, compute_uv=False)
-    kappa = np.where(ok, s[..., -1] / s[..., 0], np.nan)
-    return x, y, det, kappa
+    ch = chain_angles(p, X, np.zeros(3))
+    kappa, det = kappa_det(p, X, ch.beta)                   # det(A_hat) / l3^3, NaN where unreachable
+    return x, y, np.where(ch.reachable, det * p.l3**3, np.nan), np.where(ch.reachable, kappa, np.nan)
 
 
 def _draw_robot(ax, robot, X, zeta, color, label, linestyle="-", theta=None):
@@ -96,8 +90,6 @@ def _draw_robot(ax, robot, X, zeta, color, label, linestyle="-", theta=None):
 
     theta (3,) [rad]: the active angles when known (a simulated state); else from inverse kinematics.
     """
-    from pkm_env import kinematics as kin
-
     p = robot.params
     if theta is None:
         theta, _ = kin.inverse_kinematics(p, X, zeta, on_unreachable="nan")
@@ -146,8 +138,6 @@ def workspace_figure(path, robot, task, X_path, poses, *, title: str = "") -> No
                        linestyles="--")
         ax.plot([], [], "k--", lw=1.5, label=rf"3RRR singularity locus, $\alpha$ = {np.rad2deg(alpha_mid):.0f}°")
     # where the path itself is singular for the 3RRR: a sign change of det(A_hat) along it at zeta = 0
-    from pkm_env import kinematics as kin
-
     theta0, _ = kin.inverse_kinematics(p, X_path, np.zeros(3), on_unreachable="nan")
     d0 = np.full(len(X_path), np.nan)
     okp = np.all(np.isfinite(theta0), axis=-1)
