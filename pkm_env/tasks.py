@@ -20,7 +20,8 @@ from .errors import InvalidInputError, UnreachableError
 from .evaluator import quintic, rigidity_sign
 from .params import RobotParams
 
-__all__ = ["TASK_IDS", "HELDOUT_SEEDS", "Task", "make_task", "quintic", "rigidity_grid", "branch_start"]
+__all__ = ["TASK_IDS", "HELDOUT_SEEDS", "Task", "make_task", "quintic", "rigidity_grid", "branch_start",
+           "zeta_grid"]
 
 TASK_IDS = ("rotate-singular", "line-singular", "random")
 #: seeds of the held-out ``random`` tasks; training never draws from this range
@@ -120,13 +121,17 @@ def rigidity_grid(params: RobotParams, X, zeta, *, mask_stroke: bool = True):
     return rigidity_sign(params, X, zeta, mask_stroke=mask_stroke)
 
 
-def _grid(zeta_max: float, n: int, center=None, half: float | None = None) -> np.ndarray:
+def zeta_grid(zeta_max: float, n: int, center=None, half: float | None = None) -> np.ndarray:
     """(n^3, 3) grid of zeta [m], over the stroke or over a cube around ``center`` clipped to it."""
     if center is None:
         axes = [np.linspace(-zeta_max, zeta_max, n)] * 3
     else:
         axes = [np.clip(np.linspace(c - half, c + half, n), -zeta_max, zeta_max) for c in center]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+#: the former private name (planners/truncated_sqp.py imports it until it moves to :func:`zeta_grid`)
+_grid = zeta_grid
 
 
 def branch_start(params: RobotParams, X_path, *, grid_points: int = _GRID_POINTS, refine: int = 4):
@@ -137,7 +142,7 @@ def branch_start(params: RobotParams, X_path, *, grid_points: int = _GRID_POINTS
     the best kappa_inv on the chosen branch (grid estimate). Raises :class:`UnreachableError` if no zeta
     of the grid reaches some pose of the path.
     """
-    Z = _grid(params.zeta_max, grid_points)
+    Z = zeta_grid(params.zeta_max, grid_points)
     kappa, sign = rigidity_grid(params, X_path, Z)                           # (P, G)
     if np.any(np.max(kappa, axis=1) <= 0.0):
         p = int(np.argmin(np.max(kappa, axis=1)))
@@ -152,7 +157,7 @@ def branch_start(params: RobotParams, X_path, *, grid_points: int = _GRID_POINTS
     half = 2.0 * params.zeta_max / (grid_points - 1)
     X0 = np.asarray(X_path[:1], dtype=float)
     for _ in range(refine):
-        Zl = _grid(params.zeta_max, 7, center=z, half=half)
+        Zl = zeta_grid(params.zeta_max, 7, center=z, half=half)
         kl, sl = rigidity_grid(params, X0, Zl)
         kl = np.where(sl[0] == best, kl[0], -1.0)
         i = int(np.argmax(kl))

@@ -19,6 +19,7 @@ import math
 
 import numpy as np
 
+from ..crosscheck import PymunkDriver
 from ..evaluator import quintic_path
 from ._core import EFFORT_RATIO_CAP
 
@@ -37,8 +38,6 @@ class PymunkCrossCheck:
     """Runs one :class:`PymunkDriver` alongside env ``i`` of a core (single env only)."""
 
     def __init__(self, robot, core, iterations: int = 100, engine_robot=None):
-        from ..crosscheck import PymunkDriver
-
         self.robot, self.core = robot, core
         engine_robot = robot if engine_robot is None else engine_robot      # tests pass a perturbed one
         self.sub = int(round(core.dt / ENGINE_DT))

@@ -8,8 +8,11 @@ from gymnasium import spaces
 
 from ..errors import InvalidInputError
 from ..robot import Robot
+from ..scores import score_motion
 from ..tasks import HELDOUT_SEEDS, TASK_IDS, Task, make_task
 from . import _core
+from ._crosscheck import PymunkCrossCheck
+from .rendering import Renderer
 
 __all__ = ["Redundant3PRRR", "draw_training_seed", "select_task", "TaskCache", "check_common", "init_common"]
 
@@ -247,7 +250,6 @@ class Redundant3PRRR(gym.Env):
         self._renderer = None
         self._crosscheck = None
         if crosscheck == "pymunk":
-            from ._crosscheck import PymunkCrossCheck
             self._crosscheck = PymunkCrossCheck(self.robot, self._core)
         self._idx0 = np.zeros(1, dtype=np.int64)
 
@@ -299,7 +301,6 @@ class Redundant3PRRR(gym.Env):
         """SPEC section 6 scores of the motion performed so far (meant for a completed path)."""
         if self.episode_scores == "fast":
             return self._core.fast_scores(0)
-        from ..scores import score_motion
         t, zeta, zd, zdd = self.motion()
         return score_motion(self.robot, self.task, t, zeta, zd, zdd, disturbance=self.disturbance).as_dict()
 
@@ -318,7 +319,6 @@ class Redundant3PRRR(gym.Env):
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
         if self._renderer is None:
-            from .rendering import Renderer
             self._renderer = Renderer(self.robot.params, self.render_mode, self.metadata["render_fps"])
         return self._renderer.render(self._core, 0)
 

@@ -19,8 +19,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..errors import InvalidInputError
+from ..scores import score_motion
 from . import _core
 from .redundant_3prrr import check_common, init_common, select_task
+from .rendering import Renderer
 
 __all__ = ["Redundant3PRRRVectorEnv"]
 
@@ -180,7 +182,6 @@ class Redundant3PRRRVectorEnv(VectorEnv):
                 out[key][idx] = v
                 out["_" + key] = mask.copy()
             return out
-        from ..scores import score_motion
         rows = {}
         for i in idx:
             t, z, zd, zdd = c.motion(int(i))
@@ -199,7 +200,6 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         if self.render_mode is None:
             return None
         if self._renderers is None:
-            from .rendering import Renderer
             self._renderers = Renderer(self.robot.params, "rgb_array", self.metadata["render_fps"])
         return tuple(self._renderers.render(self._core, i) for i in range(self.num_envs))
 
