@@ -2,13 +2,13 @@
 
 import gymnasium as gym
 
-from . import _core
+from ._core import numba_available
 from .redundant_3prrr import Redundant3PRRR
 from .vector import Redundant3PRRRVectorEnv
 from .wrappers import SafetyCostWrapper
 
 __all__ = ["Redundant3PRRR", "Redundant3PRRRVectorEnv", "SafetyCostWrapper", "ENV_ID", "register_envs",
-           "compiled_backend_active"]
+           "compiled_backend_active", "numba_available"]
 
 ENV_ID = "pkm_env/Redundant3PRRR-v0"
 #: ceil(3 s / 0.01 s): the longest task (``random``, up to 3 s) at the default dt
@@ -30,4 +30,4 @@ def compiled_backend_active() -> bool:
     That is, the ``fast`` extra is installed and ``PKM_ENV_BACKEND`` is not ``numpy``; the other packages'
     optional compiled passes (the policies' forward pass) follow the same switch.
     """
-    return _core._nb is not None
+    return numba_available()

@@ -19,7 +19,8 @@ import math
 
 import numpy as np
 
-from . import _kernel
+from ..crosscheck import PymunkDriver
+from ..evaluator import quintic_path
 from ._core import EFFORT_RATIO_CAP
 
 __all__ = ["PymunkCrossCheck", "ENGINE_DT", "EFFORT_FLOOR"]
@@ -37,8 +38,6 @@ class PymunkCrossCheck:
     """Runs one :class:`PymunkDriver` alongside env ``i`` of a core (single env only)."""
 
     def __init__(self, robot, core, iterations: int = 100, engine_robot=None):
-        from ..crosscheck import PymunkDriver
-
         self.robot, self.core = robot, core
         engine_robot = robot if engine_robot is None else engine_robot      # tests pass a perturbed one
         self.sub = int(round(core.dt / ENGINE_DT))
@@ -85,7 +84,7 @@ class PymunkCrossCheck:
         zdot = zd0 + acc * s
         zdd = np.broadcast_to(acc, zeta.shape)
         t = (c.step_idx[i] - 1) * c.dt + self.offsets
-        X, Xd, Xdd = _kernel.quintic_path(c.X0[i], c.dX[i], np.asarray(c.T[i]), t)
+        X, Xd, Xdd = quintic_path(c.X0[i], c.dX[i], np.asarray(c.T[i]), t)
         q, _, _ = self.robot.full_coordinates(X, Xd, Xdd, zeta, zdot, zdd)
         # the engine runs one sample behind: the driver velocity of a sample needs the next sample, so the
         # step's last sample is driven next time (the boundary sample, where zetaddot jumps, is not compared)

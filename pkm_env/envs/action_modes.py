@@ -32,18 +32,20 @@ trailing axis of 3 (zeta_1..3).
 
 from __future__ import annotations
 
-import copy
+import dataclasses
 import math
 from typing import NamedTuple
 
 import numpy as np
 
 from ..errors import InvalidInputError
-from . import _kernel
+from ..evaluator import evaluate
+from ..params import RobotParams
 
 __all__ = ["ACTION_MODES", "DEFAULT_ACTION_MODE", "check_action_mode", "AccelerationMode", "Interval",
-           "ForceMap", "stroke_interval", "speed_interval", "combine", "zeta_force_map", "force_interval",
-           "map_action", "FORCE_MARGIN", "BRAKE_FRACTION", "ACCEL_BOX_FACTOR", "REACH_GUARD", "KAPPA_GUARD"]
+           "ForceMap", "without_friction", "stroke_interval", "speed_interval", "combine", "zeta_force_map",
+           "force_interval", "map_action", "FORCE_MARGIN", "BRAKE_FRACTION", "ACCEL_BOX_FACTOR", "REACH_GUARD",
+           "KAPPA_GUARD"]
 
 ACTION_MODES = ("velocity", "acceleration")
 DEFAULT_ACTION_MODE = "velocity"
@@ -139,28 +141,31 @@ class ForceMap(NamedTuple):
     guarded: np.ndarray       #: (...) bool: every evaluation finite, reach margin and kappa_inv above the guards
 
 
-def zeta_force_map(k: _kernel.KernelConstants, X, Xd, Xdd, zeta, zd, s) -> ForceMap:
+def without_friction(params: RobotParams) -> RobotParams:
+    """``params`` with the friction of every actuated joint set to zero (for :func:`zeta_force_map`)."""
+    return dataclasses.replace(params, friction_coulomb=(0.0,) * 6, friction_viscous=(0.0,) * 6)
+
+
+def zeta_force_map(params: RobotParams, X, Xd, Xdd, zeta, zd, s) -> ForceMap:
     """The zeta forces at the times ``s`` of a step as an affine map of its constant acceleration.
 
     ``F0`` is evaluated at every sample at zero acceleration; ``L`` at the first and the last sample at
     the three unit accelerations ``e_m``, the state moving with them (``zeta + zd s + a s^2 / 2``,
     ``zd + a s``), and linearly interpolated in ``s`` in between. Inverse dynamics is linear in the
     accelerations at a fixed state, and the state's change within a step (< 0.1 mm, < 0.02 m/s) enters as
-    a secant, exact at ``a = e_m``. No friction (the caller adds it).
+    a secant, exact at ``a = e_m``. By the evaluator's numpy backend (:func:`pkm_env.evaluator.evaluate`);
+    pass ``params`` through :func:`without_friction` (the caller adds the friction).
 
     X, Xd, Xdd : (..., P, 3) the path at the times s [m, m, rad] and rates; zeta, zd : (..., 3) [m], [m/s]
     at the step's start; s : (P,) [s] after the start, increasing. Returns :class:`ForceMap`.
     """
-    if k.friction:
-        k = copy.copy(k)
-        k.friction = False
     s = np.asarray(s, dtype=float)
     zeta, zd = np.asarray(zeta, dtype=float), np.asarray(zd, dtype=float)
     X, Xd, Xdd = (np.asarray(a, dtype=float) for a in (X, Xd, Xdd))
     z0 = zeta[..., None, :] + zd[..., None, :] * s[:, None]                   # (..., P, 3) coasting
     v0 = np.broadcast_to(zd[..., None, :], z0.shape)
     shape = np.broadcast_shapes(z0.shape, X.shape)
-    ev0 = _kernel.evaluate(k, *(np.broadcast_to(a, shape) for a in (X, Xd, Xdd, z0, v0)), np.zeros(shape))
+    ev0 = evaluate(params, *(np.broadcast_to(a, shape) for a in (X, Xd, Xdd, z0, v0)), np.zeros(shape))
     F0 = ev0.efforts[..., 3:]
     ends = [0, len(s) - 1]
     se = s[ends][:, None, None]                                                # (2, 1, 1)
@@ -168,21 +173,19 @@ def zeta_force_map(k: _kernel.KernelConstants, X, Xd, Xdd, zeta, zd, s) -> Force
     z1 = zeta[..., None, None, :] + zd[..., None, None, :] * se + eye * (0.5 * se * se)   # (..., 2, 3, 3)
     v1 = zd[..., None, None, :] + eye * se
     shape1 = shape[:-2] + (2, 3, 3)
-    ev1 = _kernel.evaluate(k, *(np.broadcast_to(a[..., ends, None, :], shape1) for a in (X, Xd, Xdd)),
-                           *(np.broadcast_to(a, shape1) for a in (z1, v1, eye)))
+    ev1 = evaluate(params, *(np.broadcast_to(a[..., ends, None, :], shape1) for a in (X, Xd, Xdd)),
+                   *(np.broadcast_to(a, shape1) for a in (z1, v1, eye)))
     with np.errstate(invalid="ignore"):
         Le = np.swapaxes(ev1.efforts[..., 3:] - F0[..., ends, None, :], -1, -2)   # (..., 2, 3, 3) [i, m]
         w = ((s - s[0]) / (s[-1] - s[0]) if len(s) > 1 else np.zeros(1))[:, None, None]
         L = Le[..., :1, :, :] + w * (Le[..., 1:, :, :] - Le[..., :1, :, :])
-        guarded = _guarded(k, ev0, F0).all(-1) & _guarded(k, ev1, ev1.efforts[..., 3:]).all((-1, -2))
+        guarded = _guarded(ev0, F0).all(-1) & _guarded(ev1, ev1.efforts[..., 3:]).all((-1, -2))
     return ForceMap(F0, L, guarded)
 
 
-def _guarded(k, ev, F):
+def _guarded(ev, F):
     """Samples (...) with finite forces, reach margin >= REACH_GUARD and kappa_inv >= KAPPA_GUARD."""
-    d = np.sqrt(ev.d2)
-    margin = np.minimum(d - abs(k.l2 - k.l3), k.l2 + k.l3 - d).min(-1)
-    return np.isfinite(F).all(-1) & (margin >= REACH_GUARD) & (ev.kappa >= KAPPA_GUARD)
+    return np.isfinite(F).all(-1) & (ev.margin.min(-1) >= REACH_GUARD) & (ev.kappa >= KAPPA_GUARD)
 
 
 def force_interval(F0, L, box: Interval, fmax) -> Interval:
@@ -228,8 +231,8 @@ class AccelerationMode:
 
     Parameters
     ----------
-    k : KernelConstants
-        The robot (its zeta force limits, reflected inertia and friction are read from ``k.params``).
+    params : RobotParams
+        The robot (its zeta force limits, reflected inertia and friction).
     dt : float
         Control period [s].
 
@@ -245,19 +248,20 @@ class AccelerationMode:
 
     """
 
-    def __init__(self, k: _kernel.KernelConstants, dt: float):
-        p = k.params
-        self.k, self.dt = k, float(dt)
+    def __init__(self, params: RobotParams, dt: float):
+        p = params
+        self.params, self.dt = without_friction(p), float(dt)
+        m_zz = p.m1 + p.m2 + p.m3 + p.drive_mass_zeta
         self.vmax, self.zmax = p.zeta_speed_limit, p.zeta_max * (1.0 - 1e-9)
         limit = p.effort_limit_array[3:]
-        a_f = float(np.min(limit)) / k.m_zz
+        a_f = float(np.min(limit)) / m_zz if m_zz > 0 else math.inf
         self.decel = min(BRAKE_FRACTION * a_f, self.vmax / self.dt)
         self.amax = max(ACCEL_BOX_FACTOR * a_f, self.decel)
         self.fmax = (1.0 - FORCE_MARGIN) * limit - np.asarray(p.friction_coulomb)[3:]
         self.viscous = np.asarray(p.friction_viscous)[3:]
         if not math.isfinite(self.decel) or self.decel <= 0.0:
             raise InvalidInputError(f"action_mode='acceleration' needs a finite zeta force limit and mass, "
-                                    f"got limit {limit} N and m_zz {k.m_zz} kg")
+                                    f"got limit {limit} N and m_zz {m_zz} kg")
 
     def kinematic_interval(self, zeta, zd) -> Interval:
         """Stroke, then speed, then the acceleration box (by priority), (..., 3) [m/s^2]."""
@@ -276,7 +280,7 @@ class AccelerationMode:
         """
         zeta, zd = np.asarray(zeta, dtype=float), np.asarray(zd, dtype=float)
         kin = self.kinematic_interval(zeta, zd)
-        fm = zeta_force_map(self.k, X, Xd, Xdd, zeta, zd, s)
+        fm = zeta_force_map(self.params, X, Xd, Xdd, zeta, zd, s)
         s = np.asarray(s, dtype=float)[:, None]                                # (P, 1)
         F0 = fm.F0 + self.viscous * (zd[..., None, :] + 0.0 * s)               # viscous: fv (zd + a s)
         L = fm.L + (self.viscous * s)[..., None] * np.eye(3)

@@ -11,7 +11,6 @@ import pytest
 import pkm_env
 from pkm_env.envs import ENV_ID
 from pkm_env.envs import action_modes as am
-from pkm_env.envs._kernel import KernelConstants
 from pkm_env.envs.redundant_3prrr import Redundant3PRRR
 from pkm_env.envs.vector import Redundant3PRRRVectorEnv
 from pkm_env.errors import InvalidInputError
@@ -37,11 +36,10 @@ def random_states(robot, n, seed):
 def test_force_map_equals_inverse_dynamics(preset):
     """Exact at zero zetaddot everywhere, at the unit ones at the ends (any one at s = 0), close in between."""
     robot = pkm_env.Robot(preset)
-    k = KernelConstants(robot.params)
     X, Xd, Xdd, zeta, zd = random_states(robot, 200, 1)
     s = np.array([0.0, 0.004, DT])
     path = [np.repeat(a[:, None], 3, axis=1) for a in (X, Xd, Xdd)]   # the same path sample at every s
-    fm = am.zeta_force_map(k, *path, zeta, zd, s)
+    fm = am.zeta_force_map(am.without_friction(robot.params), *path, zeta, zd, s)
     assert fm.guarded.mean() > 0.9
     fric = robot.params.friction_coulomb[3:], robot.params.friction_viscous[3:]
     rng = np.random.default_rng(2)
