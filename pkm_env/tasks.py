@@ -19,11 +19,13 @@ import numpy as np
 from .errors import InvalidInputError, UnreachableError
 from .params import RobotParams
 
-__all__ = ["TASK_IDS", "HELDOUT_SEEDS", "Task", "make_task", "quintic", "rigidity_grid", "branch_start"]
+__all__ = ["TASK_IDS", "HELDOUT_SEEDS", "VALIDATION_SEEDS", "Task", "make_task", "quintic", "rigidity_grid", "branch_start"]
 
 TASK_IDS = ("rotate-singular", "line-singular", "random")
 #: seeds of the held-out ``random`` tasks; training never draws from this range
 HELDOUT_SEEDS = range(10000, 10100)
+#: seeds of the validation ``random`` tasks (evaluated during training, never trained on)
+VALIDATION_SEEDS = range(9000, 9100)
 
 _DEG = np.pi / 180.0
 #: grid of the start search: points per zeta axis over the stroke, and path samples
@@ -212,6 +214,42 @@ def branch_start(params: RobotParams, X_path, *, grid_points: int = _GRID_POINTS
     return np.array(z, dtype=float), best, bounds[best], bounds[-best]
 
 
+def draw_random_candidate(rng: np.random.Generator):
+    """One draw of the ``random`` generator: ``X_start, X_end`` (3,) and ``duration`` [s] (SPEC section 5)."""
+    lo = np.array([-_RANDOM_XY, -_RANDOM_XY, -_RANDOM_ALPHA])
+    X_start, X_end = rng.uniform(lo, -lo), rng.uniform(lo, -lo)
+    return X_start, X_end, float(np.round(rng.uniform(*_RANDOM_DURATION), 3))
+
+
+def rule_constants() -> tuple:
+    """The constants of the ``random`` task rule (for cache keys of built tasks)."""
+    return (_GRID_POINTS, _PATH_SAMPLES, _RANDOM_XY, _RANDOM_ALPHA, _RANDOM_DURATION, _RANDOM_MIN_BOUND,
+            _RANDOM_MAX_DRAWS, 4)
+
+
+def reference_random_task(params: RobotParams, seed: int) -> Task:
+    """The ``random`` task of ``seed`` by the numpy grid search :func:`branch_start` (the reference, ~70 ms)."""
+    rng = np.random.default_rng(seed)
+    for _ in range(_RANDOM_MAX_DRAWS):
+        X_start, X_end, duration = draw_random_candidate(rng)
+        try:
+            z, sign, bound, other = branch_start(params, _path_samples(X_start, X_end))
+        except UnreachableError:
+            continue
+        if bound >= _RANDOM_MIN_BOUND:
+            break
+    else:  # pragma: no cover - never seen with the presets
+        raise UnreachableError(f"no reachable random task found for seed {seed} in {_RANDOM_MAX_DRAWS} draws")
+    return _frozen_task("random", seed, duration, X_start, X_end, z, sign, bound, other)
+
+
+def _frozen_task(task_id, seed, duration, X_start, X_end, z, sign, bound, other) -> Task:
+    arrays = [np.array(a, dtype=float) for a in (X_start, X_end, z)]
+    for a in arrays:
+        a.setflags(write=False)
+    return Task(task_id, seed, float(duration), *arrays, int(sign), float(bound), float(other))
+
+
 def _benchmark_poses(task_id: str):
     if task_id == "rotate-singular":
         return np.array([0.0, 0.0, -20.0 * _DEG]), np.array([0.0, 0.0, -60.0 * _DEG]), 1.5
@@ -226,26 +264,13 @@ def _path_samples(X_start, X_end, n=_PATH_SAMPLES):
 @functools.lru_cache(maxsize=256)
 def _cached_task(task_id: str, seed: int | None, params: RobotParams) -> Task:
     if task_id == "random":
-        rng = np.random.default_rng(seed)
-        for _ in range(_RANDOM_MAX_DRAWS):
-            lo = np.array([-_RANDOM_XY, -_RANDOM_XY, -_RANDOM_ALPHA])
-            X_start, X_end = rng.uniform(lo, -lo), rng.uniform(lo, -lo)
-            duration = float(np.round(rng.uniform(*_RANDOM_DURATION), 3))
-            try:
-                z, sign, bound, other = branch_start(params, _path_samples(X_start, X_end))
-            except UnreachableError:
-                continue
-            if bound >= _RANDOM_MIN_BOUND:
-                break
-        else:  # pragma: no cover - never seen with the presets
-            raise UnreachableError(f"no reachable random task found for seed {seed} in {_RANDOM_MAX_DRAWS} draws")
+        from .start_search import random_task
+
+        return random_task(params, seed)             # the same rule, compiled (reference: reference_random_task)
     else:
         X_start, X_end, duration = _benchmark_poses(task_id)
         z, sign, bound, other = branch_start(params, _path_samples(X_start, X_end))
-    arrays = [np.array(a, dtype=float) for a in (X_start, X_end, z)]
-    for a in arrays:
-        a.setflags(write=False)
-    return Task(task_id, seed, duration, *arrays, int(sign), bound, other)
+    return _frozen_task(task_id, seed, duration, X_start, X_end, z, sign, bound, other)
 
 
 def make_task(task_id: str, *, seed: int | None = None, robot=None) -> Task:
