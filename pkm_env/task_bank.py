@@ -7,7 +7,7 @@ every seed >= 0 outside the validation seeds 9000-9099 and the held-out seeds 10
 built in one batch and stored in one ``.npy`` file:
 
 - place: ``cache_dir`` argument, else ``$PKM_ENV_CACHE_DIR``, else ``$XDG_CACHE_HOME/pkm-env``, else
-  ``~/.cache/pkm-env``; file ``task-bank-<key>.npy`` where the key hashes the robot parameters, the
+  ``~/.cache/pkm-env``; file ``task-bank-<key>.npy`` where the key hashes the robot geometry and stroke, the
   constants of the task rule and :data:`BANK_FORMAT` (a change of any of them gives a new file);
 - content: a header row (magic number, format, number of rows, CRC-32 of the rows, key) and one row
   of :data:`COLUMNS` per seed; opened with ``np.load(mmap_mode="r")`` and checked (header, CRC, seed
@@ -29,7 +29,6 @@ built in one batch and stored in one ``.npy`` file:
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import hashlib
 import os
 import pathlib
@@ -46,7 +45,7 @@ from .params import RobotParams
 from .tasks import HELDOUT_SEEDS, VALIDATION_SEEDS, Task
 
 __all__ = ["TaskBank", "get_bank", "training_seeds", "training_index", "resolve_cache_dir", "bank_key", "DEFAULT_SIZE",
-           "CACHE_ENV", "COLUMNS", "BANK_FORMAT", "EXCLUDED_SEEDS"]
+           "CACHE_ENV", "COLUMNS", "BANK_FORMAT", "EXCLUDED_SEEDS", "RULE_FIELDS"]
 
 #: seeds in the bank by default (a few seconds to build with the ``fast`` extra)
 DEFAULT_SIZE = 4096
@@ -54,12 +53,14 @@ DEFAULT_SIZE = 4096
 CACHE_ENV = "PKM_ENV_CACHE_DIR"
 #: version of the file layout and of the start rule's implementation; bump on any change of either
 BANK_FORMAT = 1
+#: the fields of :class:`RobotParams` that a ``random`` task depends on (geometry and stroke)
+RULE_FIELDS = ("h", "a", "l2", "l3", "gamma", "sigma", "zeta_max")
 #: columns of a row
 COLUMNS = ("seed", "duration", "x_start", "y_start", "alpha_start", "x_end", "y_end", "alpha_end",
            "zeta1_start", "zeta2_start", "zeta3_start", "branch_sign", "branch_bound", "other_branch_bound")
 #: seed ranges never in the bank, sorted
 EXCLUDED_SEEDS = (VALIDATION_SEEDS, HELDOUT_SEEDS)
-_MAGIC = 0x504B4D42.0               # "PKMB"
+_MAGIC = float(0x504B4D42)          # "PKMB"
 _CHUNK = 256                        # rows per compiled call while building (progress bar updates)
 _LOCK = threading.Lock()
 _BANKS: dict = {}
@@ -97,10 +98,12 @@ def resolve_cache_dir(path=None) -> pathlib.Path:
 
 
 def bank_key(params: RobotParams) -> str:
-    """16 hex digits hashing the robot parameters, the task rule's constants and :data:`BANK_FORMAT`."""
+    """16 hex digits hashing the robot parameters the task rule reads (:data:`RULE_FIELDS`), the rule's
+    constants and versions (:func:`pkm_env.tasks.rule_constants`, ``start_search.RULE_VERSION``,
+    :data:`BANK_FORMAT`): presets that differ only in masses, limits or friction share a bank."""
     from . import start_search, tasks
 
-    fields = {f.name: np.asarray(getattr(params, f.name)).tolist() for f in dataclasses.fields(params)}
+    fields = {name: np.asarray(getattr(params, name)).tolist() for name in RULE_FIELDS}
     text = repr((BANK_FORMAT, sorted(fields.items()), tasks.rule_constants(), start_search.RULE_VERSION))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 

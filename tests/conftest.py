@@ -22,3 +22,14 @@ def links_only():
 @pytest.fixture
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture(scope="session")
+def _pkm_cache_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("pkm-env-cache")
+
+
+@pytest.fixture(autouse=True)
+def _isolated_pkm_cache(_pkm_cache_dir, monkeypatch):
+    """The task bank (and any other pkm-env cache) in a folder of this test session, never the user's cache."""
+    monkeypatch.setenv("PKM_ENV_CACHE_DIR", str(_pkm_cache_dir))

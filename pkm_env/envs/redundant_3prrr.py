@@ -2,38 +2,69 @@
 
 from __future__ import annotations
 
+import os
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from ..errors import InvalidInputError
 from ..robot import Robot
-from ..tasks import HELDOUT_SEEDS, TASK_IDS, Task, make_task
+from ..task_bank import DEFAULT_SIZE as DEFAULT_BANK_SIZE
+from ..task_bank import EXCLUDED_SEEDS, get_bank, training_seeds
+from ..tasks import TASK_IDS, Task, make_task
 from . import _core
 
-__all__ = ["Redundant3PRRR", "draw_training_seed", "select_task", "TaskCache", "check_common", "init_common"]
+__all__ = ["Redundant3PRRR", "draw_training_seed", "select_task", "TaskCache", "check_common", "init_common",
+           "terminated_scores"]
 
 EPISODE_SCORE_MODES = ("exact", "fast", None)
 CROSSCHECK_MODES = (None, "pymunk")
 
 
 def draw_training_seed(rng: np.random.Generator, pool: int | None = None) -> int:
-    """A ``random``-task seed from ``rng``, never in :data:`pkm_env.tasks.HELDOUT_SEEDS`.
+    """A ``random``-task seed from ``rng``, never a held-out (10000-10099) or validation (9000-9099) seed.
 
-    ``pool``: draw from the first ``pool`` such seeds (0, 1, ...) instead of from 2**31 of them.
+    ``pool``: draw from the first ``pool`` such seeds (:func:`pkm_env.task_bank.training_seeds`) instead of
+    from 2**31 of them.
     """
-    s = int(rng.integers(0, 2**31 - 1 - len(HELDOUT_SEEDS) if pool is None else pool))
-    return s + len(HELDOUT_SEEDS) if s >= HELDOUT_SEEDS.start else s
+    excluded = sum(len(r) for r in EXCLUDED_SEEDS)
+    return int(training_seeds(int(rng.integers(0, 2**31 - 1 - excluded if pool is None else pool))))
 
 
 class TaskCache:
-    """Tasks built so far, by (id, seed): building a ``random`` task (its start search) takes ~0.1 s."""
+    """The env's task source: the task bank for ``random`` draws, and tasks built so far, by (id, seed).
 
-    def __init__(self, robot: Robot, size: int):
+    ``bank_size`` > 0: ``random`` draws come from the first ``bank_size`` training seeds of the on-disk
+    :class:`pkm_env.task_bank.TaskBank` (opened, or built once, at the first draw); a seed outside it (a
+    ``task_seed`` option, held-out seeds, a ``pool`` larger than the bank) is built by the fast start
+    search (< 1 ms) and kept (up to ``size`` of them). ``bank_size == 0``: no bank, every seed built so.
+    """
+
+    def __init__(self, robot: Robot, size: int, bank_size: int = DEFAULT_BANK_SIZE, bank_dir=None):
         self.robot, self.size, self.tasks = robot, size, {}
+        self.bank_size, self.bank_dir, self._bank = bank_size, bank_dir, None
+
+    @property
+    def bank(self):
+        """The :class:`~pkm_env.task_bank.TaskBank` (None when ``bank_size == 0``)."""
+        if self._bank is None and self.bank_size:
+            self._bank = get_bank(self.robot.params, self.bank_size, self.bank_dir)
+        return self._bank
+
+    def draw(self, rng: np.random.Generator, pool: int | None = None) -> Task:
+        """A ``random`` training task drawn with ``rng`` (from the first ``pool`` training seeds if given)."""
+        if not self.bank_size:
+            return self.get("random", draw_training_seed(rng, pool))
+        i = int(rng.integers(0, self.bank_size if pool is None else pool))
+        return self.bank.task(i) if i < self.bank_size else self.get("random", int(training_seeds(i)))
 
     def get(self, task_id: str, seed) -> Task:
-        """The task, built once."""
+        """The task, built once (a ``random`` one from the bank when it holds the seed)."""
+        if task_id == "random" and self.bank_size and seed is not None:
+            task = self.bank.task_for_seed(seed)
+            if task is not None:
+                return task
         key = (task_id, seed)
         task = self.tasks.get(key)
         if task is None:
@@ -51,6 +82,15 @@ def check_pool(task_pool):
     return None if task_pool is None else int(task_pool)
 
 
+def check_bank(task_bank, task_bank_dir):
+    """Validate ``task_bank`` (an int >= 0) and ``task_bank_dir`` (None or a path)."""
+    if isinstance(task_bank, bool) or not isinstance(task_bank, (int, np.integer)) or task_bank < 0:
+        raise InvalidInputError(f"task_bank must be an integer >= 0 (0: no bank), got {task_bank!r}")
+    if task_bank_dir is not None and not isinstance(task_bank_dir, (str, os.PathLike)):
+        raise InvalidInputError(f"task_bank_dir must be None or a folder path, got {task_bank_dir!r}")
+    return int(task_bank), task_bank_dir
+
+
 def select_task(spec, options, rng: np.random.Generator, cache: TaskCache, pool: int | None = None) -> Task:
     """The task of an episode from the constructor's ``task`` and ``reset(options=...)``."""
     options = {} if options is None else dict(options)
@@ -64,20 +104,27 @@ def select_task(spec, options, rng: np.random.Generator, cache: TaskCache, pool:
         raise InvalidInputError(f"task: unknown task id {spec!r}; valid: {', '.join(TASK_IDS)} or a Task")
     if spec == "random":
         seed = options.get("task_seed")
-        return cache.get("random", draw_training_seed(rng, pool) if seed is None else seed)
+        return cache.draw(rng, pool) if seed is None else cache.get("random", seed)
     return cache.get(spec, None)
 
 
+def terminated_scores(fast: dict) -> dict:
+    """The episode scores after a termination: the running ones of the motion so far, ``feasible`` False,
+    without the ``disturbed_*`` entries (no disturbance study of an incomplete path)."""
+    return {k: (False if k == "feasible" else v) for k, v in fast.items() if not k.startswith("disturbed_")}
+
+
 def init_common(env, n, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores, disturbance,
-                task_pool, render_mode):
+                task_pool, render_mode, *, task_bank=DEFAULT_BANK_SIZE, task_bank_dir=None):
     """Set the attributes shared by the single (``n = 1``) and the vector env, after :func:`check_common`.
 
-    ``task_pool``, ``robot``, the task cache, ``task_spec``, ``episode_scores``, ``disturbance``,
-    ``render_mode``, the batched core of ``n`` envs and ``dt``.
+    ``task_pool``, ``task_bank``, ``robot``, the task cache, ``task_spec``, ``episode_scores``,
+    ``disturbance``, ``render_mode``, the batched core of ``n`` envs and ``dt``.
     """
     env.task_pool = check_pool(task_pool)
+    env.task_bank, env.task_bank_dir = check_bank(task_bank, task_bank_dir)
     env.robot = Robot(robot_params)
-    env._tasks = TaskCache(env.robot, env.task_pool or 4)
+    env._tasks = TaskCache(env.robot, env.task_pool or 4, env.task_bank, env.task_bank_dir)
     env.task_spec = task
     env.episode_scores = episode_scores
     env.disturbance = bool(disturbance)
@@ -196,10 +243,14 @@ class Redundant3PRRR(gym.Env):
 
     ## Starting State
     The task's `start_zeta` (SPEC section 5: the most rigid zeta at `X(0)` on the better branch), at
-    rest. `task="random"` draws a task seed from `self.np_random` outside the held-out seeds 10000-10099
-    (from the first `task_pool` of them if given: building a `random` task, its start search, takes about
-    0.1 s, so a pool makes resets cheap once every task has been seen);
-    `reset(options={"task": id_or_Task, "task_seed": s})` picks the task of one episode.
+    rest. `task="random"` draws its task with `self.np_random` from the task bank (`pkm_env.task_bank`):
+    the first `task_bank` training seeds (never a validation seed 9000-9099 or a held-out seed
+    10000-10099), built once in one compiled batch and cached on disk (under `task_bank_dir`,
+    `$PKM_ENV_CACHE_DIR` or `~/.cache/pkm-env`), so a reset costs microseconds. `task_pool=N` draws from
+    the first N training seeds instead (those beyond the bank are built at their first draw by the fast
+    start search, under 1 ms each, then kept); `task_bank=0` draws from all 2**31 training seeds, each
+    built at its draw. `reset(options={"task": id_or_Task, "task_seed": s})` picks the task of one
+    episode (a seed outside the bank, e.g. a held-out one, is built by the same search).
 
     ## Episode End
     - Termination: a zeta leaves the stroke (`info["termination_reason"] == "stroke"`) or a chain cannot
@@ -210,7 +261,10 @@ class Redundant3PRRR(gym.Env):
       motion performed: `"exact"` calls `pkm_env.scores.score_motion` on its 1 ms record (`motion()`;
       about 15 ms per episode); the default `"fast"` takes running maxima, minima and sums over the 1 ms
       sub-samples the env evaluates anyway (the same definitions; equal to `score_motion` to 1e-7,
-      tested). `disturbed_*` are NaN unless `"exact"` with `disturbance=True`. No scores on termination.
+      tested). `disturbed_*` are NaN unless `"exact"` with `disturbance=True`. After a termination the
+      final `info["episode_scores"]` holds the same scores of the motion up to the termination, from the
+      running values in both modes (`score_motion` judges complete paths only), with `feasible` False
+      and without the `disturbed_*` entries.
 
     ## Arguments
     `gymnasium.make("pkm_env/Redundant3PRRR-v0", **kwargs)` with:
@@ -225,6 +279,8 @@ class Redundant3PRRR(gym.Env):
     | `episode_scores` | `"fast"` | - | `"fast"` (running, same definitions), `"exact"` (score_motion), None |
     | `disturbance` | `False` | - | with `"exact"`: also simulate the disturbance study (slow) |
     | `task_pool` | `None` | - | int N: `random` tasks from the first N training seeds, each built once |
+    | `task_bank` | `4096` | - | training seeds in the cached task bank for `random` draws; 0: no bank |
+    | `task_bank_dir` | `None` | - | folder of the task bank; None: `$PKM_ENV_CACHE_DIR` or `~/.cache/pkm-env` |
     | `crosscheck` | `None` | - | `"pymunk"`: drive the pymunk model along the motion each step (slow) |
     | `render_mode` | `None` | - | `"rgb_array"` or `"human"` |
 
@@ -235,11 +291,11 @@ class Redundant3PRRR(gym.Env):
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
 
     def __init__(self, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
-                 reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None, crosscheck=None,
-                 render_mode=None):
+                 reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None, task_bank=4096,
+                 task_bank_dir=None, crosscheck=None, render_mode=None):
         check_common(task, episode_scores, crosscheck, rigidity_threshold, render_mode, self.metadata)
         init_common(self, 1, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores, disturbance,
-                    task_pool, render_mode)
+                    task_pool, render_mode, task_bank=task_bank, task_bank_dir=task_bank_dir)
         self.crosscheck = crosscheck
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         lo, hi = _core.observation_bounds()
@@ -289,6 +345,8 @@ class Redundant3PRRR(gym.Env):
             info.update(self._crosscheck.step(z0, v0, 0))
         if terminated:
             info["termination_reason"] = "stroke" if stroke else "unreachable"
+            if self.episode_scores is not None:
+                info["episode_scores"] = terminated_scores(self._core.fast_scores(0))
         elif truncated and self.episode_scores is not None:
             info["episode_scores"] = self.scores()
         if self.render_mode == "human":

@@ -20,7 +20,7 @@ from gymnasium.vector.utils import batch_space
 
 from ..errors import InvalidInputError
 from . import _core
-from .redundant_3prrr import check_common, init_common, select_task
+from .redundant_3prrr import check_common, init_common, select_task, terminated_scores
 
 __all__ = ["Redundant3PRRRVectorEnv"]
 
@@ -34,13 +34,14 @@ class Redundant3PRRRVectorEnv(VectorEnv):
     ----------
     num_envs : int
         Number of environments (>= 1).
-    task, robot_params, dt, rigidity_threshold, reward_weights, disturbance, task_pool
-        As for the single env (same defaults). Use ``task_pool`` with ``task="random"``: each new
-        ``random`` task costs ~0.1 s to build (its start search), once per seed with a pool.
+    task, robot_params, dt, rigidity_threshold, reward_weights, disturbance, task_pool, task_bank, task_bank_dir
+        As for the single env (same defaults): ``task="random"`` draws each env's tasks from the cached
+        task bank with that env's generator, so an autoreset costs microseconds.
     episode_scores : {"fast", "exact", None}
         As for the single env: ``"fast"`` (default) takes the SPEC scores from running maxima/minima over
         the sub-samples the env evaluates anyway (equal to ``score_motion`` on the same motion, tested);
-        ``"exact"`` calls ``score_motion`` per completed episode (about 15 ms each).
+        ``"exact"`` calls ``score_motion`` per completed episode (about 15 ms each). After a termination
+        both give the running scores of the motion up to it, with ``feasible`` False.
     autoreset_mode : {"next_step", "same_step"} or gymnasium.vector.AutoresetMode
         ``next_step`` (Gymnasium's default) or ``same_step`` (what the SB3 adapter uses).
     max_episode_steps : int, optional
@@ -53,8 +54,8 @@ class Redundant3PRRRVectorEnv(VectorEnv):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs=1, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
-                 reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None,
-                 autoreset_mode="next_step", max_episode_steps=None, render_mode=None):
+                 reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None, task_bank=4096,
+                 task_bank_dir=None, autoreset_mode="next_step", max_episode_steps=None, render_mode=None):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise InvalidInputError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         check_common(task, episode_scores, None, rigidity_threshold, render_mode, self.metadata)
@@ -66,7 +67,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
             raise InvalidInputError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
         self.num_envs = int(num_envs)
         init_common(self, self.num_envs, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores,
-                    disturbance, task_pool, render_mode)
+                    disturbance, task_pool, render_mode, task_bank=task_bank, task_bank_dir=task_bank_dir)
         self.autoreset_mode = mode
         self.max_episode_steps = max_episode_steps
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
@@ -140,9 +141,9 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         if terminated.any():
             info["termination_reason"] = np.where(stroke, "stroke", "unreachable").astype(object)
             info["_termination_reason"] = terminated
-        scored = truncated & (c.step_idx * c.dt >= c.T - 1e-9)
+        scored = terminated | (truncated & (c.step_idx * c.dt >= c.T - 1e-9))
         if self.episode_scores is not None and scored.any():
-            info["episode_scores"] = self._scores(np.flatnonzero(scored))
+            info["episode_scores"] = self._scores(np.flatnonzero(scored), terminated)
             info["_episode_scores"] = scored
         if next_step:
             idx = np.flatnonzero(pending)
@@ -168,8 +169,11 @@ class Redundant3PRRRVectorEnv(VectorEnv):
                 obs = c.observation()
         return obs, reward, terminated, truncated, info
 
-    def _scores(self, idx):
-        """Dict of (num_envs,) arrays of the SPEC scores of the envs ``idx`` (mask in the caller)."""
+    def _scores(self, idx, terminated):
+        """Dict of (num_envs,) arrays of the SPEC scores of the envs ``idx`` (mask in the caller).
+
+        Terminated envs get the running scores of their motion so far with ``feasible`` False.
+        """
         c = self._core
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[idx] = True
@@ -179,19 +183,34 @@ class Redundant3PRRRVectorEnv(VectorEnv):
                 out[key] = np.zeros(self.num_envs, dtype=v.dtype)
                 out[key][idx] = v
                 out["_" + key] = mask.copy()
+            out["feasible"] &= ~terminated
+            has = mask & ~terminated    # a terminated episode has no disturbance study (as the single env)
+            for key in [k for k in out if k.startswith("disturbed_")]:
+                if has.any():
+                    out[key][~has], out["_" + key] = 0.0, has.copy()
+                else:
+                    del out[key], out["_" + key]
             return out
         from ..scores import score_motion
         rows = {}
         for i in idx:
+            if terminated[i]:
+                rows[i] = terminated_scores(c.fast_scores(int(i)))
+                continue
             t, z, zd, zdd = c.motion(int(i))
             rows[i] = score_motion(self.robot, c.tasks[i], t, z, zd, zdd, disturbance=self.disturbance).as_dict()
         out = {}
-        for key, v in rows[idx[0]].items():
+        for key in dict.fromkeys(k for r in rows.values() for k in r):
+            v = next(r[key] for r in rows.values() if key in r)
             arr = np.zeros(self.num_envs, dtype=type(v))
+            has = mask.copy()
             for i, r in rows.items():
-                arr[i] = r[key]
+                if key in r:
+                    arr[i] = r[key]
+                else:
+                    has[i] = False
             out[key] = arr
-            out["_" + key] = mask.copy()
+            out["_" + key] = has
         return out
 
     def render(self):

@@ -198,7 +198,7 @@ def test_termination_on_stroke_exit():
     assert te and not tr
     assert info["termination_reason"] in ("stroke", "unreachable")
     assert info["reward_termination"] == -20.0
-    assert "episode_scores" not in info
+    assert info["episode_scores"]["feasible"] is False       # the scores of the motion so far (test_task_bank.py)
 
 
 # ------------------------------------------------------------------ actions
