@@ -127,7 +127,8 @@ def search_batch(params: RobotParams, X_start, X_end, min_bound: float):
     X_start, X_end : (N, 3) [m, m, rad]. Returns ``status (N,) int`` (0: accepted, 1: rejected: a pose is
     unreachable or both bounds < ``min_bound``), ``zeta (N, 3)`` [m], ``sign (N,)``, ``bound, other (N,)``.
     """
-    X_start, X_end = np.ascontiguousarray(X_start, float), np.ascontiguousarray(X_end, float)
+    X_start, X_end = np.array(X_start, float, order="C"), np.array(X_end, float, order="C")   # writable copies:
+    # numba compiles a separate specialisation for read-only arrays
     n = len(X_start)
     status, zeta = np.zeros(n, np.int64), np.zeros((n, 3))
     sign, bound, other = np.zeros(n, np.int64), np.zeros(n), np.zeros(n)
