@@ -2,18 +2,30 @@
 
 Run by hand (never as a test), on one core:
 
-    taskset -c 0 python benchmarks/bench_env_step.py [--seconds 3] [--task rotate-singular] [--json] [--cpu-time]
+    taskset -c 0 python benchmarks/bench_env_step.py [--seconds 3] [--json] [--cpu-time]
+    taskset -c 0 python benchmarks/bench_env_step.py --tasks rotate-singular random [--action-mode velocity acceleration]
     taskset -c 0 python benchmarks/bench_env_step.py --task random --task-pool 64
 
+By default the rows of the fixed task ``rotate-singular`` and of ``task="random"`` (tasks drawn from the
+task bank, built before timing) come from the same run, each key prefixed by its task (and action mode,
+with ``--action-mode``), plus ``first_make_random_empty_cache_s``: a fresh process, an empty task-bank
+cache, ``gym.make(task="random")`` and its first reset (the bank built), the numba code already compiled.
+
 Targets (issue 7): single env >= 10,000 steps/s; native vector env >= 500,000 env-steps/s at 1024 envs
-and >= 30x SyncVectorEnv(64). Actions are seeded uniform draws in [-0.3, 0.3] (the episodes then run to
-the end of the path); autoreset is included in every figure.
+and >= 30x SyncVectorEnv(64). Issue 12, on ``task="random"``: native vector env at 1024 envs
+>= 1,000,000 env-steps/s and >= 70 % of its fixed-task rate; single env >= 20,000 steps/s; the first
+``gym.make`` on an empty cache <= 10 s. Actions are seeded uniform draws in [-0.3, 0.3] (the episodes
+then run to the end of the path); autoreset is included in every figure.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
@@ -60,25 +72,31 @@ def bench_vector(env, n, seconds):
     return n * _timed(step, seconds)
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=3.0, help="timing window per figure [s]")
-    ap.add_argument("--task", default="rotate-singular")
-    ap.add_argument("--task-pool", type=int, default=None,
-                    help="with --task random: draw from this many training seeds, built before timing")
-    ap.add_argument("--json", action="store_true")
-    ap.add_argument("--cpu-time", action="store_true",
-                    help="divide by this process's CPU time instead of wall time (on a shared machine)")
-    args = ap.parse_args(argv)
-    global CLOCK
-    CLOCK = time.process_time if args.cpu_time else time.perf_counter
-    s, task = args.seconds, args.task
-    kw = {"task_pool": args.task_pool}
-    if args.task_pool:
-        from pkm_env.tasks import make_task
-        for seed in range(args.task_pool):             # the tasks' start searches, once, before timing
-            make_task("random", seed=seed)
-    res = {"backend": Redundant3PRRR()._core.backend, "clock": "cpu" if args.cpu_time else "wall"}
+_FIRST_MAKE = """
+import time
+t0 = time.perf_counter()
+import gymnasium as gym
+import pkm_env
+env = gym.make("pkm_env/Redundant3PRRR-v0", task="random")
+env.reset(seed=0)
+print(time.perf_counter() - t0)
+"""
+
+
+def first_make_empty_cache() -> float:
+    """[s] import, ``gym.make(task="random")`` and the first reset in a fresh process with an empty cache."""
+    with tempfile.TemporaryDirectory() as d:
+        env = {**os.environ, "PKM_ENV_CACHE_DIR": d}
+        subprocess.run([sys.executable, "-c", "import pkm_env.start_search as s, pkm_env.params as p; "
+                        "s.random_task(p.RobotParams.prototype(), 0)"], check=True, env=env)   # compiled
+        out = subprocess.run([sys.executable, "-c", _FIRST_MAKE], check=True, env=env, capture_output=True,
+                             text=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+def bench_rows(task, s, kw):
+    """The figures of one task (and action mode, in ``kw``)."""
+    res = {}
     res["single_exact_scores"] = bench_single(task, s, episode_scores="exact", **kw)
     res["single_fast_scores"] = bench_single(task, s, episode_scores="fast", **kw)
     res["single_no_scores"] = bench_single(task, s, episode_scores=None, **kw)
@@ -88,15 +106,55 @@ def main(argv=None):
         res[f"native_{n}"] = bench_vector(Redundant3PRRRVectorEnv(n, task=task, **kw), n, s)
     res["native_1024_over_sync_64"] = res["native_1024"] / res["sync_64"]
     res["native_64_over_sync_64"] = res["native_64"] / res["sync_64"]
+    return res
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=3.0, help="timing window per figure [s]")
+    ap.add_argument("--task", default=None, help="one task only (default: the --tasks)")
+    ap.add_argument("--tasks", nargs="+", default=["rotate-singular", "random"])
+    ap.add_argument("--action-mode", nargs="+", default=None,
+                    help="action modes to time (the env's action_mode argument); default: the env's default only")
+    ap.add_argument("--task-pool", type=int, default=None,
+                    help="with --task random: draw from this many training seeds, built before timing")
+    ap.add_argument("--no-first-make", action="store_true", help="skip the empty-cache gym.make figure")
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--cpu-time", action="store_true",
+                    help="divide by this process's CPU time instead of wall time (on a shared machine)")
+    args = ap.parse_args(argv)
+    global CLOCK
+    CLOCK = time.process_time if args.cpu_time else time.perf_counter
+    s = args.seconds
+    task_list = [args.task] if args.task else args.tasks
+    kw = {"task_pool": args.task_pool}
+    if args.task_pool:
+        from pkm_env.tasks import make_task
+        for seed in range(args.task_pool):             # the tasks' start searches, once, before timing
+            make_task("random", seed=seed)
+    res = {"backend": Redundant3PRRR()._core.backend, "clock": "cpu" if args.cpu_time else "wall"}
+    if "random" in task_list and not args.no_first_make:
+        res["first_make_random_empty_cache_s"] = first_make_empty_cache()
+    for mode in args.action_mode or [None]:
+        mkw = dict(kw) if mode is None else {**kw, "action_mode": mode}
+        for task in task_list:
+            prefix = task if mode is None else f"{task}/{mode}"
+            for key, v in bench_rows(task, s, mkw).items():
+                res[f"{prefix}/{key}"] = v
+        fixed = [t for t in task_list if t != "random"]
+        if "random" in task_list and fixed:
+            pre = "" if mode is None else f"/{mode}"
+            res[f"random_over_{fixed[0]}{pre}/native_1024"] = (res[f"random{pre}/native_1024"]
+                                                            / res[f"{fixed[0]}{pre}/native_1024"])
     if args.json:
         print(json.dumps(res, indent=1))
     else:
         for key, v in res.items():
             if isinstance(v, str):
-                print(f"{key:28s} {v:>14s}")
+                print(f"{key:44s} {v:>14s}")
                 continue
-            unit = "x" if "over" in key else "env-steps/s"
-            print(f"{key:28s} {v:14,.1f} {unit}")
+            unit = "s" if key.endswith("_s") else ("x" if "over" in key else "env-steps/s")
+            print(f"{key:44s} {v:14,.2f} {unit}")
     return res
 
 

@@ -276,6 +276,7 @@ class TaskBank:
         self.path = resolve_cache_dir(cache_dir) / f"task-bank-{self.key}.npy"
         self.rows = _open(params, self.path, self.key, self.size, progress, float(lock_timeout))
         self.seeds = self.rows[:, 0].astype(np.int64)
+        self._plain = np.asarray(self.rows)         # the same memory without np.memmap's slower indexing
         self._tasks: dict = {}
 
     def __len__(self) -> int:
@@ -287,7 +288,7 @@ class TaskBank:
         if task is None:
             if not 0 <= index < self.size:
                 raise InvalidInputError(f"index must be in [0, {self.size}), got {index!r}")
-            task = _row_task(self.rows[index])
+            task = _row_task(self._plain[index])
             self._tasks[index] = task
         return task
 

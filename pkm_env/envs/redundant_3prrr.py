@@ -56,7 +56,7 @@ class TaskCache:
         """A ``random`` training task drawn with ``rng`` (from the first ``pool`` training seeds if given)."""
         if not self.bank_size:
             return self.get("random", draw_training_seed(rng, pool))
-        i = int(rng.integers(0, self.bank_size if pool is None else pool))
+        i = int(rng.random() * (self.bank_size if pool is None else pool))   # uniform; 3x cheaper than integers
         return self.bank.task(i) if i < self.bank_size else self.get("random", int(training_seeds(i)))
 
     def get(self, task_id: str, seed) -> Task:

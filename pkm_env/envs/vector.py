@@ -79,6 +79,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         self._rngs = None
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._renderers = None
+        self._reasons = None
 
     # ------------------------------------------------------------------ API
     def reset(self, *, seed=None, options=None):
@@ -103,8 +104,13 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         spec = options.get("task", self.task_spec) if isinstance(options, dict) else self.task_spec
         if spec != "random":            # the same task for all (no draw from the envs' generators)
             tasks = [select_task(self.task_spec, options, self._rngs[idx[0]], self._tasks, self.task_pool)] * len(idx)
-        else:
-            tasks = [select_task(self.task_spec, options, self._rngs[i], self._tasks, self.task_pool) for i in idx]
+        else:                           # the first call checks the options; a plain draw needs no more
+            tasks = [select_task(self.task_spec, options, self._rngs[idx[0]], self._tasks, self.task_pool)]
+            if isinstance(options, dict) and options.get("task_seed") is not None:
+                tasks *= len(idx)
+            else:
+                draw, pool = self._tasks.draw, self.task_pool
+                tasks += [draw(self._rngs[i], pool) for i in idx[1:]]
         self._core.reset(idx, tasks)
 
     def _reset_info(self, mask):
@@ -133,13 +139,17 @@ class Redundant3PRRRVectorEnv(VectorEnv):
             truncated |= keep & ~terminated & (c.step_idx >= self.max_episode_steps)
         done = terminated | truncated
         info = dict(out)
-        any_pending = pending.any()
+        ip = np.flatnonzero(pending)
         for key in out:
-            if any_pending:             # as SyncVectorEnv: the reset envs carry no step info (zeros, masked)
-                info[key] = np.where(pending, np.zeros((), info[key].dtype), info[key])
+            if ip.size:                 # as SyncVectorEnv: the reset envs carry no step info (zeros, masked)
+                info[key][ip] = 0       # (fresh arrays from info_arrays: in place)
             info["_" + key] = keep
         if terminated.any():
-            info["termination_reason"] = np.where(stroke, "stroke", "unreachable").astype(object)
+            if self._reasons is None:   # np.full of an object is slow: copy a template
+                self._reasons = np.full(self.num_envs, "unreachable", dtype=object)
+            reason = self._reasons.copy()
+            reason[stroke] = "stroke"
+            info["termination_reason"] = reason
             info["_termination_reason"] = terminated
         scored = terminated | (truncated & (c.step_idx * c.dt >= c.T - 1e-9))
         if self.episode_scores is not None and scored.any():
