@@ -1,7 +1,9 @@
 """pygame-ce drawing of the 3PRRR: guides, chains, end-effector, path, rigidity and effort bars.
 
 ``rgb_array`` draws on an off-screen ``pygame.Surface`` (no display, no SDL video driver needed);
-``human`` opens a window. Needs the ``render`` extra: ``pip install "pkm-env[render]"``.
+``human`` opens a window (a real pygame-ce display; ``tests/pkm_env/test_rendering.py`` runs it under SDL's
+dummy video driver, ``SDL_VIDEODRIVER=dummy``, and checks that the window shows the ``rgb_array`` frames).
+Needs the ``render`` extra: ``pip install "pkm-env[render]"``.
 """
 
 from __future__ import annotations
