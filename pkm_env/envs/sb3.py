@@ -79,8 +79,9 @@ class SB3VecEnvAdapter(VecEnv):
             if "termination_reason" in fi and fi["_termination_reason"][i]:
                 d["termination_reason"] = fi["termination_reason"][i]
             if "episode_scores" in fi and fi["_episode_scores"][i]:
-                d["episode_scores"] = {k: v[i].item() for k, v in fi["episode_scores"].items()
-                                       if not k.startswith("_")}
+                sc = fi["episode_scores"]      # per-key masks: a terminated episode has no disturbed_* scores
+                d["episode_scores"] = {k: v[i].item() for k, v in sc.items()
+                                       if not k.startswith("_") and sc.get("_" + k, fi["_episode_scores"])[i]}
         return obs, reward.astype(np.float32), dones, infos
 
     def close(self) -> None:

@@ -281,3 +281,21 @@ def test_vector_env_scores_after_a_termination_equal_the_single_env():
     for key, v in sinfo["episode_scores"].items():
         assert info["episode_scores"][key][0] == pytest.approx(v, rel=1e-12), key
     assert not any(k.startswith("disturbed_") for k in info["episode_scores"])
+
+
+def test_sb3_adapter_passes_the_scores_after_a_termination():
+    pytest.importorskip("stable_baselines3")
+    from pkm_env.envs.sb3 import make_sb3_vec_env
+
+    venv = make_sb3_vec_env(2, task="rotate-singular")
+    venv.seed(0)
+    obs = venv.reset()
+    for _ in range(300):
+        obs_next, _, dones, infos = venv.step(np.sign(obs[:, :3]))
+        if dones.any():
+            break
+        obs = obs_next
+    i = int(np.flatnonzero(dones)[0])
+    assert "termination_reason" in infos[i]
+    s = infos[i]["episode_scores"]
+    assert s["feasible"] is False and not any(k.startswith("disturbed_") for k in s)
