@@ -1,9 +1,10 @@
 """The compiled start search of :mod:`pkm_env.start_search` (numba, optional ``fast`` extra).
 
-One call of :func:`search_nb` runs the whole rule for a batch of draws. Per path sample: the rows of the
-three chains for the 13 values of their own zeta (:func:`_chain_rows`), then every combination in a
-branch-free loop over the 13 x 13 pairs of chains 2 and 3 for each value of chain 1 (vectorised by LLVM),
-with ``kappa_inv`` from the closed form of the shared evaluator. Import fails cleanly without numba.
+One call of :func:`search_nb` runs the whole rule for a batch of draws (:func:`_one` per draw): the
+rows of the three chains for the values of their own zeta at every path sample (:func:`_chain_rows`),
+then per pose and branch the best combination, evaluated exactly only where the interlacing bound of
+:func:`_bounds` (a branch-free loop that LLVM vectorises) does not rule it out. Import fails cleanly
+without numba.
 """
 
 from __future__ import annotations
@@ -242,13 +243,12 @@ def _one(c, zmax, G, P, refine, L, min_bound, xs, xe, Z, RX, RY, RC, OK, PR, UB,
             _bounds(G, RX[p], RY[p], RC[p], PR, UB, DET)
             for q in range(2):
                 kb, ib = _scan(G, 1.0 if q == 0 else -1.0, -1.0, -1, RX[p], RY[p], RC[p], UB, DET)
-                LB[q, p], LI[q, p] = max(kb, 0.0), 1                          # exact now
+                LB[q, p], LI[q, p] = max(kb, 0.0), -1                         # exact now
             if LB[0, p] <= 0.0 and LB[1, p] <= 0.0:
                 return 1                # a pose of the path is unreachable on the grid (the reference raises)
-            LI[0, p], LI[1, p] = -1, -1                                        # mark: exact
     for q in range(2):
         sgn = 1.0 if q == 0 else -1.0
-        while True:                     # the pose with the lowest open lower bound below the bound, if any
+        while bnd[q] > 0.0:             # the pose with the lowest open lower bound below the bound, if any
             pm, lm = -1, bnd[q]
             for p in range(1, P):
                 if LI[q, p] >= 0 and LB[q, p] < lm:

@@ -299,3 +299,16 @@ def test_sb3_adapter_passes_the_scores_after_a_termination():
     assert "termination_reason" in infos[i]
     s = infos[i]["episode_scores"]
     assert s["feasible"] is False and not any(k.startswith("disturbed_") for k in s)
+
+
+def test_a_random_env_pickles_with_its_bank(tmp_path):
+    import pickle
+
+    env = Redundant3PRRR(task="random", task_bank=32, task_bank_dir=tmp_path)
+    env.reset(seed=3)
+    blob = pickle.dumps(env)
+    assert len(blob) < 200_000                                  # the bank travels by reference, not by value
+    clone = pickle.loads(blob)
+    a = np.full(3, 0.2, np.float32)
+    np.testing.assert_array_equal(env.step(a)[0], clone.step(a)[0])
+    assert [env.reset()[1]["task_seed"] for _ in range(5)] == [clone.reset()[1]["task_seed"] for _ in range(5)]
