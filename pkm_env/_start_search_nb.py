@@ -1,10 +1,12 @@
 """The compiled start search of :mod:`pkm_env.start_search` (numba, optional ``fast`` extra).
 
 One call of :func:`search_nb` runs the whole rule for a batch of draws (:func:`_one` per draw): the
-rows of the three chains for the values of their own zeta at every path sample (:func:`_chain_rows`),
-then per pose and branch the best combination, evaluated exactly only where the interlacing bound of
-:func:`_bounds` (a branch-free loop that LLVM vectorises) does not rule it out. Import fails cleanly
-without numba.
+rows of the three chains for the values of their own zeta at every path sample (:func:`_chain_rows`,
+from the evaluator's per-chain closure), then per pose and branch the best combination, its
+``kappa_inv`` and ``det(A_hat)`` from the evaluator's per-sample function
+(:func:`pkm_env.evaluator.numba_backend.sample`) only where the interlacing bound of :func:`_bounds`
+(a branch-free loop that LLVM vectorises) does not rule it out. The physics is the evaluator's; this
+module holds the grid bookkeeping and the bounds. Import fails cleanly without numba.
 """
 
 from __future__ import annotations
@@ -15,83 +17,46 @@ import math
 import numpy as np
 from numba import njit
 
-from .envs._numba_step import cos_acos_3
+from .evaluator import cache, robot_constants
+from .evaluator.numba_backend import FM, _chain, sample, unpack_robot
 
 __all__ = ["search_nb", "constants"]
-
-FM = {"contract", "arcp", "afn", "nsz", "reassoc"}
 
 
 @functools.lru_cache(maxsize=16)
 def constants(params) -> np.ndarray:
-    """The float64 constants vector of :func:`search_nb` for one :class:`RobotParams` (read-only, cached)."""
-    p = params
-    ug = np.exp(1j * p.gamma_array)
-    org = p.guide_origins
-    c = np.array([p.l2, p.l3, p.h, p.l2**2 - p.l3**2, 4.0 * p.l2**2, 1.0 / (2.0 * p.l2), 1.0 / p.l3,
-                  ug[0].real, ug[0].imag, ug[1].real, ug[1].imag, ug[2].real, ug[2].imag,
-                  org[0, 0], org[0, 1], org[1, 0], org[1, 1], org[2, 0], org[2, 1], *p.sigma_array], dtype=float)
+    """The evaluator's :class:`RobotConstants` of ``params`` as the float64 array the kernels take (cached)."""
+    c = np.array(robot_constants(params), dtype=float)
     c.setflags(write=False)
     return c
 
 
-# ------------------------------------------------------------------ TEMPORARY: until the shared evaluator lands
-@njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
-def _row(l2, inv_l3, ke3, fl2, inv_2l2, sig, rx, ry):
-    """Eqs. (4)-(5) for one chain from ``rho = C_i - A_i``: ``u(beta)`` and ``disc`` (< 0: cannot close)."""
-    d2 = rx * rx + ry * ry
-    e3 = d2 + ke3
-    disc = fl2 * d2 - e3 * e3
-    q = sig * math.sqrt(disc)
-    fr = inv_2l2 / d2
-    utx, uty = (rx * e3 - ry * q) * fr, (rx * q + ry * e3) * fr
-    return (rx - l2 * utx) * inv_l3, (ry - l2 * uty) * inv_l3, disc
-
-
-@njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
-def _kappa(g0, g1, g2, o0, o1, o2, det_r):
-    """sigma_min / sigma_max from S = R R^T (diagonal g, off-diagonal S01, S12, S20, det R)."""
-    q = (g0 + g1 + g2) / 3.0
-    b0, b1, b2 = g0 - q, g1 - q, g2 - q
-    p2 = (b0 * b0 + b1 * b1 + b2 * b2) + 2.0 * (o0 * o0 + o1 * o1 + o2 * o2)
-    pp = math.sqrt(max(p2 / 6.0, 1e-300))
-    ipp = 1.0 / pp
-    b0, b1, b2, o0, o1, o2 = b0 * ipp, b1 * ipp, b2 * ipp, o0 * ipp, o1 * ipp, o2 * ipp
-    r = 0.5 * (b0 * (b1 * b2 - o1 * o1) - o0 * (o0 * b2 - o1 * o2) + o2 * (o0 * o1 - b1 * o2))
-    e_max = q + 2.0 * pp * cos_acos_3(min(max(r, -1.0), 1.0))
-    s_rest = 3.0 * q - e_max
-    inv_emax = 1.0 / e_max
-    prod = det_r * det_r * inv_emax
-    e_mid = 0.5 * (s_rest + math.sqrt(max(s_rest * s_rest - 4.0 * prod, 0.0)))
-    return math.sqrt(max(prod, 0.0) * inv_emax / max(e_mid, 1e-300))
-# ------------------------------------------------------------------ end TEMPORARY
-
-
 @njit(cache=True, fastmath=FM, error_model="numpy")
-def _chain_rows(c, px, py, alpha, Z, n, RX, RY, RC, OK):
+def _chain_rows(kc, px, py, alpha, Z, n, RX, RY, RC, OK):
     """Rows ``[u(beta_i), -c_i]`` of each chain i at pose ``(px, py, alpha)`` for its zeta values ``Z[:n, i]``.
 
-    Fills ``RX, RY, RC`` (3, n) and ``OK`` (3, n) (the chain closes).
+    Fills ``RX, RY, RC`` (3, n) and ``OK`` (3, n) (the chain closes), from the evaluator's chain closure
+    (:func:`~pkm_env.evaluator.numba_backend._chain` at rest).
     """
-    l2, inv_l3, h, ke3, fl2, inv_2l2 = c[0], c[6], c[2], c[3], c[4], c[5]
+    h = kc.h
     ex, ey = math.cos(alpha), math.sin(alpha)
     for i in range(3):
-        gx, gy, ox, oy, sig = c[7 + 2 * i], c[8 + 2 * i], c[13 + 2 * i], c[14 + 2 * i], c[19 + i]
+        if i == 0:
+            gx, gy, ox, oy, sig = kc.ug0x, kc.ug0y, kc.org0x, kc.org0y, kc.sigma0
+        elif i == 1:
+            gx, gy, ox, oy, sig = kc.ug1x, kc.ug1y, kc.org1x, kc.org1y, kc.sigma1
+        else:
+            gx, gy, ox, oy, sig = kc.ug2x, kc.ug2y, kc.org2x, kc.org2y, kc.sigma2
         uax, uay = ex * gx - ey * gy, ex * gy + ey * gx                       # u(alpha + gamma_i)
-        bx, by = (px - ox) - h * uay, (py - oy) + h * uax                     # C_i - guide origin
+        bx, by = (px - ox) - h * uay, (py - oy) + h * uax                     # rho + zeta_i u(gamma_i)
         for a in range(n):
             z = Z[a, i]
-            ubx, uby, disc = _row(l2, inv_l3, ke3, fl2, inv_2l2, sig, bx - z * gx, by - z * gy)
-            RX[i, a], RY[i, a], RC[i, a] = ubx, uby, -(ubx * uax + uby * uay)
+            rx, ry = bx - z * gx, by - z * gy
+            d2 = rx * rx + ry * ry
+            _ut0, _ut1, ubx, uby, _td, _s, _rz, _rt, _nu, c, _c2, disc = _chain(
+                kc, gx, gy, sig, uax, uay, rx, ry, d2, 1.0 / d2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+            RX[i, a], RY[i, a], RC[i, a] = ubx, uby, -c
             OK[i, a] = disc >= 0.0
-
-
-@njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
-def _gram(x0, y0, z0, x1, y1, z1, x2, y2, z2):
-    """``S = R R^T`` of three rows ``[u(beta_i), -c_i]``: diagonal, S01, S12, S20, and ``det R``."""
-    det = x0 * (y1 * z2 - z1 * y2) + y0 * (z1 * x2 - x1 * z2) + z0 * (x1 * y2 - y1 * x2)
-    return (1.0 + z0 * z0, 1.0 + z1 * z1, 1.0 + z2 * z2, x0 * x1 + y0 * y1 + z0 * z1, x1 * x2 + y1 * y2 + z1 * z2,
-            x2 * x0 + y2 * y0 + z2 * z0, det)
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
@@ -147,17 +112,19 @@ def _bounds(n, RX, RY, RC, PT, UB, DET):
                 DET[base + cc] = det
 
 
-@njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
-def _exact(n, j, sgn, RX, RY, RC):
-    """kappa_inv of combination ``j`` (all three chains close) if ``sign(det R) == sgn``, else -1."""
+@njit(cache=True, fastmath=FM, error_model="numpy")
+def _exact(kc, X, Z, n, j, sgn):
+    """kappa_inv of combination ``j`` at the pose ``X = (px, py, cos alpha, sin alpha)`` if it is reachable and
+    ``sign(det A_hat) == sgn``, else -1 (the evaluator's sample at rest)."""
     a, b, cc = j // (n * n), (j // n) % n, j % n
-    g0, g1, g2, o0, o1, o2, det = _gram(RX[0, a], RY[0, a], RC[0, a], RX[1, b], RY[1, b], RC[1, b],
-                                        RX[2, cc], RY[2, cc], RC[2, cc])
-    return _kappa(g0, g1, g2, o0, o1, o2, det) if det * sgn > 0.0 else -1.0
+    reach, kap, det, _s, _e0, _e1, _e2, _e3, _e4, _e5, _t0, _t1, _t2, _q0, _q1, _q2 = sample(
+        kc, X[0], X[1], X[2], X[3], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, Z[a, 0], Z[b, 1], Z[cc, 2],
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    return kap if (reach and det * sgn > 0.0) else -1.0
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
-def _scan(n, sgn, kb, ib, RX, RY, RC, UB, DET):
+def _scan(kc, X, Z, n, sgn, kb, ib, UB, DET):
     """First argmax of kappa_inv over the combinations with ``sign(det R) == sgn`` whose kappa exceeds ``kb``.
 
     Returns ``(kb, ib)`` unchanged when none does. A combination is evaluated only where its bound
@@ -166,7 +133,7 @@ def _scan(n, sgn, kb, ib, RX, RY, RC, UB, DET):
     thr = kb * kb * (1.0 - 1e-6) if kb > 0.0 else -0.5
     for j in range(n * n * n):
         if UB[j] >= thr and DET[j] * sgn > 0.0:
-            k = _exact(n, j, sgn, RX, RY, RC)
+            k = _exact(kc, X, Z, n, j, sgn)
             if k > kb:
                 kb, ib = k, j
                 thr = kb * kb * (1.0 - 1e-6)
@@ -174,14 +141,14 @@ def _scan(n, sgn, kb, ib, RX, RY, RC, UB, DET):
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
-def _climb(n, sgn, j, RX, RY, RC, OK):
+def _climb(kc, X, Z, n, sgn, j, OK):
     """Hill-climb over the 26 grid neighbours from combination ``j``: a local max ``(kappa, index)`` on the
     branch ``sgn`` (``(-1, j)`` when no neighbourhood visited has a combination on it). A lower bound only."""
     nn = n * n
     kb = -1.0
     a, b, cc = j // nn, (j // n) % n, j % n
     if OK[0, a] and OK[1, b] and OK[2, cc]:
-        kb = _exact(n, j, sgn, RX, RY, RC)
+        kb = _exact(kc, X, Z, n, j, sgn)
     while True:
         a, b, cc = j // nn, (j // n) % n, j % n
         bj = j
@@ -194,7 +161,7 @@ def _climb(n, sgn, j, RX, RY, RC, OK):
                 for c1 in range(max(cc - 1, 0), min(cc + 2, n)):
                     if OK[2, c1]:
                         jj = a1 * nn + b1 * n + c1
-                        k = _exact(n, jj, sgn, RX, RY, RC)
+                        k = _exact(kc, X, Z, n, jj, sgn)
                         if k > kb:
                             kb, bj = k, jj
         if bj == j:
@@ -203,24 +170,28 @@ def _climb(n, sgn, j, RX, RY, RC, OK):
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
-def _one(c, zmax, G, P, refine, L, min_bound, xs, xe, Z, RX, RY, RC, OK, PR, UB, DET, LB, LI, out):
+def _one(c, G, P, refine, L, min_bound, xs, xe, Z, XP, RX, RY, RC, OK, PR, UB, DET, LB, LI, out):
     """The rule for one draw; ``out`` = zeta (3), sign, bound, other. Returns 0 (accepted) or 1 (rejected).
 
     A branch's bound is the minimum over the path of its best kappa, so only the poses where that best
     can fall below the bound need an exhaustive (pruned) scan: pose 0 is scanned for both branches, every
     other pose gets a lower bound by hill-climbing from the previous pose's best, and then the poses whose
-    lower bound is below the branch's current bound are scanned, lowest first. ``RX .. OK`` hold the rows
-    of every pose (P, 3, n); ``LB, LI`` (2, P) the lower bounds and their combinations.
+    lower bound is below the branch's current bound are scanned, lowest first. ``XP`` (P, 4) holds the
+    poses ``(x, y, cos alpha, sin alpha)``, ``RX .. OK`` (P, 3, n) their rows; ``LB, LI`` (2, P) the lower
+    bounds and their combinations (``LI = -1``: the value is exact).
     """
+    kc = unpack_robot(c)
+    zmax = kc.zeta_max
     step = 2.0 * zmax / (G - 1)
     for a in range(G):
         v = a * step - zmax if a < G - 1 else zmax                           # np.linspace(-zmax, zmax, G)
         Z[a, 0], Z[a, 1], Z[a, 2] = v, v, v
     ds = 1.0 / (P - 1)
     for p in range(P):
-        s = p * ds if p < P - 1 else 1.0
-        _chain_rows(c, xs[0] + s * (xe[0] - xs[0]), xs[1] + s * (xe[1] - xs[1]), xs[2] + s * (xe[2] - xs[2]),
-                    Z, G, RX[p], RY[p], RC[p], OK[p])
+        s = p * ds if p < P - 1 else 1.0                                      # np.linspace(0, 1, P)
+        px, py, al = xs[0] + s * (xe[0] - xs[0]), xs[1] + s * (xe[1] - xs[1]), xs[2] + s * (xe[2] - xs[2])
+        XP[p, 0], XP[p, 1], XP[p, 2], XP[p, 3] = px, py, math.cos(al), math.sin(al)
+        _chain_rows(kc, px, py, al, Z, G, RX[p], RY[p], RC[p], OK[p])
     bnd = np.empty(2)
     k00 = np.empty(2)
     i00 = np.empty(2, np.int64)
@@ -228,12 +199,12 @@ def _one(c, zmax, G, P, refine, L, min_bound, xs, xe, Z, RX, RY, RC, OK, PR, UB,
     _bounds(G, RX[0], RY[0], RC[0], PR, UB, DET)
     for q in range(2):
         sgn = 1.0 if q == 0 else -1.0
-        kb, ib = _scan(G, sgn, -1.0, -1, RX[0], RY[0], RC[0], UB, DET)
+        kb, ib = _scan(kc, XP[0], Z, G, sgn, -1.0, -1, UB, DET)
         k00[q], i00[q] = kb, max(ib, 0)
         bnd[q] = max(kb, 0.0)
         j = max(ib, 0)
         for p in range(1, P):
-            kb, j = _climb(G, sgn, j, RX[p], RY[p], RC[p], OK[p])
+            kb, j = _climb(kc, XP[p], Z, G, sgn, j, OK[p])
             LB[q, p], LI[q, p] = kb, j
     if max(bnd[0], bnd[1]) <= 0.0:
         return 1                        # pose 0 unreachable on the grid (the reference raises)
@@ -242,7 +213,7 @@ def _one(c, zmax, G, P, refine, L, min_bound, xs, xe, Z, RX, RY, RC, OK, PR, UB,
             _pairs(G, RX[p], RY[p], RC[p], OK[p], PR)
             _bounds(G, RX[p], RY[p], RC[p], PR, UB, DET)
             for q in range(2):
-                kb, ib = _scan(G, 1.0 if q == 0 else -1.0, -1.0, -1, RX[p], RY[p], RC[p], UB, DET)
+                kb, ib = _scan(kc, XP[p], Z, G, 1.0 if q == 0 else -1.0, -1.0, -1, UB, DET)
                 LB[q, p], LI[q, p] = max(kb, 0.0), -1                         # exact now
             if LB[0, p] <= 0.0 and LB[1, p] <= 0.0:
                 return 1                # a pose of the path is unreachable on the grid (the reference raises)
@@ -257,7 +228,7 @@ def _one(c, zmax, G, P, refine, L, min_bound, xs, xe, Z, RX, RY, RC, OK, PR, UB,
                 break
             _pairs(G, RX[pm], RY[pm], RC[pm], OK[pm], PR)
             _bounds(G, RX[pm], RY[pm], RC[pm], PR, UB, DET)
-            kb, _ = _scan(G, sgn, LB[q, pm], LI[q, pm], RX[pm], RY[pm], RC[pm], UB, DET)
+            kb, _ = _scan(kc, XP[pm], Z, G, sgn, LB[q, pm], LI[q, pm], UB, DET)
             LB[q, pm], LI[q, pm] = max(kb, 0.0), -1                            # exact now
             bnd[q] = min(bnd[q], LB[q, pm])
         for p in range(1, P):           # exact values of scanned poses (unreachability scans) count too
@@ -278,10 +249,10 @@ def _one(c, zmax, G, P, refine, L, min_bound, xs, xe, Z, RX, RY, RC, OK, PR, UB,
             for a in range(L):
                 v = a * st + lo if a < L - 1 else hi
                 Z[a, m] = min(max(v, -zmax), zmax)
-        _chain_rows(c, xs[0], xs[1], xs[2], Z, L, RX[0], RY[0], RC[0], OK[0])
+        _chain_rows(kc, xs[0], xs[1], xs[2], Z, L, RX[0], RY[0], RC[0], OK[0])
         _pairs(L, RX[0], RY[0], RC[0], OK[0], PR)
         _bounds(L, RX[0], RY[0], RC[0], PR, UB, DET)
-        kl, il = _scan(L, best, k_best, -1, RX[0], RY[0], RC[0], UB, DET)
+        kl, il = _scan(kc, XP[0], Z, L, best, k_best, -1, UB, DET)
         if il >= 0:
             za, zb, zc, k_best = Z[il // (L * L), 0], Z[(il // L) % L, 1], Z[il % L, 2], kl
         half /= 3.0
@@ -291,10 +262,15 @@ def _one(c, zmax, G, P, refine, L, min_bound, xs, xe, Z, RX, RY, RC, OK, PR, UB,
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
-def search_nb(c, zmax, G, P, refine, L, min_bound, X_start, X_end, status, zeta, sign, bound, other):
-    """The start search of the draws ``X_start, X_end`` (N, 3); fills the outputs of ``search_batch``."""
+def search_nb(c, G, P, refine, L, min_bound, X_start, X_end, status, zeta, sign, bound, other):
+    """The start search of the draws ``X_start, X_end`` (N, 3); fills the outputs of ``search_batch``.
+
+    ``c``: :func:`constants`; ``G, P``: grid points per zeta axis and path samples; ``refine, L``: local
+    refinements and their points per axis; ``min_bound``: the acceptance threshold (> 0).
+    """
     n = max(G, L)
     Z = np.empty((n, 3))
+    XP = np.empty((P, 4))
     RX, RY, RC = np.empty((P, 3, n)), np.empty((P, 3, n)), np.empty((P, 3, n))
     OK = np.empty((P, 3, n), dtype=np.bool_)
     PR = np.empty((9, n * n))
@@ -302,9 +278,12 @@ def search_nb(c, zmax, G, P, refine, L, min_bound, X_start, X_end, status, zeta,
     LB, LI = np.empty((2, P)), np.empty((2, P), np.int64)
     out = np.empty(6)
     for i in range(X_start.shape[0]):
-        st = _one(c, zmax, G, P, refine, L, min_bound, X_start[i], X_end[i], Z, RX, RY, RC, OK, PR, UB, DET, LB, LI,
+        st = _one(c, G, P, refine, L, min_bound, X_start[i], X_end[i], Z, XP, RX, RY, RC, OK, PR, UB, DET, LB, LI,
                   out)
         status[i] = st
         if st == 0:
             zeta[i, 0], zeta[i, 1], zeta[i, 2] = out[0], out[1], out[2]
             sign[i], bound[i], other[i] = int(out[3]), out[4], out[5]
+
+
+cache.guard(__name__.rsplit(".", 1)[-1], [_chain_rows, _exact, _scan, _climb, _pairs, _bounds, _one, search_nb])

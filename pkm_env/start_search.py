@@ -5,17 +5,20 @@ the stroke at 31 path samples, the branch with the larger path-wise bound, the m
 ``X(0)`` on it, then 4 shrinking 7^3 local grids), in well under a millisecond instead of ~70 ms:
 
 - chain ``i`` closes at ``(X, zeta)`` through ``zeta_i`` alone (eqs. 3-5), so per path sample each
-  chain's row ``[u(beta_i), -c_i]`` of ``A_hat / l3`` (SPEC section 2) is computed for the 13 values of
-  its own zeta: 3 x 13 inverse kinematics instead of 3 x 2197;
-- the 2197 combinations then only need ``S = R R^T`` (the diagonal per row, each off-diagonal entry per
-  pair of rows: 13 x 13 tables), ``det R`` (a row dotted with a 13 x 13 table of cross products) and the
-  closed-form ``kappa_inv`` of :mod:`pkm_env.evaluator`, in a branch-free loop that vectorises;
-- a ``random`` draw is rejected (the next draw of the seed's generator is tried) as soon as both
-  branches' running bounds fall below the acceptance threshold, as the reference's answer would be.
+  chain's closure (its row ``[u(beta_i), -c_i]`` of ``A_hat / l3``, SPEC section 2) is computed for the
+  13 values of its own zeta: 3 x 13 inverse kinematics instead of 3 x 2197;
+- numba (:mod:`pkm_env._start_search_nb`): ``kappa_inv`` of a combination is evaluated (the evaluator's
+  per-sample function) only where an upper bound from the rows' 2 x 2 Gram submatrices (Cauchy's
+  interlacing) does not rule it out; pose 0 is scanned exhaustively, the other poses get a lower bound
+  by hill-climbing from the previous pose's best, and only the poses whose lower bound is below the
+  branch's running bound are scanned; numpy: ``kappa_inv`` and the sign of every combination from the
+  per-chain angles (the evaluator's numpy building blocks), then the reference's reductions;
+- a draw is rejected (the seed's generator draws again) exactly when the reference rejects it: a pose
+  unreachable for every grid zeta, or both bounds below the acceptance threshold.
 
-The chain rows and ``kappa_inv`` come from the shared evaluator (one formula per backend); only the
-grid bookkeeping is here. ``tests/pkm_env/test_start_search.py`` checks both backends against the
-reference on 200+ seeds (branch, start within the grid's resolution, bounds within 1e-3) and against
+The physics comes from the shared evaluator (one formula per backend); only the grid bookkeeping and
+the pruning bounds are here. ``tests/pkm_env/test_start_search.py`` checks both backends against the
+reference on 210 seeds (branch, start within the grid's resolution, bounds within 1e-3) and against
 each other. ``PKM_ENV_BACKEND=numpy`` (or no numba) selects the numpy code.
 """
 
@@ -25,6 +28,7 @@ import os
 
 import numpy as np
 
+from . import kinematics as _kin
 from . import tasks
 from .errors import UnreachableError
 from .params import RobotParams
@@ -47,44 +51,33 @@ except ImportError:
 BACKEND = "numpy" if _nb is None else "numba"
 
 
-def _linspace(start, stop, n):
-    """``np.linspace(start, stop, n)`` element for element (the reference's grid arithmetic)."""
-    return np.linspace(start, stop, n)
-
-
 # ---------------------------------------------------------------------------------------------- numpy
-def _np_chain_rows(k, X, Z):
-    """Rows ``u(beta_i), c_i`` of every chain at poses X (P, 3) for the zeta values Z (G, 3) of its own axis.
+def _combos_np(params, X, Z):
+    """kappa_inv (0 where a chain cannot close) and sign of det(A_hat) of every combination of the chains'
+    zeta values ``Z`` (G, 3) at the poses X (P, 3): (P, G, G, G), index ``[p, a, b, c]``.
 
-    Returns ``ubx, uby, c, ok`` (P, G, 3); the chains are independent, so one evaluation at ``Z[g]`` gives
-    chain i's row for ``zeta_i = Z[g, i]``.
+    Chain i closes through ``zeta_i`` alone, so its passive angle is computed once per value of its own
+    zeta (the evaluator's chain geometry, :func:`pkm_env.kinematics._chain_geometry`) and only
+    ``kappa_inv`` and the sign (:func:`pkm_env.kinematics._kappa_det`) per combination.
     """
-    from .envs import _kernel
-
     P, G = len(X), len(Z)
-    Xb = np.broadcast_to(X[:, None, :], (P, G, 3))
-    zero = np.zeros((P, G, 3))
-    ev = _kernel.evaluate(k, Xb, zero, zero, np.broadcast_to(Z, (P, G, 3)), zero, zero)
-    uag = np.exp(1j * Xb[..., 2:3]) * k.ug
-    ub = ev.u_beta
-    return ub.real, ub.imag, (ub * np.conj(uag)).real, np.isfinite(ub.real)
+    with np.errstate(all="ignore"):
+        _, beta, _, disc = _kin._chain_geometry(params, np.broadcast_to(X[:, None, :], (P, G, 3)),
+                                                 np.broadcast_to(Z, (P, G, 3)))               # (P, G, 3)
+        B = np.stack(np.broadcast_arrays(beta[:, :, None, None, 0], beta[:, None, :, None, 1],
+                                         beta[:, None, None, :, 2]), axis=-1)               # (P, G, G, G, 3)
+        kappa, det = _kin._kappa_det(params, X[:, None, None, None, :], B)
+    ok = disc >= 0.0
+    ok = ok[:, :, None, None, 0] & ok[:, None, :, None, 1] & ok[:, None, None, :, 2]
+    return np.where(ok, kappa, 0.0), np.where(ok, np.sign(det), 0.0)
 
 
-def _np_kappa(dg, off, det):
-    from .envs._kernel import _kappa
-
-    return _kappa(dg, off, det)
-
-
-def _search_numpy(k, zmax, X_start, X_end, min_bound):
+def _search_numpy(params, X_start, X_end, min_bound):
     """One draw with the numpy backend; returns ``(status, zeta (3,), sign, bound, other)`` (status 0: ok)."""
-    G, P = tasks._GRID_POINTS, tasks._PATH_SAMPLES
-    axis = _linspace(-zmax, zmax, G)
+    G, P, L, zmax = tasks._GRID_POINTS, tasks._PATH_SAMPLES, _LOCAL_POINTS, params.zeta_max
+    axis = np.linspace(-zmax, zmax, G)
     X = X_start + np.linspace(0.0, 1.0, P)[:, None] * (X_end - X_start)             # (P, 3)
-    ubx, uby, c, ok = _np_chain_rows(k, X, np.broadcast_to(axis[:, None], (G, 3)))   # (P, G, 3) each
-    kap, det, okc = _combine_np(_np_kappa, ubx, uby, c, ok)                          # (P, G, G, G)
-    kap = np.where(okc, kap, 0.0)
-    sign = np.where(okc, np.sign(det), 0.0)
+    kap, sign = _combos_np(params, X, np.broadcast_to(axis[:, None], (G, 3)))
     best_any = kap.reshape(P, -1).max(-1)
     bounds = {s: float(np.min(np.where(sign == s, kap, 0.0).reshape(P, -1).max(-1))) for s in (1, -1)}
     if np.any(best_any <= 0.0) or max(bounds.values()) < min_bound:
@@ -95,29 +88,15 @@ def _search_numpy(k, zmax, X_start, X_end, min_bound):
     z = axis[np.array(np.unravel_index(i, (G, G, G)))]
     k_best = float(k0[i])
     half = 2.0 * zmax / (G - 1)
-    L = _LOCAL_POINTS
     for _ in range(_REFINE):
-        axes = np.stack([np.clip(_linspace(zc - half, zc + half, L), -zmax, zmax) for zc in z], axis=-1)  # (L, 3)
-        ubx, uby, c, ok = _np_chain_rows(k, X[:1], axes)
-        kl, dl, okl = _combine_np(_np_kappa, ubx, uby, c, ok)
-        kl = np.where(okl & (np.sign(dl) == best), kl, -1.0)[0].reshape(-1)
+        axes = np.stack([np.clip(np.linspace(zc - half, zc + half, L), -zmax, zmax) for zc in z], axis=-1)
+        kl, sl = _combos_np(params, X[:1], axes)
+        kl = np.where(sl[0] == best, kl[0], -1.0).reshape(-1)
         i = int(np.argmax(kl))
         if kl[i] > k_best:
             z, k_best = axes[np.unravel_index(i, (L, L, L)), [0, 1, 2]], float(kl[i])
         half /= 3.0
     return 0, np.array(z, dtype=float), best, bounds[best], bounds[-best]
-
-
-def _combine_np(kappa_fn, ubx, uby, c, ok):
-    """kappa_inv, det R and reach of every combination of the chains' rows (..., G, 3) -> (..., G, G, G)."""
-    r = np.stack([ubx, uby, -c], axis=-1)                                          # (..., G, chain, 3)
-    r0, r1, r2 = r[..., :, None, None, 0, :], r[..., None, :, None, 1, :], r[..., None, None, :, 2, :]
-    det = np.sum(r0 * np.cross(r1, r2), axis=-1)
-    dg = np.stack(np.broadcast_arrays(*(1.0 + x[..., 2] ** 2 for x in (r0, r1, r2))), axis=-1)
-    off = np.stack(np.broadcast_arrays(np.sum(r0 * r1, -1), np.sum(r1 * r2, -1), np.sum(r2 * r0, -1)), axis=-1)
-    okc = ok[..., :, None, None, 0] & ok[..., None, :, None, 1] & ok[..., None, None, :, 2]
-    with np.errstate(all="ignore"):
-        return kappa_fn(dg, off, det), det, okc
 
 
 # -------------------------------------------------------------------------------------------- public
@@ -133,14 +112,11 @@ def search_batch(params: RobotParams, X_start, X_end, min_bound: float):
     status, zeta = np.zeros(n, np.int64), np.zeros((n, 3))
     sign, bound, other = np.zeros(n, np.int64), np.zeros(n), np.zeros(n)
     if _nb is not None:
-        _nb.search_nb(_nb.constants(params), params.zeta_max, tasks._GRID_POINTS, tasks._PATH_SAMPLES, _REFINE,
-                      _LOCAL_POINTS, float(min_bound), X_start, X_end, status, zeta, sign, bound, other)
+        _nb.search_nb(_nb.constants(params), tasks._GRID_POINTS, tasks._PATH_SAMPLES, _REFINE, _LOCAL_POINTS,
+                      float(min_bound), X_start, X_end, status, zeta, sign, bound, other)
         return status, zeta, sign, bound, other
-    from .envs._kernel import KernelConstants
-
-    k = KernelConstants(params)
     for i in range(n):
-        st, z, s, b, o = _search_numpy(k, params.zeta_max, X_start[i], X_end[i], min_bound)
+        st, z, s, b, o = _search_numpy(params, X_start[i], X_end[i], min_bound)
         status[i] = st
         if st == 0:
             zeta[i], sign[i], bound[i], other[i] = z, s, b, o

@@ -69,14 +69,11 @@ def test_rows_of_a_batch_equal_one_seed_at_a_time():
 
 @pytest.mark.skipif(start_search._nb is None, reason="numba backend disabled")
 def test_numba_equals_numpy():
-    from pkm_env.envs._kernel import KernelConstants
-
-    k = KernelConstants(PARAMS)
     rng = np.random.default_rng(5)
     n = 0
     for _ in range(12):
         xs, xe, _ = tasks.draw_random_candidate(rng)
-        st_np, z_np, s_np, b_np, o_np = start_search._search_numpy(k, PARAMS.zeta_max, xs, xe, 0.05)
+        st_np, z_np, s_np, b_np, o_np = start_search._search_numpy(PARAMS, xs, xe, 0.05)
         st, z, s, b, o = start_search.search_batch(PARAMS, xs[None], xe[None], 0.05)
         assert st[0] == st_np
         if st_np == 0:
