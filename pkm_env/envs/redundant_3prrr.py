@@ -39,16 +39,23 @@ class TaskCache:
     :class:`pkm_env.task_bank.TaskBank` (opened, or built once, at the first draw); a seed outside it (a
     ``task_seed`` option, held-out seeds, a ``pool`` larger than the bank) is built by the fast start
     search (< 1 ms) and kept (up to ``size`` of them). ``bank_size == 0``: no bank, every seed built so.
+    Without the compiled search (no numba, or ``PKM_ENV_BACKEND=numpy``: ~0.1 s per task) the bank is not
+    built in one batch: the same seeds are drawn the same way and each task is built at its first draw.
     """
 
     def __init__(self, robot: Robot, size: int, bank_size: int = DEFAULT_BANK_SIZE, bank_dir=None):
+        from .. import start_search
+
         self.robot, self.size, self.tasks = robot, size, {}
         self.bank_size, self.bank_dir, self._bank = bank_size, bank_dir, None
+        self.lazy = bool(bank_size) and start_search.BACKEND != "numba"
+        if self.lazy:
+            self.size = max(size, bank_size)
 
     @property
     def bank(self):
-        """The :class:`~pkm_env.task_bank.TaskBank` (None when ``bank_size == 0``)."""
-        if self._bank is None and self.bank_size:
+        """The :class:`~pkm_env.task_bank.TaskBank` (None when ``bank_size == 0`` or built lazily)."""
+        if self._bank is None and self.bank_size and not self.lazy:
             self._bank = get_bank(self.robot.params, self.bank_size, self.bank_dir)
         return self._bank
 
@@ -57,11 +64,13 @@ class TaskCache:
         if not self.bank_size:
             return self.get("random", draw_training_seed(rng, pool))
         i = int(rng.random() * (self.bank_size if pool is None else pool))   # uniform; 3x cheaper than integers
-        return self.bank.task(i) if i < self.bank_size else self.get("random", int(training_seeds(i)))
+        if i < self.bank_size and not self.lazy:
+            return self.bank.task(i)
+        return self.get("random", int(training_seeds(i)))
 
     def get(self, task_id: str, seed) -> Task:
         """The task, built once (a ``random`` one from the bank when it holds the seed)."""
-        if task_id == "random" and self.bank_size and seed is not None:
+        if task_id == "random" and self.bank_size and seed is not None and not self.lazy:
             task = self.bank.task_for_seed(seed)
             if task is not None:
                 return task

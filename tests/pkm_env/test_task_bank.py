@@ -312,3 +312,16 @@ def test_a_random_env_pickles_with_its_bank(tmp_path):
     a = np.full(3, 0.2, np.float32)
     np.testing.assert_array_equal(env.step(a)[0], clone.step(a)[0])
     assert [env.reset()[1]["task_seed"] for _ in range(5)] == [clone.reset()[1]["task_seed"] for _ in range(5)]
+
+
+def test_without_the_compiled_search_the_bank_seeds_are_built_at_their_draw(tmp_path, monkeypatch):
+    kw = dict(task="random", task_bank=32, task_bank_dir=tmp_path)
+    banked = Redundant3PRRR(**kw)
+    banked.reset(seed=6)
+    seeds = [banked.reset()[1]["task_seed"] for _ in range(6)]
+    (tmp_path / "lazy").mkdir()
+    monkeypatch.setattr(start_search, "BACKEND", "numpy")
+    lazy = Redundant3PRRR(**{**kw, "task_bank_dir": tmp_path / "lazy"})
+    lazy.reset(seed=6)
+    assert [lazy.reset()[1]["task_seed"] for _ in range(6)] == seeds       # the same draws
+    assert lazy._tasks.bank is None and not list((tmp_path / "lazy").iterdir())
