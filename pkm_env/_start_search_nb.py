@@ -142,8 +142,9 @@ def _scan(kc, X, Z, n, sgn, kb, ib, UB, DET):
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
 def _climb(kc, X, Z, n, sgn, j, OK):
-    """Hill-climb over the 26 grid neighbours from combination ``j``: a local max ``(kappa, index)`` on the
-    branch ``sgn`` (``(-1, j)`` when no neighbourhood visited has a combination on it). A lower bound only."""
+    """Hill-climb over the 6 axis neighbours on the grid from combination ``j``: a local max ``(kappa, index)``
+    on the branch ``sgn`` (``(-1, j)`` when no neighbourhood visited has a combination on it). A lower bound
+    of the pose's best only (the exhaustive scans decide)."""
     nn = n * n
     kb = -1.0
     a, b, cc = j // nn, (j // n) % n, j % n
@@ -152,18 +153,14 @@ def _climb(kc, X, Z, n, sgn, j, OK):
     while True:
         a, b, cc = j // nn, (j // n) % n, j % n
         bj = j
-        for a1 in range(max(a - 1, 0), min(a + 2, n)):
-            if not OK[0, a1]:
-                continue
-            for b1 in range(max(b - 1, 0), min(b + 2, n)):
-                if not OK[1, b1]:
-                    continue
-                for c1 in range(max(cc - 1, 0), min(cc + 2, n)):
-                    if OK[2, c1]:
-                        jj = a1 * nn + b1 * n + c1
-                        k = _exact(kc, X, Z, n, jj, sgn)
-                        if k > kb:
-                            kb, bj = k, jj
+        for m in range(6):              # the 6 neighbours along the axes
+            d = 1 if m % 2 == 0 else -1
+            a1, b1, c1 = a + (d if m < 2 else 0), b + (d if 2 <= m < 4 else 0), cc + (d if m >= 4 else 0)
+            if 0 <= a1 < n and 0 <= b1 < n and 0 <= c1 < n and OK[0, a1] and OK[1, b1] and OK[2, c1]:
+                jj = a1 * nn + b1 * n + c1
+                k = _exact(kc, X, Z, n, jj, sgn)
+                if k > kb:
+                    kb, bj = k, jj
         if bj == j:
             return kb, j
         j = bj
