@@ -82,3 +82,11 @@ def test_numba_equals_numpy():
             np.testing.assert_allclose(z[0], z_np, atol=1e-12)
             assert (b[0], o[0]) == pytest.approx((b_np, o_np), abs=1e-9)
     assert n >= 8
+
+
+@pytest.mark.parametrize("changes", [{"l2": 0.2, "zeta_max": 0.25}, {"sigma": (1, -1, 1)}])
+def test_other_geometries_equal_the_reference(changes):
+    params = PARAMS.replace(**changes)
+    for seed in range(8):
+        fast, ref = start_search.random_task(params, seed), tasks.reference_random_task(params, seed)
+        assert_same_task(fast, ref)
