@@ -3,7 +3,8 @@
 Run by hand (never as a test), on one core:
 
     taskset -c 0 python benchmarks/bench_env_step.py [--seconds 3] [--json] [--cpu-time]
-    taskset -c 0 python benchmarks/bench_env_step.py --tasks rotate-singular random [--action-mode velocity acceleration]
+    taskset -c 0 python benchmarks/bench_env_step.py --tasks rotate-singular random \
+        [--action-mode velocity acceleration]
     taskset -c 0 python benchmarks/bench_env_step.py --task random --task-pool 64
 
 By default the rows of the fixed task ``rotate-singular`` and of ``task="random"`` (tasks drawn from the

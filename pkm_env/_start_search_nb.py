@@ -61,10 +61,12 @@ def _chain_rows(kc, px, py, alpha, Z, n, RX, RY, RC, OK):
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
 def _pairs(n, RX, RY, RC, OK, PT):
-    """Eigenvalues ``mu_1 <= mu_2`` of the 2 x 2 principal submatrices of S for every pair of rows of chains
-    (0, 1), (1, 2) and (0, 2), and the cross products of chains 1 and 2, in ``PT`` (9, n^2):
+    """Eigenvalues of the 2 x 2 principal submatrices of S, and cross products of rows, in ``PT`` (9, n^2).
+
+    ``mu_1 <= mu_2`` for every pair of rows of chains (0, 1), (1, 2) and (0, 2), and ``R_1 x R_2``:
     rows 0-1 ``mu`` of (0, 1) at ``a n + b``, 2-3 of (1, 2) at ``b n + c``, 4-5 of (0, 2) at ``a n + c``
-    (``mu_1 = -1`` where a chain cannot close), 6-8 ``R_1 x R_2`` at ``b n + c``."""
+    (``mu_1 = -1`` where a chain cannot close), 6-8 ``R_1 x R_2`` at ``b n + c``.
+    """
     for k in range(3):
         i0, i1 = (0, 1) if k == 0 else ((1, 2) if k == 1 else (0, 2))
         for i in range(n):
@@ -86,8 +88,9 @@ def _pairs(n, RX, RY, RC, OK, PT):
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
 def _bounds(n, RX, RY, RC, PT, UB, DET):
-    """An upper bound of ``kappa_inv^2`` of every combination (``UB``, -1 where a chain cannot close) and
-    ``det R`` (``DET``), index ``a n^2 + b n + c``, without eigenvalues (pruning only).
+    """An upper bound of ``kappa_inv^2`` (``UB``) and ``det R`` (``DET``) of every combination, without eigenvalues.
+
+    Index ``a n^2 + b n + c``; ``UB = -1`` where a chain cannot close (pruning only).
 
     Cauchy's interlacing with the pairs' ``mu_1 <= mu_2``: ``e_min <= mu_1``, ``e_mid >= max mu_1``,
     ``e_max >= max mu_2``, and ``e_min = det^2 / (e_mid e_max)``, so
@@ -114,8 +117,10 @@ def _bounds(n, RX, RY, RC, PT, UB, DET):
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
 def _exact(kc, X, Z, n, j, sgn):
-    """kappa_inv of combination ``j`` at the pose ``X = (px, py, cos alpha, sin alpha)`` if it is reachable and
-    ``sign(det A_hat) == sgn``, else -1 (the evaluator's sample at rest)."""
+    """kappa_inv of combination ``j`` at the pose ``X = (px, py, cos alpha, sin alpha)``, or -1.
+
+    -1 where it is unreachable or ``sign(det A_hat) != sgn`` (the evaluator's sample at rest).
+    """
     a, b, cc = j // (n * n), (j // n) % n, j % n
     reach, kap, det, _s, _e0, _e1, _e2, _e3, _e4, _e5, _t0, _t1, _t2, _q0, _q1, _q2 = sample(
         kc, X[0], X[1], X[2], X[3], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, Z[a, 0], Z[b, 1], Z[cc, 2],
@@ -142,9 +147,11 @@ def _scan(kc, X, Z, n, sgn, kb, ib, UB, DET):
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
 def _climb(kc, X, Z, n, sgn, j, OK):
-    """Hill-climb over the 6 axis neighbours on the grid from combination ``j``: a local max ``(kappa, index)``
-    on the branch ``sgn`` (``(-1, j)`` when no neighbourhood visited has a combination on it). A lower bound
-    of the pose's best only (the exhaustive scans decide)."""
+    """Hill-climb over the 6 axis neighbours on the grid from combination ``j``: a local max ``(kappa, index)``.
+
+    On the branch ``sgn`` (``(-1, j)`` when no neighbourhood visited has a combination on it). A lower
+    bound of the pose's best only (the exhaustive scans decide).
+    """
     nn = n * n
     kb = -1.0
     a, b, cc = j // nn, (j // n) % n, j % n

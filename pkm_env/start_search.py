@@ -53,8 +53,10 @@ BACKEND = "numpy" if _nb is None else "numba"
 
 # ---------------------------------------------------------------------------------------------- numpy
 def _combos_np(params, X, Z):
-    """kappa_inv (0 where a chain cannot close) and sign of det(A_hat) of every combination of the chains'
-    zeta values ``Z`` (G, 3) at the poses X (P, 3): (P, G, G, G), index ``[p, a, b, c]``.
+    """kappa_inv and sign of det(A_hat) of every combination of the chains' zeta values, (P, G, G, G).
+
+    ``Z`` (G, 3) the values of each chain's zeta, X (P, 3) the poses; index ``[p, a, b, c]``; 0 where a
+    chain cannot close.
 
     Chain i closes through ``zeta_i`` alone, so its passive angle is computed once per value of its own
     zeta (the evaluator's chain geometry, :func:`pkm_env.kinematics._chain_geometry`) and only

@@ -88,7 +88,7 @@ def training_index(seed: int) -> int:
 
 
 def resolve_cache_dir(path=None) -> pathlib.Path:
-    """The cache folder: ``path``, else ``$PKM_ENV_CACHE_DIR``, else ``$XDG_CACHE_HOME/pkm-env``, else ``~/.cache/pkm-env``."""
+    """The cache folder: ``path``, else ``$PKM_ENV_CACHE_DIR``, ``$XDG_CACHE_HOME/pkm-env``, ``~/.cache/pkm-env``."""
     if path is not None:
         return pathlib.Path(path).expanduser()
     if os.environ.get(CACHE_ENV):
@@ -98,9 +98,12 @@ def resolve_cache_dir(path=None) -> pathlib.Path:
 
 
 def bank_key(params: RobotParams) -> str:
-    """16 hex digits hashing the robot parameters the task rule reads (:data:`RULE_FIELDS`), the rule's
-    constants and versions (:func:`pkm_env.tasks.rule_constants`, ``start_search.RULE_VERSION``,
-    :data:`BANK_FORMAT`): presets that differ only in masses, limits or friction share a bank."""
+    """16 hex digits hashing what a bank's content depends on.
+
+    The robot parameters the task rule reads (:data:`RULE_FIELDS`), the rule's constants and versions
+    (:func:`pkm_env.tasks.rule_constants`, ``start_search.RULE_VERSION``, :data:`BANK_FORMAT`): presets that
+    differ only in masses, limits or friction share a bank.
+    """
     from . import start_search, tasks
 
     fields = {name: np.asarray(getattr(params, name)).tolist() for name in RULE_FIELDS}

@@ -19,7 +19,8 @@ import numpy as np
 from .errors import InvalidInputError, UnreachableError
 from .params import RobotParams
 
-__all__ = ["TASK_IDS", "HELDOUT_SEEDS", "VALIDATION_SEEDS", "Task", "make_task", "quintic", "rigidity_grid", "branch_start"]
+__all__ = ["TASK_IDS", "HELDOUT_SEEDS", "VALIDATION_SEEDS", "Task", "make_task", "quintic", "rigidity_grid",
+           "branch_start", "draw_random_candidate", "reference_random_task", "rule_constants"]
 
 TASK_IDS = ("rotate-singular", "line-singular", "random")
 #: seeds of the held-out ``random`` tasks; training never draws from this range

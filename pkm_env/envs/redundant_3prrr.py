@@ -118,8 +118,10 @@ def select_task(spec, options, rng: np.random.Generator, cache: TaskCache, pool:
 
 
 def terminated_scores(fast: dict) -> dict:
-    """The episode scores after a termination: the running ones of the motion so far, ``feasible`` False,
-    without the ``disturbed_*`` entries (no disturbance study of an incomplete path)."""
+    """The episode scores after a termination: the running ones of the motion so far, ``feasible`` False.
+
+    Without the ``disturbed_*`` entries (no disturbance study of an incomplete path).
+    """
     return {k: (False if k == "feasible" else v) for k, v in fast.items() if not k.startswith("disturbed_")}
 
 
