@@ -221,7 +221,7 @@ def step_nb(kv, sv, offsets, action, zeta, zd, step_idx, X0, dX, T, kappa_s, det
     :func:`evaluate_substep_nb`) and the running maxima/minima (stage 3), and a scalar loop over the envs
     writes the state, the reward (stage 4) and the outputs. The code of the vectorised loops that writes
     ``W`` is written out in them: moved into an inlined function it keeps its arithmetic but loses the
-    vectorisation (2.5x slower at 1024 envs with numba 0.60-0.61).
+    vectorisation (measured 2.5x slower at 1024 envs).
     """
     kc, sc = unpack_robot(kv), unpack_step(sv)
     zmax, vmax = kc.zeta_max, sc.vmax
