@@ -1,12 +1,14 @@
 """The evaluator (issue 11): numpy backend against independent computations, numba backend against numpy."""
 
 import importlib
+import os
 import sys
 
 import numpy as np
 import pytest
 
 import pkm_env
+import pkm_env.envs._reward
 from pkm_env import evaluator as ev
 from pkm_env.evaluator import cache
 from pkm_env.params import RobotParams
@@ -70,9 +72,10 @@ def _numba_samples(kc, X, Xd, Xdd, zeta, zd, zdd):
     def run(kv, X, Xd, Xdd, z, zd, zdd, out):
         kc = unpack_robot(kv)
         for i in range(X.shape[0]):
-            (reach, kap, det, sing, e0, e1, e2, e3, e4, e5, t0, t1, t2, q0, q1, q2) = sample(kc, X[i, 0], X[i, 1], np.cos(X[i, 2]), np.sin(X[i, 2]), Xd[i, 0], Xd[i, 1], Xd[i, 2],
-                       Xdd[i, 0], Xdd[i, 1], Xdd[i, 2], z[i, 0], z[i, 1], z[i, 2], zd[i, 0], zd[i, 1], zd[i, 2],
-                       zdd[i, 0], zdd[i, 1], zdd[i, 2])
+            (reach, kap, det, sing, e0, e1, e2, e3, e4, e5, t0, t1, t2, q0, q1, q2) = sample(
+                kc, X[i, 0], X[i, 1], np.cos(X[i, 2]), np.sin(X[i, 2]), Xd[i, 0], Xd[i, 1], Xd[i, 2],
+                Xdd[i, 0], Xdd[i, 1], Xdd[i, 2], z[i, 0], z[i, 1], z[i, 2], zd[i, 0], zd[i, 1], zd[i, 2],
+                zdd[i, 0], zdd[i, 1], zdd[i, 2])
             out[i, 0], out[i, 1], out[i, 2], out[i, 3] = 1.0 if reach else 0.0, kap, det, 1.0 if sing else 0.0
             out[i, 4], out[i, 5], out[i, 6], out[i, 7], out[i, 8], out[i, 9] = e0, e1, e2, e3, e4, e5
             out[i, 10], out[i, 11], out[i, 12], out[i, 13], out[i, 14], out[i, 15] = t0, t1, t2, q0, q1, q2
@@ -192,3 +195,20 @@ def test_env_step_backends_agree_on_random_states(preset):
     c0, c1 = envs[0]._core, envs[1]._core
     np.testing.assert_allclose(c0.kappa, c1.kappa, atol=1e-12)
     np.testing.assert_allclose(c0.margin, c1.margin, atol=1e-14)
+
+
+def test_every_kernel_module_that_inlines_the_evaluator_is_guarded():
+    """The env step, the observation and the shield stamp their numba cache with the evaluator's sources."""
+    pytest.importorskip("numba")
+    from baselines import _shield_nb
+    from pkm_env.envs import _numba_obs, _numba_step
+
+    for mod, fn in ((_numba_step, _numba_step.step_nb), (_numba_obs, _numba_obs.observation_nb),
+                    (_shield_nb, _shield_nb.filter_nb)):
+        index = cache._index_path(fn)
+        if index is None or not os.access(index.parent, os.W_OK):
+            pytest.skip("numba's cache directory is not writable here")
+        stamp = index.parent / f"{mod.__name__.rsplit('.', 1)[-1]}.evaluator-stamp"
+        assert stamp.is_file(), mod.__name__
+        assert not cache.guard(mod.__name__.rsplit(".", 1)[-1], [fn],
+                               depends=[] if mod is _shield_nb else [pkm_env.envs._reward.__file__]), mod.__name__
