@@ -39,7 +39,9 @@ import warnings
 import zlib
 
 import numpy as np
+from tqdm.auto import tqdm
 
+from . import start_search, tasks
 from .errors import InvalidInputError
 from .params import RobotParams
 from .tasks import HELDOUT_SEEDS, VALIDATION_SEEDS, Task
@@ -104,8 +106,6 @@ def bank_key(params: RobotParams) -> str:
     (:func:`pkm_env.tasks.rule_constants`, ``start_search.RULE_VERSION``, :data:`BANK_FORMAT`): presets that
     differ only in masses, limits or friction share a bank.
     """
-    from . import start_search, tasks
-
     fields = {name: np.asarray(getattr(params, name)).tolist() for name in RULE_FIELDS}
     text = repr((BANK_FORMAT, sorted(fields.items()), tasks.rule_constants(), start_search.RULE_VERSION))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
@@ -171,18 +171,14 @@ def _write(path: pathlib.Path, rows: np.ndarray, key: str) -> None:
 
 def _build_rows(params: RobotParams, start: int, stop: int, progress: bool, touch=None) -> np.ndarray:
     """Rows of the training seeds ``start..stop-1``, in compiled chunks, with a tqdm bar."""
-    from .start_search import random_task_rows
-
     seeds = training_seeds(np.arange(start, stop))
     out = np.empty((len(seeds), len(COLUMNS)))
     bar = None
     if progress:
-        from tqdm.auto import tqdm
-
         bar = tqdm(total=len(seeds), desc="pkm-env task bank", unit="task", leave=False)
     try:
         for i in range(0, len(seeds), _CHUNK):
-            out[i:i + _CHUNK] = random_task_rows(params, seeds[i:i + _CHUNK])
+            out[i:i + _CHUNK] = start_search.random_task_rows(params, seeds[i:i + _CHUNK])
             if bar is not None:
                 bar.update(len(seeds[i:i + _CHUNK]))
             if touch is not None:

@@ -8,12 +8,16 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from .. import start_search
 from ..errors import InvalidInputError
 from ..robot import Robot
+from ..scores import score_motion
 from ..task_bank import DEFAULT_SIZE as DEFAULT_BANK_SIZE
 from ..task_bank import EXCLUDED_SEEDS, get_bank, training_seeds
 from ..tasks import TASK_IDS, Task, make_task
 from . import _core
+from ._crosscheck import PymunkCrossCheck
+from .rendering import Renderer
 
 __all__ = ["Redundant3PRRR", "draw_training_seed", "select_task", "TaskCache", "check_common", "init_common",
            "terminated_scores"]
@@ -44,8 +48,6 @@ class TaskCache:
     """
 
     def __init__(self, robot: Robot, size: int, bank_size: int = DEFAULT_BANK_SIZE, bank_dir=None):
-        from .. import start_search
-
         self.robot, self.size, self.tasks = robot, size, {}
         self.bank_size, self.bank_dir, self._bank = bank_size, bank_dir, None
         self.lazy = bool(bank_size) and start_search.BACKEND != "numba"
@@ -314,7 +316,6 @@ class Redundant3PRRR(gym.Env):
         self._renderer = None
         self._crosscheck = None
         if crosscheck == "pymunk":
-            from ._crosscheck import PymunkCrossCheck
             self._crosscheck = PymunkCrossCheck(self.robot, self._core)
         self._idx0 = np.zeros(1, dtype=np.int64)
 
@@ -368,7 +369,6 @@ class Redundant3PRRR(gym.Env):
         """SPEC section 6 scores of the motion performed so far (meant for a completed path)."""
         if self.episode_scores == "fast":
             return self._core.fast_scores(0)
-        from ..scores import score_motion
         t, zeta, zd, zdd = self.motion()
         return score_motion(self.robot, self.task, t, zeta, zd, zdd, disturbance=self.disturbance).as_dict()
 
@@ -387,7 +387,6 @@ class Redundant3PRRR(gym.Env):
             gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
         if self._renderer is None:
-            from .rendering import Renderer
             self._renderer = Renderer(self.robot.params, self.render_mode, self.metadata["render_fps"])
         return self._renderer.render(self._core, 0)
 
