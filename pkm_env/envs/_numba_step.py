@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..evaluator import cache
+from ..evaluator import RobotConstants, cache
 from ..evaluator.numba_backend import FM, make_unpacker, quintic_nb, rotate, sample, sgn, unpack_robot
 from . import _reward
 
@@ -46,6 +46,8 @@ RA0 = 15
  SSTROKE, SSPEED, SCROSS, SREACH, PEX, PEY) = range(21, 46)
 D20, LZ0, PX0, PXD0, PXDD0 = 46, 49, 52, 55, 58
 NROWS = 61
+#: position of ``inv_effort0`` (then the other 5) in ``np.array(kc)`` (from the named layout)
+_INV_EFFORT0 = RobotConstants._fields.index("inv_effort0")
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
@@ -96,7 +98,7 @@ def apply_action_nb(sc, action, i, zeta, zd, X0, dX, W, j):
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
-def _begin_scores(sc, i, j, W, step_idx, T, dX, X0, offsets, det_s, L0, kc, s_kmin, s_ksum, s_stroke, s_speed,
+def _begin_scores(sc, i, j, W, step_idx, T, dX, X0, offsets, det_s, L0, kv, s_kmin, s_ksum, s_stroke, s_speed,
                   s_cross, s_reach):
     """The rows of the step's running scores of env ``i`` in ``W`` (on a first step, the t = 0 sample's ratios).
 
@@ -108,8 +110,7 @@ def _begin_scores(sc, i, j, W, step_idx, T, dX, X0, offsets, det_s, L0, kc, s_km
         r = 0.0
         if step_idx[i] == 0:   # the t = 0 sample with this step's zetaddot (efforts at rest: linear)
             r = abs(L0[i, jj, 0] * W[ACC0 * B + j] + L0[i, jj, 1] * W[(ACC0 + 1) * B + j]
-                    + L0[i, jj, 2] * W[(ACC0 + 2) * B + j]) * (kc.inv_effort0, kc.inv_effort1, kc.inv_effort2,
-                                                               kc.inv_effort3, kc.inv_effort4, kc.inv_effort5)[jj]
+                    + L0[i, jj, 2] * W[(ACC0 + 2) * B + j]) * kv[_INV_EFFORT0 + jj]
         W[(RA0 + jj) * B + j] = r
         r0max = max(r0max, r)
     t0 = step_idx[i] * sc.dt
@@ -238,7 +239,7 @@ def step_nb(kv, sv, offsets, action, zeta, zd, step_idx, X0, dX, T, kappa_s, det
             clipped = apply_action_nb(sc, action, i, zeta, zd, X0, dX, W, j)
             clipped_total[i] += clipped
             O[19, i] = clipped
-            if _begin_scores(sc, i, j, W, step_idx, T, dX, X0, offsets, det_s, L0, kc, s_kmin, s_ksum, s_stroke,
+            if _begin_scores(sc, i, j, W, step_idx, T, dX, X0, offsets, det_s, L0, kv, s_kmin, s_ksum, s_stroke,
                              s_speed, s_cross, s_reach):
                 big = True
         for k in range(K):
