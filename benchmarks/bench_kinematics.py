@@ -19,8 +19,8 @@ def trajectory(n: int):
     """A 1.5 s rotate-singular-like quintic with a moving zeta, sampled at n points."""
     t = np.linspace(0.0, 1.5, n)
     s = t / 1.5
-    q, qd, qdd = 10 * s**3 - 15 * s**4 + 6 * s**5, (30 * s**2 - 60 * s**3 + 30 * s**4) / 1.5, \
-        (60 * s - 180 * s**2 + 120 * s**3) / 1.5**2
+    q, qd, qdd = pkm_env.tasks.quintic(s)
+    qd, qdd = qd / 1.5, qdd / 1.5**2
     X0, X1 = np.array([0.0, 0.0, np.deg2rad(-20)]), np.array([0.0, 0.0, np.deg2rad(-60)])
     z0, z1 = np.array([0.0, 0.05, -0.05]), np.array([0.1, -0.05, 0.05])
     c = lambda a, b, f: a + f[:, None] * (b - a) if a is not None else f[:, None] * b  # noqa: E731

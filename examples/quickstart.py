@@ -12,8 +12,8 @@ import pkm_env
 robot = pkm_env.Robot()
 t = np.linspace(0.0, 1.5, 1501)                         # 1 ms samples of a 1.5 s rotation
 s = t / 1.5
-shape, rate, accel = 10 * s**3 - 15 * s**4 + 6 * s**5, (30 * s**2 - 60 * s**3 + 30 * s**4) / 1.5, \
-    (60 * s - 180 * s**2 + 120 * s**3) / 1.5**2
+shape, rate, accel = pkm_env.tasks.quintic(s)           # the time law of every task (SPEC section 5)
+rate, accel = rate / 1.5, accel / 1.5**2
 d_alpha = np.deg2rad(-40.0)
 X = np.stack([0 * s, 0 * s, np.deg2rad(-20.0) + d_alpha * shape], axis=-1)
 Xd = np.stack([0 * s, 0 * s, d_alpha * rate], axis=-1)
