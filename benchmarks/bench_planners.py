@@ -3,6 +3,8 @@
     python benchmarks/bench_planners.py                 # findings table + planning times + DDP vs IPOPT
     python benchmarks/bench_planners.py --skip-ipopt    # without casadi
     python benchmarks/bench_planners.py --json out.json
+    python benchmarks/bench_planners.py --optimal-only            # only section 4 on the benchmark tasks
+    python benchmarks/bench_planners.py --optimal-only --heldout 30   # ... and on held-out seeds 10000-10029
 
 1. The findings table of docs/planners.md: every planner on both benchmark tasks with the default robot,
    scored by ``pkm_env.scores.score_motion`` (disturbance included).
@@ -11,6 +13,12 @@
    accelerations, LQ), the penalised problem of ``ddp-effort`` at its final weights (same cost), and the
    hard-limit problem (IPOPT only: limits as constraints). Cost gap, worst limit violation at the nodes,
    iterations and wall times (IPOPT's set-up separately).
+4. ``optimal`` against its IPOPT reference (``planners.ipopt_reference.maxmin_reference``: the same max-min
+   problem on a 3x finer grid, limits at their full values, several starts) and the path-wise bound
+   (``planners.optimal_bound.path_bound``): min kappa_inv, feasibility and time per task, ``ddp-effort``
+   beside them; with ``--heldout N`` also on the random tasks of seeds 10000 .. 10000 + N - 1 (medians
+   printed). ``optimal``'s time is that of a call after the solver was built (the build, once per process,
+   is printed separately).
 """
 
 from __future__ import annotations
@@ -28,7 +36,7 @@ from pkm_env.scores import score_motion
 from planners._common import efforts_along
 
 TASKS = ["rotate-singular", "line-singular"]
-NAMES = ["truncated", "ikr", "ddp", "ddp-effort"]
+NAMES = ["truncated", "ikr", "ddp", "ddp-effort", "optimal"]
 
 
 def findings(robot):
@@ -163,19 +171,100 @@ def _plain_cost(model, xs, us):
     return plain.calc(plain.create_data(), xs, us)
 
 
+def _min_kappa(robot, task, res):
+    s = score_motion(robot, task, res.t, res.zeta, res.zetadot, res.zetaddot, disturbance=False)
+    return float(s.min_rigidity), bool(s.feasible)
+
+
+def optimal_vs_reference(robot, tasks, ref_starts, ref_intervals):
+    """Section 4: one row per task (see the module docstring)."""
+    from planners.ipopt_reference import maxmin_reference
+    from planners.optimal_bound import path_bound
+
+    rows = []
+    first = True
+    for task in tasks:
+        res = planners.plan("optimal", robot, task)
+        build_s = res.diagnostics["nlp_setup_time_s"]
+        if first:                       # time a second call: the solver is built once per process
+            res = planners.plan("optimal", robot, task)
+            first = False
+        k_opt, f_opt = _min_kappa(robot, task, res)
+        de = planners.plan("ddp-effort", robot, task)
+        k_de, f_de = _min_kappa(robot, task, de)
+        ref = maxmin_reference(robot, task, starts=ref_starts, n_intervals=ref_intervals)
+        b = path_bound(robot, task)
+        rows.append(dict(task=task.task_id if task.seed is None else f"random {task.seed}", optimal=k_opt,
+                         optimal_feasible=f_opt, optimal_s=res.planning_time_s, optimal_build_s=build_s,
+                         optimal_used=res.diagnostics["used"], reference=ref["min_rigidity"],
+                         reference_feasible=ref["feasible"], reference_best=ref["best"],
+                         reference_setup_s=ref["setup_time_s"], reference_solve_s=ref["solve_time_s"],
+                         reference_runs=ref["runs"], bound=b["bound"], bound_error=b["search_error"],
+                         ddp_effort=k_de, ddp_effort_feasible=f_de, ddp_effort_s=de.planning_time_s))
+        r = rows[-1]
+        ratio = r["optimal"] / r["reference"] if r["reference"] else float("nan")
+        print(f"| {r['task']} | {r['optimal']:.4f} | {'yes' if f_opt else 'NO'} | {r['optimal_s']:.2f} "
+              f"(build {build_s:.1f}) | {r['reference'] if r['reference'] is None else round(r['reference'], 4)} "
+              f"({r['reference_best']}) | {'yes' if r['reference_feasible'] else 'NO'} | "
+              f"{r['reference_setup_s']:.1f} + {r['reference_solve_s']:.1f} | {100 * ratio:.1f} % | "
+              f"{r['bound']:.4f} +- {r['bound_error']:.1e} | {k_de:.4f} {'' if f_de else '(infeasible)'} |",
+              flush=True)
+    return rows
+
+
+def print_optimal_header():
+    print("\n| task | optimal min kappa_inv | feasible | time [s] | IPOPT reference min kappa_inv (best start) "
+          "| feasible | set-up + solve [s] | optimal / reference | path-wise bound +- search error "
+          "| ddp-effort min kappa_inv |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+
+
+def summarise(rows):
+    both = [r for r in rows if r["reference_feasible"]]
+    ratios = [r["optimal"] / r["reference"] for r in both]
+    print(f"\n{len(rows)} tasks: optimal feasible on {sum(r['optimal_feasible'] for r in rows)}, reference on "
+          f"{len(both)}; optimal feasible where the reference is: "
+          f"{sum(r['optimal_feasible'] for r in both)} / {len(both)}; median optimal / reference "
+          f"{100 * statistics.median(ratios):.1f} % (min {100 * min(ratios):.1f} %); median time "
+          f"{statistics.median(r['optimal_s'] for r in rows):.2f} s (max {max(r['optimal_s'] for r in rows):.2f} s); "
+          f"never above the bound + error: {all(r['optimal'] <= r['bound'] + r['bound_error'] + 1e-9 for r in rows)}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--skip-ipopt", action="store_true")
     ap.add_argument("--json", default=None)
     ap.add_argument("--hard-rho", type=float, default=1.0, help="fraction of each limit in the hard-limit problem")
+    ap.add_argument("--optimal-only", action="store_true", help="only section 4 (optimal vs its IPOPT reference)")
+    ap.add_argument("--heldout", type=int, default=0, help="section 4 also on this many held-out random tasks")
+    ap.add_argument("--ref-starts", default="optimal,ddp-effort,dp,hold",
+                    help="comma-separated starts of the IPOPT reference")
+    ap.add_argument("--ref-intervals", type=int, default=120, help="intervals of the IPOPT reference's grid")
     args = ap.parse_args()
     robot = pkm_env.Robot()
+    starts = tuple(args.ref_starts.split(","))
+    if args.optimal_only:
+        out = {}
+        print_optimal_header()
+        out["optimal"] = optimal_vs_reference(robot, [pkm_env.make_task(t, robot=robot) for t in TASKS], starts,
+                                              args.ref_intervals)
+        if args.heldout:
+            held = [pkm_env.make_task("random", seed=s, robot=robot) for s in range(10000, 10000 + args.heldout)]
+            out["heldout"] = optimal_vs_reference(robot, held, starts, args.ref_intervals)
+            summarise(out["heldout"])
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(out, fh, indent=1, default=float)
+        return
     out = {"findings": findings(robot)}
     print_findings(out["findings"])
     out["timings"] = timings(robot, args.repeat)
     if not args.skip_ipopt:
         out["ddp_vs_ipopt"] = ddp_vs_ipopt(robot, args.hard_rho)
+        print_optimal_header()
+        out["optimal"] = optimal_vs_reference(robot, [pkm_env.make_task(t, robot=robot) for t in TASKS], starts,
+                                              args.ref_intervals)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(out, fh, indent=1, default=float)

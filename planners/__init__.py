@@ -7,7 +7,9 @@
 
 Names (:data:`PLANNERS`): ``truncated`` (SLSQP over zeta at t_i and t_f), ``ikr`` (high-gain inverse
 kinematic resolution), ``ddp`` (DDP tracking the IKR reference with an acceleration penalty) and
-``ddp-effort`` (the same plus penalties on effort, speed and stroke excess, raised until the limits hold).
+``ddp-effort`` (the same plus penalties on effort, speed and stroke excess, raised until the limits hold) and
+``optimal`` (the largest minimum kappa_inv under the limits as hard constraints, certified at 1 ms; needs
+casadi, the extra ``bench``).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ PLANNERS: dict[str, tuple[str, str]] = {
     "ikr": ("planners.ikr", "plan_ikr"),
     "ddp": ("planners.global_opt", "plan_ddp"),
     "ddp-effort": ("planners.global_opt", "plan_ddp_effort"),
+    "optimal": ("planners.optimal", "plan_optimal"),
 }
 
 

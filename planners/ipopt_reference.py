@@ -9,6 +9,8 @@ Needs the extra ``bench`` (``pip install "pkm-env[bench]"``, i.e. casadi). Two i
 * :func:`solve_ipopt`: the cost of :class:`planners.ddp.StageModel` (tracking, accelerations, terminal
   and, optionally, the dead-zone-squared effort/speed/stroke penalties) on the same nodes, by direct
   multiple shooting; or, with ``hard_limits=True``, the limits as hard constraints instead of penalties.
+* :func:`maxmin_reference`: the reference of the ``optimal`` planner: its max-min rigidity problem on a
+  fine grid, from several starts, certified at 1 ms.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import time
 
 import numpy as np
 
-__all__ = ["casadi_inverse_dynamics", "solve_ipopt", "IpoptResult"]
+__all__ = ["casadi_inverse_dynamics", "solve_ipopt", "IpoptResult", "maxmin_reference"]
 
 
 def _casadi():
@@ -172,3 +174,56 @@ def solve_ipopt(model, x0, *, us0=None, hard_limits: bool = False, tol: float = 
     out = IpoptResult(xs=xs, us=us, cost=float(sol["f"]), setup_time_s=setup, solve_time_s=solve_time,
                       iterations=int(stats.get("iter_count", -1)), status=str(stats.get("return_status")))
     return out
+
+
+def maxmin_reference(robot, task, *, n_intervals: int = 120, starts=("optimal", "ddp-effort", "dp", "hold"),
+                     linear_tol: float = 1e-4, tol: float = 1e-8, max_iter: int = 1000, max_outer: int = 15) -> dict:
+    """The reference of the ``optimal`` planner: its max-min problem on a fine grid, from several starts.
+
+    The same NLP (:class:`planners.optimal_nlp.MaxMinNLP`, IPOPT) with ``n_intervals`` intervals (120: 12.5 ms
+    on the benchmark tasks, three times finer than ``optimal``), the limits at their full values (no
+    fractions below 1 except where the 1 ms repair lowers them), the efforts re-linearised until their
+    model matches the true ratios at every check point to ``linear_tol`` (so the solution satisfies the
+    exact constraints there: an SQP on the efforts), a tighter IPOPT tolerance, and several starts: the
+    motions of the ``optimal`` and ``ddp-effort`` planners resampled at the nodes, the grid dynamic programme
+    and the motion holding ``start_zeta``. Every solution is certified at 1 ms by
+    :func:`pkm_env.scores.score_motion` (inside :func:`planners.optimal.plan_optimal`).
+
+    Returns a dict: ``best`` (the start with the largest certified min kappa_inv, or None), ``min_rigidity``,
+    ``feasible``, ``plan`` (``t, zeta, zetadot, zetaddot`` of the best), ``runs`` (one per start: success,
+    min kappa_inv, iterations, wall time), ``setup_time_s`` (the solver's build, once per process) and
+    ``solve_time_s`` (all starts).
+    """
+    import planners
+
+    from .optimal import interval_grid, node_motion, plan_optimal
+    from .optimal_nlp import build
+
+    t = task.sample_times(1e-3)
+    n = t.size - 1
+    N = min(int(n_intervals), n)
+    counts, dt, tp = interval_grid(n, N, t[1] - t[0])
+    tn = tp[0::2]
+    t0 = time.perf_counter()
+    build(robot.params, N, "linear", "ipopt", 1e-4, float(tol), int(max_iter), ())      # solver_options=()
+    setup = time.perf_counter() - t0
+    opts = dict(n_intervals=N, rho_effort=1.0, rho_speed=1.0, rho_stroke=1.0, linear_tol=linear_tol, tol=tol,
+                max_iter=max_iter, max_outer=max_outer, solver_options=())
+    runs, best, total = [], None, 0.0
+    for name in starts:
+        t1 = time.perf_counter()
+        if name in ("dp", "hold"):
+            out = plan_optimal(robot, task, start=name, fallback=False, **opts)
+        else:
+            res = planners.plan(name, robot, task)
+            out = plan_optimal(robot, task, warm=node_motion(res.t, res.zeta, res.zetadot, tn), fallback=False, **opts)
+        wall = time.perf_counter() - t1
+        total += wall
+        d = out["diagnostics"]
+        runs.append(dict(start=name, feasible=bool(out["success"]), min_rigidity=d["min_rigidity_1ms"],
+                         iterations=int(out["nit"]), wall_time_s=wall, statuses=[e["status"] for e in d["log"]]))
+        if out["success"] and (best is None or d["min_rigidity_1ms"] > best[0]):
+            best = (d["min_rigidity_1ms"], name, {k: out[k] for k in ("t", "zeta", "zetadot", "zetaddot")})
+    return dict(best=None if best is None else best[1], min_rigidity=None if best is None else best[0],
+                feasible=best is not None, plan=None if best is None else best[2], runs=runs, setup_time_s=setup,
+                solve_time_s=total, n_intervals=N)

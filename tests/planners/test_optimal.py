@@ -1,0 +1,201 @@
+"""The ``optimal`` planner (max-min kappa_inv under hard limits), its NLP terms, the bound and the DP start."""
+
+import numpy as np
+import pytest
+
+import pkm_env
+from pkm_env.scores import score_motion
+
+pytest.importorskip("casadi")
+
+from planners.optimal import effort_model, interval_grid, node_motion  # noqa: E402
+from planners.optimal_bound import dp_start, path_bound  # noqa: E402
+from planners.optimal_nlp import effort_constraints, kinematics_function, point_constraints, psd_coefficients  # noqa: E402,E501
+
+TASKS = ["rotate-singular", "line-singular"]
+
+
+@pytest.mark.parametrize("task_id", TASKS)
+def test_plan_respects_every_limit_at_1ms(planned, task_id):
+    robot, task, res = planned("optimal", task_id)
+    s = score_motion(robot, task, res.t, res.zeta, res.zetadot, res.zetaddot, disturbance=False)
+    assert res.success and s.feasible
+    assert s.peak_effort_ratio <= 1.0 and s.speed_ok and s.stroke_ok and s.reachable and not s.singularity_crossing
+    assert np.sign(robot.det_A_hat(task.X_start, res.zeta[0])) == task.branch_sign
+    np.testing.assert_allclose(res.zeta[0], task.start_zeta, atol=1e-12)
+    np.testing.assert_allclose(res.zetadot[0], 0.0, atol=1e-12)
+    # the samples are one piecewise-constant-acceleration motion (the environment's convention)
+    dt = np.diff(res.t)[:, None]
+    np.testing.assert_allclose(res.zetadot[1:], res.zetadot[:-1] + dt * res.zetaddot[:-1], atol=1e-10)
+    np.testing.assert_allclose(res.zeta[1:], res.zeta[:-1] + dt * res.zetadot[:-1] + 0.5 * dt**2 * res.zetaddot[:-1],
+                               atol=1e-10)
+
+
+@pytest.mark.parametrize("task_id", TASKS)
+def test_at_least_as_rigid_as_ddp_effort(planned, task_id):
+    robot, task, res = planned("optimal", task_id)
+    _, _, de = planned("ddp-effort", task_id)
+    k = score_motion(robot, task, res.t, res.zeta, res.zetadot, res.zetaddot, disturbance=False).min_rigidity
+    k_de = score_motion(robot, task, de.t, de.zeta, de.zetadot, de.zetaddot, disturbance=False).min_rigidity
+    assert k >= k_de
+    assert res.diagnostics["min_rigidity_1ms"] == pytest.approx(k, abs=1e-12)
+
+
+@pytest.mark.parametrize("task_id", TASKS)
+def test_never_above_the_path_bound(planned, task_id):
+    robot, task, res = planned("optimal", task_id)
+    b = path_bound(robot, task, n_samples=60)
+    k = robot.rigidity(task.pose(res.t)[0], res.zeta)
+    # any pose of the path is visited: the plan's kappa there is at most the pose's best (+ search error)
+    assert np.min(k) <= b["bound"] + b["search_error"] + 1e-9
+    # and at every sampled pose, the plan (interpolated in s) is below that pose's best
+    s_plan = np.clip(pkm_env.tasks.quintic(res.t / task.duration)[0], 0, 1)
+    k_at = np.interp(b["s"], s_plan, k)
+    assert np.all(k_at <= b["best"] + b["search_error"] + 2e-3)
+
+
+def test_bound_beats_the_grid_and_covers_ddp_effort(planned):
+    robot, task, de = planned("ddp-effort", "rotate-singular")
+    b = path_bound(robot, task, n_samples=40)
+    k_de = score_motion(robot, task, de.t, de.zeta, de.zetadot, de.zetaddot, disturbance=False).min_rigidity
+    assert b["bound"] >= task.branch_bound - 1e-12       # the local search only improves the 13^3 grid
+    assert b["bound"] >= k_de
+    assert np.all(b["best"] >= b["grid_best"] - 1e-12)
+    # each maximum is on the branch, inside the stroke, and its kappa_inv is what the model computes
+    assert np.all(np.abs(b["zeta"]) <= robot.params.zeta_max)
+    np.testing.assert_allclose(robot.rigidity(b["X"], b["zeta"]), b["best"], rtol=1e-9)
+    assert np.all(np.sign(robot.det_A_hat(b["X"], b["zeta"])) == task.branch_sign)
+
+
+def test_dp_start_moves_within_the_speed_limit_and_reports_its_minimum(robot):
+    task = pkm_env.make_task("line-singular")
+    times = np.linspace(0.0, task.duration, 9)
+    z, kmin = dp_start(robot, task, times, grid_points=13)
+    spacing = 2 * robot.params.zeta_max / 12
+    steps = np.abs(np.diff(z[1:], axis=0))
+    radius = max(1, int(np.floor(robot.params.zeta_speed_limit * (times[1] - times[0]) / spacing)))
+    assert np.all(steps <= radius * spacing + 1e-12)
+    k = robot.rigidity(task.pose(times)[0][1:], z[1:])
+    assert np.min(k) >= kmin - 0.02 - 1e-12              # pass 2 keeps the motions within `slack` of it
+
+
+def test_psd_coefficients_characterise_semidefinite_matrices(rng):
+    import casadi as ca
+
+    S = ca.SX.sym("S", 3, 3)
+    f = ca.Function("f", [S], [psd_coefficients(S)])
+    for _ in range(200):
+        Q = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        e = rng.uniform(-1, 1, 3)
+        M = Q @ np.diag(e) @ Q.T
+        c = np.asarray(f(M)).ravel()
+        assert bool(np.all(c >= -1e-12)) == bool(np.all(e >= 0))
+
+
+def _rows_numpy(robot, X, z):
+    A, _ = robot.velocity_matrices(X, z)
+    return A * np.array([1.0, 1.0, 1.0 / robot.params.h]) / robot.params.l3
+
+
+def test_casadi_kinematics_and_epigraph_against_numpy(robot, rng):
+    """Rows of A_hat / l3 (algebraic CasADi form vs the model's angles), and the epigraph at kappa_inv^2."""
+    kin = kinematics_function(robot.params)
+    pc = point_constraints(robot.params)
+    task = pkm_env.make_task("rotate-singular")
+    done = 0
+    while done < 10:
+        X = task.X_start + rng.uniform(0, 0.2) * (task.X_end - task.X_start) + np.r_[rng.uniform(-0.01, 0.01, 2), 0]
+        z = task.start_zeta + rng.uniform(-0.02, 0.02, 3)
+        if not robot.is_reachable(X, z):
+            continue
+        done += 1
+        rows, d2 = (np.asarray(a) for a in kin(z, X))
+        np.testing.assert_allclose(rows, _rows_numpy(robot, X, z), atol=1e-12)
+        M = rows.T @ rows
+        e = np.linalg.eigvalsh(M)
+        kappa = robot.rigidity(X, z)
+        # (lam, tau) = (e_max, kappa^2) is on the boundary; a larger tau is infeasible
+        g = np.asarray(pc(z, e[-1], kappa**2, X, np.sign(robot.det_A_hat(X, z)))).ravel()
+        assert np.all(g[:6] >= -1e-9) and g[9] > 0
+        g2 = np.asarray(pc(z, e[-1], 1.01 * kappa**2, X, 1.0)).ravel()
+        assert np.any(g2[:6] < 0)
+
+
+def test_constraint_gradients_against_finite_differences(robot, rng):
+    """AD Jacobians of the point constraints in zeta vs central differences of the numpy model."""
+    import casadi as ca
+
+    pc = point_constraints(robot.params)
+    z, X = ca.SX.sym("z", 3), ca.SX.sym("X", 3)
+    lam, tau = 3.1, 0.5
+    jac = ca.Function("j", [z, X], [ca.jacobian(pc(z, lam, tau, X, 1.0), z)])
+    task = pkm_env.make_task("line-singular")
+
+    def numpy_constraints(X0, z0):
+        rows = _rows_numpy(robot, X0, z0)
+        M = rows.T @ rows
+        out = []
+        for B in (lam * np.eye(3) - M, M - tau * lam * np.eye(3)):
+            out += [np.trace(B), sum(np.linalg.det(B[np.ix_(i, i)]) for i in ([0, 1], [0, 2], [1, 2])),
+                    np.linalg.det(B)]
+        return np.r_[out, np.zeros(3), np.linalg.det(rows)]          # (the spans d^2 are not compared)
+
+    done = 0
+    while done < 4:
+        X0 = task.X_start + rng.uniform(0, 0.2) * (task.X_end - task.X_start)
+        z0 = task.start_zeta + rng.uniform(-0.02, 0.02, 3)
+        h = 1e-6
+        if not (robot.is_reachable(X0, z0 + 2 * h) and robot.is_reachable(X0, z0 - 2 * h)
+                and np.all(np.abs(z0) < robot.params.zeta_max - 2 * h)):
+            continue
+        done += 1
+        fd = np.stack([(numpy_constraints(X0, z0 + h * e) - numpy_constraints(X0, z0 - h * e)) / (2 * h)
+                       for e in np.eye(3)], axis=1)
+        ad = np.asarray(jac(z0, X0))
+        np.testing.assert_allclose(ad[:6], fd[:6], rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(ad[9], fd[9], rtol=1e-5, atol=1e-6)
+
+
+def test_effort_model_jacobian_against_central_differences(robot, rng):
+    """The linear effort model: Jacobian (forward differences, exact in u) vs central differences."""
+    task = pkm_env.make_task("line-singular")
+    tt = rng.uniform(0.0, 0.2, 5)
+    poses = np.concatenate(task.pose(tt), axis=1)
+    ze = np.clip(task.start_zeta + rng.uniform(0.0, 0.02, (5, 3)), -0.29, 0.29)
+    zde, ue = rng.normal(0, 0.1, (5, 3)), rng.normal(0, 1.0, (5, 3))
+    r0, J, base = effort_model(robot, poses, ze, zde, ue)
+    lim = robot.params.effort_limit_array
+    for i in range(9):
+        h = 1e-5
+        d = np.zeros(9)
+        d[i] = h
+        fp, fm = base + d, base - d
+        rp = robot.inverse_dynamics(poses[:, :3], poses[:, 3:6], poses[:, 6:], fp[:, :3], fp[:, 3:6], fp[:, 6:]) / lim
+        rm = robot.inverse_dynamics(poses[:, :3], poses[:, 3:6], poses[:, 6:], fm[:, :3], fm[:, 3:6], fm[:, 6:]) / lim
+        np.testing.assert_allclose(J[:, :, i], (rp - rm) / (2 * h), rtol=2e-4, atol=1e-4)
+    # the CasADi linear constraint evaluates the same model
+    f = effort_constraints(robot.params, "linear")
+    k = 2
+    out = np.asarray(f(ze[k] + 1e-3, zde[k], ue[k], base[k], r0[k], J[k].T.ravel())).ravel()
+    np.testing.assert_allclose(out, r0[k] + J[k] @ np.r_[np.full(3, 1e-3), np.zeros(6)], atol=1e-12)
+
+
+def test_interval_grid_and_node_motion_round_trip():
+    counts, dt, tp = interval_grid(1500, 40, 1e-3)
+    assert counts.sum() == 1500 and counts.max() - counts.min() <= 1 and tp[-1] == pytest.approx(1.5)
+    t = np.linspace(0, 1.5, 1501)
+    zeta = np.stack([np.sin(t), t**2, np.cos(t)], 1)
+    xs, us = node_motion(t, zeta, np.stack([np.cos(t), 2 * t, -np.sin(t)], 1), tp[0::2])
+    np.testing.assert_allclose(xs[:, :3], zeta[np.r_[0, np.cumsum(counts)]], atol=1e-12)
+    assert us.shape == (40, 3)
+
+
+def test_unknown_option_and_bad_values_raise(robot):
+    import planners
+    from pkm_env.errors import InvalidInputError
+
+    task = pkm_env.make_task("rotate-singular")
+    with pytest.raises(InvalidInputError, match="valid"):
+        planners.plan("optimal", robot, task, bogus=1)
+    with pytest.raises(InvalidInputError, match="rho_effort"):
+        planners.plan("optimal", robot, task, rho_effort=-1.0)
