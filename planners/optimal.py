@@ -33,6 +33,9 @@ import numpy as np
 from pkm_env.scores import score_motion
 
 from ._common import upsample_zoh
+from .ipopt_reference import _casadi
+
+_casadi()          # ImportError (with the install hint) at import: the registry reports the planner unavailable
 
 __all__ = ["plan_optimal", "OPTIMAL_DEFAULTS", "interval_grid", "effort_model", "initial_guess", "node_motion"]
 

@@ -198,10 +198,11 @@ class MaxMinNLP:
         expand = effort_model == "linear"
         if solver == "ipopt":
             opts = {"ipopt.tol": tol, "ipopt.print_level": print_level, "print_time": False, "expand": expand,
+                    "show_eval_warnings": False,            # NaN out of reach: IPOPT cuts the step back
                     "ipopt.max_iter": int(max_iter), "ipopt.acceptable_tol": 10 * tol, "ipopt.acceptable_iter": 5,
                     "ipopt.mu_strategy": "adaptive", "ipopt.sb": "yes"}
         else:
-            opts = {"print_time": False, "expand": expand, "structure_detection": "auto",
+            opts = {"print_time": False, "expand": expand, "structure_detection": "auto", "show_eval_warnings": False,
                     "fatrop.print_level": print_level, "fatrop.tol": tol, "fatrop.max_iter": int(max_iter)}
         opts.update(dict(options))
         self._nlp, self._opts = nlp, opts

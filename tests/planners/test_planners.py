@@ -7,11 +7,16 @@ from pkm_env.errors import InvalidInputError
 from pkm_env.scores import score_motion
 
 BENCH = ["rotate-singular", "line-singular"]
-NAMES = ["truncated", "ikr", "ddp", "ddp-effort"]
+try:
+    import casadi  # noqa: F401
+    _OPTIMAL = ["optimal"]
+except ImportError:                       # the optimal planner needs the extra `bench`
+    _OPTIMAL = []
+NAMES = ["truncated", "ikr", "ddp", "ddp-effort"] + _OPTIMAL
 
 
 def test_registry_and_errors(robot):
-    assert set(planners.PLANNERS) == set(NAMES)
+    assert set(planners.PLANNERS) == {"truncated", "ikr", "ddp", "ddp-effort", "optimal"}
     task = pkm_env.make_task("rotate-singular")
     with pytest.raises(InvalidInputError, match="truncated, ikr, ddp, ddp-effort"):
         planners.plan("nope", robot, task)
@@ -90,12 +95,12 @@ def test_ikr_phi_rigidity_term_is_the_frobenius_condition(robot, rng):
     assert np.all(full <= v + 1e-15)                 # the barrier terms only subtract
 
 
-@pytest.mark.parametrize("name", ["ikr", "ddp", "ddp-effort"])
+@pytest.mark.parametrize("name", ["ikr", "ddp", "ddp-effort"] + _OPTIMAL)
 def test_random_task(name):
     robot = pkm_env.Robot()
     task = pkm_env.make_task("random", seed=2, robot=robot)
     res = planners.plan(name, robot, task)
     assert res.success and res.seed == 2 and np.max(np.abs(res.zeta)) <= robot.params.zeta_max
     s = score_motion(robot, task, res.t, res.zeta, res.zetadot, res.zetaddot, disturbance=False)
-    if name == "ddp-effort":
+    if name in ("ddp-effort", "optimal"):
         assert s.feasible
