@@ -1,4 +1,4 @@
-"""The max-min rigidity problem as a CasADi NLP (shared by :mod:`planners.optimal` and the IPOPT reference).
+"""The max-min rigidity problem as a CasADi NLP (shared by :mod:`planners.optimal` and its IPOPT reference).
 
 Direct multiple shooting of the exact double integrator: states ``x_k = (zeta_k, zetadot_k)`` at the nodes
 ``k = 0..N``, accelerations ``u_k`` held over interval k (lengths ``dt_k``, whole milliseconds, so the plan
@@ -12,17 +12,18 @@ characteristic polynomial (trace, sum of principal 2x2 minors, determinant) are 
 so each condition is three polynomial inequalities. The objective is ``-tau + w_acc sum dt |u|^2`` (the
 small acceleration term picks one of the many max-min motions, the smoothest).
 
-The other limits, at the "check points" (every node, with the accelerations of both adjacent intervals, and
-every interval's midpoint): ``|tau_j| / limit_j <= rho_effort`` (efforts from
-:func:`planners.ipopt_reference.casadi_inverse_dynamics`, an independent derivation), reach margin
-``|l2 - l3| + m <= d_i <= l2 + l3 - m`` (on ``d_i^2``), ``sign det(A_hat) >= 0`` on the task's branch;
-at the nodes ``|zetadot| <= rho_speed v_max`` (zetadot is piecewise linear: exact) and
-``|zeta| <= rho_stroke zeta_max`` (also at the midpoints). Revolute joint speeds are left to the 1 ms check
+The other limits, at the check points (rigidity points: every node and every interval's midpoint, ``P = 2 N
++ 1``; effort points: both ends and the middle of every interval with that interval's acceleration,
+``3 N``): ``|tau_j| / limit_j <= rho_effort`` (efforts exact from
+:func:`planners.ipopt_reference.casadi_inverse_dynamics`, or a first-order model passed per solve), the
+chain spans ``|l2 - l3| + margin <= d_i <= l2 + l3 - margin`` (on ``d_i^2``), ``sign det(A_hat) >= 0`` on
+the task's branch, ``|zeta| <= rho_stroke zeta_max`` at the rigidity points and ``|zetadot| <= rho_speed
+v_max`` at the nodes (zetadot is piecewise linear: exact). Revolute joint speeds are left to the 1 ms check
 (their limit, 107 rad/s, is far from binding).
 
-The solver is built once per ``(robot parameters, N, solver options)`` and cached for the process
-(:func:`build`); each task only passes parameters: interval lengths, the poses at the check points, the
-start, the branch and the limit fractions.
+The solver is built once per ``(robot parameters, N, options)`` and cached for the process (:func:`build`;
+a cold and a warm-start IPOPT instance); each task only passes parameters (interval lengths, the poses at
+the check points, the branch, the effort model) and bounds (start, limit fractions, margin).
 """
 
 from __future__ import annotations
