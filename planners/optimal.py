@@ -48,6 +48,9 @@ OPTIMAL_DEFAULTS = {"n_intervals": 40, "rho_effort": 0.995, "rho_speed": 0.999, 
                                        ("ipopt.acceptable_obj_change_tol", 1e-6))}
 
 
+_SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
 def interval_grid(n_samples: int, n_intervals: int, sample_dt: float):
     """Split ``n_samples`` sample intervals of ``sample_dt`` [s] into ``n_intervals`` whole-sample intervals.
 
@@ -220,8 +223,9 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
     warm : tuple, optional
         ``(xs (N + 1, 6), us (N, 3))`` to start from instead (e.g. another planner's motion on this grid).
     fallback : bool
-        If no certified plan results, solve again from the ``ddp-effort`` motion and, if that fails too,
-        return the ``ddp-effort`` plan itself when it is feasible (``diagnostics["used"]`` says which).
+        If no certified plan results, or the certified one comes from an iterate IPOPT did not solve, solve
+        again from the ``ddp-effort`` motion and return the most rigid feasible of the attempts and the
+        ``ddp-effort`` plan itself (``diagnostics["used"]`` says which).
     solver_options : tuple of (str, value)
         Extra IPOPT options (``("ipopt.mu_init", 1e-3)``, ...).
 
@@ -315,23 +319,25 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
         xs, us = initial_guess(robot, task, counts, dt, tp, start=start)[:2]
     tries = [("warm" if warm is not None else start, attempt(xs, us))]
     fallback_plan = None
-    if not tries[-1][1]["scores"].feasible and fallback:
-        # the fallback: the NLP from the ddp-effort motion, else that motion itself
+    first = tries[-1][1]
+    solved = any(e.get("status") in _SOLVED for e in first["log"][-1:])
+    if fallback and not (first["scores"].feasible and solved):
+        # not certified, or certified from an iterate IPOPT did not solve (a hard task): also solve from the
+        # ddp-effort motion, and keep that plan itself as a candidate
         from . import plan as _plan
 
         de = _plan("ddp-effort", robot, task)
         tries.append(("ddp-effort", attempt(*node_motion(de.t, de.zeta, de.zetadot, tp[0::2]))))
-        if not tries[-1][1]["scores"].feasible:
-            sd = score_motion(robot, task, de.t, de.zeta, de.zetadot, de.zetaddot, disturbance=False)
-            if sd.feasible:
-                fallback_plan = (de, sd)
-    name, best = tries[-1]
+        sd = score_motion(robot, task, de.t, de.zeta, de.zetadot, de.zetaddot, disturbance=False)
+        if sd.feasible:
+            fallback_plan = (de, sd)
+    name, best = tries[0]
     for nm, tr in tries:                       # the most rigid certified attempt
         bs = best["scores"]
         if tr["scores"].feasible and (not bs.feasible or tr["scores"].min_rigidity > bs.min_rigidity):
             name, best = nm, tr
     zeta, zetadot, zetaddot, scores = best["zeta"], best["zetadot"], best["zetaddot"], best["scores"]
-    if fallback_plan is not None and not scores.feasible:
+    if fallback_plan is not None and (not scores.feasible or fallback_plan[1].min_rigidity > scores.min_rigidity):
         de, scores = fallback_plan
         name = "ddp-effort plan"
         zeta, zetadot, zetaddot = (np.array(a) for a in (de.zeta, de.zetadot, de.zetaddot))
