@@ -199,3 +199,53 @@ def test_unknown_option_and_bad_values_raise(robot):
         planners.plan("optimal", robot, task, bogus=1)
     with pytest.raises(InvalidInputError, match="rho_effort"):
         planners.plan("optimal", robot, task, rho_effort=-1.0)
+
+
+@pytest.mark.parametrize("model", ["linear", "exact"])
+def test_nlp_assembly_matches_the_numpy_model(robot, model):
+    """The NLP's constraint vector at a consistent motion: dynamics defects 0, efforts = the numpy ratios at
+    the effort points (exact model, or the linear one at its own linearisation point), kappa epigraph >= 0."""
+    import casadi as ca
+
+    from planners._common import zoh_rollout
+    from planners.optimal import _lam_tau, _point_states, _true_ratios
+    from planners.optimal_nlp import MaxMinNLP
+
+    task = pkm_env.make_task("rotate-singular")
+    N = 3
+    counts, dt, tp = interval_grid(1500, N, 1e-3)
+    poses = np.concatenate(task.pose(tp), axis=1)
+    us = np.array([[0.3, 0.2, 0.1], [-0.1, 0.0, 0.2], [0.05, -0.2, 0.0]])
+    xs = [np.r_[task.start_zeta, np.zeros(3)]]
+    for k in range(N):
+        z, zd = zoh_rollout(xs[-1][:3], xs[-1][3:], us[k:k + 1], dt[k])
+        xs.append(np.r_[z[-1], zd[-1]])
+    xs = np.array(xs)
+    zp, ze, zde, ue = _point_states(xs, us, dt)
+    lam, tau = _lam_tau(robot, poses[:, :3], zp)
+    nlp = MaxMinNLP(robot.params, N, effort_model=model)
+    pe = poses[nlp.effort_pose_index]
+    parts = [dt, poses.ravel(), [float(task.branch_sign)]]
+    if model == "linear":
+        r0, J, ref = effort_model(robot, pe, ze, zde, ue)
+        parts += [ref.ravel(), r0.ravel(), np.transpose(J, (0, 2, 1)).ravel()]
+    g = ca.Function("g", [nlp._nlp["x"], nlp._nlp["p"]], [nlp._nlp["g"]])
+    out = np.asarray(g(nlp.pack(xs, us, lam, tau), np.concatenate(parts))).ravel()
+    np.testing.assert_allclose(out[nlp._slices["dyn"]], 0.0, atol=1e-12)
+    eff = out[nlp._slices["effort"]].reshape(-1, 6)
+    np.testing.assert_allclose(eff, _true_ratios(robot, pe, ze, zde, ue), rtol=1e-7, atol=1e-9)
+    pt = out[nlp._slices["point"]].reshape(-1, 10)
+    assert np.all(pt[:, :6] >= 0) and np.all(pt[:, 9] > 0)
+    np.testing.assert_allclose(out[nlp._slices["mid_stroke"]].reshape(-1, 3), zp[1::2], atol=1e-14)
+
+
+def test_reference_from_optimal_is_not_worse(planned):
+    from planners.ipopt_reference import maxmin_reference
+
+    robot, task, res = planned("optimal", "rotate-singular")
+    ref = maxmin_reference(robot, task, n_intervals=40, starts=("optimal",))
+    k = res.diagnostics["min_rigidity_1ms"]
+    assert ref["feasible"] and ref["best"] == "optimal" and ref["min_rigidity"] >= k - 1e-3
+    s = score_motion(robot, task, ref["plan"]["t"], ref["plan"]["zeta"], ref["plan"]["zetadot"],
+                     ref["plan"]["zetaddot"], disturbance=False)
+    assert s.feasible and s.min_rigidity == pytest.approx(ref["min_rigidity"], abs=1e-12)
