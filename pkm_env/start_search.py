@@ -29,7 +29,7 @@ import os
 import numpy as np
 
 from . import kinematics as _kin
-from . import tasks
+from . import task_rule
 from .errors import UnreachableError
 from .params import RobotParams
 
@@ -76,7 +76,7 @@ def _combos_np(params, X, Z):
 
 def _search_numpy(params, X_start, X_end, min_bound):
     """One draw with the numpy backend; returns ``(status, zeta (3,), sign, bound, other)`` (status 0: ok)."""
-    G, P, L, zmax = tasks._GRID_POINTS, tasks._PATH_SAMPLES, _LOCAL_POINTS, params.zeta_max
+    G, P, L, zmax = task_rule._GRID_POINTS, task_rule._PATH_SAMPLES, _LOCAL_POINTS, params.zeta_max
     axis = np.linspace(-zmax, zmax, G)
     X = X_start + np.linspace(0.0, 1.0, P)[:, None] * (X_end - X_start)             # (P, 3)
     kap, sign = _combos_np(params, X, np.broadcast_to(axis[:, None], (G, 3)))
@@ -114,7 +114,7 @@ def search_batch(params: RobotParams, X_start, X_end, min_bound: float):
     status, zeta = np.zeros(n, np.int64), np.zeros((n, 3))
     sign, bound, other = np.zeros(n, np.int64), np.zeros(n), np.zeros(n)
     if _nb is not None:
-        _nb.search_nb(_nb.constants(params), tasks._GRID_POINTS, tasks._PATH_SAMPLES, _REFINE, _LOCAL_POINTS,
+        _nb.search_nb(_nb.constants(params), task_rule._GRID_POINTS, task_rule._PATH_SAMPLES, _REFINE, _LOCAL_POINTS,
                       float(min_bound), X_start, X_end, status, zeta, sign, bound, other)
         return status, zeta, sign, bound, other
     for i in range(n):
@@ -137,11 +137,11 @@ def random_task_rows(params: RobotParams, seeds) -> np.ndarray:
     rngs = [np.random.default_rng(int(s)) for s in seeds]
     pending = np.arange(n)
     cand = np.zeros((n, 7))
-    for _ in range(tasks._RANDOM_MAX_DRAWS):
+    for _ in range(task_rule._RANDOM_MAX_DRAWS):
         for i in pending:
-            xs, xe, dur = tasks.draw_random_candidate(rngs[i])
+            xs, xe, dur = task_rule.draw_random_candidate(rngs[i])
             cand[i, :3], cand[i, 3:6], cand[i, 6] = xs, xe, dur
-        st, z, s, b, o = search_batch(params, cand[pending, :3], cand[pending, 3:6], tasks._RANDOM_MIN_BOUND)
+        st, z, s, b, o = search_batch(params, cand[pending, :3], cand[pending, 3:6], task_rule._RANDOM_MIN_BOUND)
         done = st == 0
         idx = pending[done]
         rows[idx, 0], rows[idx, 1] = seeds[idx], cand[idx, 6]
@@ -151,10 +151,10 @@ def random_task_rows(params: RobotParams, seeds) -> np.ndarray:
         if not len(pending):
             return rows
     raise UnreachableError(f"no reachable random task found for seeds {seeds[pending].tolist()} "  # pragma: no cover
-                           f"in {tasks._RANDOM_MAX_DRAWS} draws")
+                           f"in {task_rule._RANDOM_MAX_DRAWS} draws")
 
 
-def random_task(params: RobotParams, seed: int) -> tasks.Task:
+def random_task(params: RobotParams, seed: int) -> task_rule.Task:
     """The ``random`` task of ``seed`` (what :func:`pkm_env.tasks.make_task` returns), by this search."""
     r = random_task_rows(params, [seed])[0]
-    return tasks._frozen_task("random", int(seed), r[1], r[2:5], r[5:8], r[8:11], int(r[11]), r[12], r[13])
+    return task_rule._frozen_task("random", int(seed), r[1], r[2:5], r[5:8], r[8:11], int(r[11]), r[12], r[13])

@@ -12,13 +12,24 @@ start configuration ``start_zeta``. Tasks hold no integration and no scores (see
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import InvalidInputError, UnreachableError
 from .evaluator import quintic, rigidity_sign
 from .params import RobotParams
+from .start_search import random_task
+from .task_rule import (
+    _DEG,
+    _GRID_POINTS,
+    _PATH_SAMPLES,
+    _RANDOM_MAX_DRAWS,
+    _RANDOM_MIN_BOUND,
+    Task,
+    _frozen_task,
+    draw_random_candidate,
+    rule_constants,
+)
 
 __all__ = ["TASK_IDS", "HELDOUT_SEEDS", "VALIDATION_SEEDS", "Task", "make_task", "quintic", "rigidity_grid",
            "branch_start", "zeta_grid", "draw_random_candidate", "reference_random_task", "rule_constants"]
@@ -28,85 +39,6 @@ TASK_IDS = ("rotate-singular", "line-singular", "random")
 HELDOUT_SEEDS = range(10000, 10100)
 #: seeds of the validation ``random`` tasks (evaluated during training, never trained on)
 VALIDATION_SEEDS = range(9000, 9100)
-
-_DEG = np.pi / 180.0
-#: grid of the start search: points per zeta axis over the stroke, and path samples
-_GRID_POINTS = 13
-_PATH_SAMPLES = 31
-#: the ``random`` generator: pose box and duration range (SPEC section 5), and its acceptance threshold
-_RANDOM_XY = 0.15
-_RANDOM_ALPHA = 60.0 * _DEG
-_RANDOM_DURATION = (1.0, 3.0)
-_RANDOM_MIN_BOUND = 0.05
-_RANDOM_MAX_DRAWS = 200
-
-
-@dataclass(frozen=True, eq=False)
-class Task:
-    """An end-effector path with a quintic time law and its start configuration.
-
-    Attributes
-    ----------
-    task_id : str
-        One of :data:`TASK_IDS`.
-    seed : int or None
-        The seed of a ``random`` task; None for the fixed benchmark tasks.
-    duration : float
-        [s] duration of the motion.
-    X_start, X_end : (3,) ndarray, [m, m, rad]
-        End poses of the path.
-    start_zeta : (3,) ndarray, [m]
-        Most rigid zeta at ``X_start`` within the stroke, on the branch (sign of ``det A_hat``) whose
-        path-wise bound is larger (SPEC section 5).
-    branch_sign : int
-        Sign (+1 or -1) of ``det A_hat`` at the start configuration.
-    branch_bound : float
-        Grid estimate of the best minimum kappa_inv reachable along the path on that branch.
-    other_branch_bound : float
-        The same bound for the other branch (0 where that branch cannot follow the path).
-
-    """
-
-    task_id: str
-    seed: int | None
-    duration: float
-    X_start: np.ndarray
-    X_end: np.ndarray
-    start_zeta: np.ndarray
-    branch_sign: int
-    branch_bound: float
-    other_branch_bound: float
-
-    def pose(self, t):
-        """End-effector pose and its two time derivatives at times ``t``.
-
-        t : (...) array_like, [s], clipped to [0, duration].
-        Returns ``X, Xdot, Xddot``, each (..., 3), in [m, m, rad], per s, per s^2.
-        """
-        t = np.asarray(t, dtype=float)
-        if not np.all(np.isfinite(t)):
-            raise InvalidInputError("t: every entry must be finite")
-        s, ds, dds = quintic(t / self.duration)
-        d = self.X_end - self.X_start
-        X = self.X_start + s[..., None] * d
-        Xdot = (ds / self.duration)[..., None] * d
-        Xddot = (dds / self.duration**2)[..., None] * d
-        return X, Xdot, Xddot
-
-    def sample_times(self, dt: float = 1e-3) -> np.ndarray:
-        """Uniform times (N,) [s] from 0 to ``duration`` inclusive with spacing at most ``dt`` [s]."""
-        if not (np.isfinite(dt) and dt > 0):
-            raise InvalidInputError(f"dt must be a finite number > 0 s, got {dt!r}")
-        n = int(np.ceil(self.duration / dt - 1e-9))
-        return np.linspace(0.0, self.duration, max(n, 1) + 1)
-
-    def as_dict(self) -> dict:
-        """JSON-friendly summary of the task."""
-        return {"task_id": self.task_id, "seed": self.seed, "duration": self.duration,
-                "X_start": self.X_start.tolist(), "X_end": self.X_end.tolist(),
-                "start_zeta": self.start_zeta.tolist(), "branch_sign": self.branch_sign,
-                "branch_bound": self.branch_bound, "other_branch_bound": self.other_branch_bound}
-
 
 def rigidity_grid(params: RobotParams, X, zeta, *, mask_stroke: bool = True):
     """kappa_inv and the sign of det(A_hat) for every pair of poses and zeta, unreachable ones masked.
@@ -130,10 +62,6 @@ def zeta_grid(zeta_max: float, n: int, center=None, half: float | None = None) -
     else:
         axes = [np.clip(np.linspace(c - half, c + half, n), -zeta_max, zeta_max) for c in center]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
-
-
-#: the former private name (planners/truncated_sqp.py imports it until it moves to :func:`zeta_grid`)
-_grid = zeta_grid
 
 
 def branch_start(params: RobotParams, X_path, *, grid_points: int = _GRID_POINTS, refine: int = 4):
@@ -169,19 +97,6 @@ def branch_start(params: RobotParams, X_path, *, grid_points: int = _GRID_POINTS
     return np.array(z, dtype=float), best, bounds[best], bounds[-best]
 
 
-def draw_random_candidate(rng: np.random.Generator):
-    """One draw of the ``random`` generator: ``X_start, X_end`` (3,) and ``duration`` [s] (SPEC section 5)."""
-    lo = np.array([-_RANDOM_XY, -_RANDOM_XY, -_RANDOM_ALPHA])
-    X_start, X_end = rng.uniform(lo, -lo), rng.uniform(lo, -lo)
-    return X_start, X_end, float(np.round(rng.uniform(*_RANDOM_DURATION), 3))
-
-
-def rule_constants() -> tuple:
-    """The constants of the ``random`` task rule (for cache keys of built tasks)."""
-    return (_GRID_POINTS, _PATH_SAMPLES, _RANDOM_XY, _RANDOM_ALPHA, _RANDOM_DURATION, _RANDOM_MIN_BOUND,
-            _RANDOM_MAX_DRAWS, 4)
-
-
 def reference_random_task(params: RobotParams, seed: int) -> Task:
     """The ``random`` task of ``seed`` by the numpy grid search :func:`branch_start` (the reference, ~70 ms)."""
     rng = np.random.default_rng(seed)
@@ -198,13 +113,6 @@ def reference_random_task(params: RobotParams, seed: int) -> Task:
     return _frozen_task("random", seed, duration, X_start, X_end, z, sign, bound, other)
 
 
-def _frozen_task(task_id, seed, duration, X_start, X_end, z, sign, bound, other) -> Task:
-    arrays = [np.array(a, dtype=float) for a in (X_start, X_end, z)]
-    for a in arrays:
-        a.setflags(write=False)
-    return Task(task_id, seed, float(duration), *arrays, int(sign), float(bound), float(other))
-
-
 def _benchmark_poses(task_id: str):
     if task_id == "rotate-singular":
         return np.array([0.0, 0.0, -20.0 * _DEG]), np.array([0.0, 0.0, -60.0 * _DEG]), 1.5
@@ -219,8 +127,6 @@ def _path_samples(X_start, X_end, n=_PATH_SAMPLES):
 @functools.lru_cache(maxsize=256)
 def _cached_task(task_id: str, seed: int | None, params: RobotParams) -> Task:
     if task_id == "random":
-        from .start_search import random_task
-
         return random_task(params, seed)             # the same rule, compiled (reference: reference_random_task)
     else:
         X_start, X_end, duration = _benchmark_poses(task_id)

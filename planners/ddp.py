@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._common import efforts_along
+from .ikr import phi
 
 __all__ = ["StageModel", "StageData", "solve", "rollout", "DDPResult"]
 
@@ -184,8 +185,6 @@ class StageModel:
 
     def _rigidity(self, z):
         """Smooth rigidity 3 / cond_F(A_hat) (N,) at the nodes 0..N-1 for zeta ``z`` (N, 3)."""
-        from .ikr import phi
-
         if not hasattr(self, "_poses"):
             self._poses = self.task.pose(self.t[:-1])
         return phi(self.robot.params, self._poses[0], z, w_stroke=0.0, w_reach=0.0)

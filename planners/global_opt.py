@@ -17,6 +17,7 @@ import numpy as np
 
 from pkm_env.scores import score_motion
 
+from . import _require_positive
 from ._common import upsample_zoh
 from .ddp import StageModel, solve
 from .ikr import DEFAULTS as IKR_DEFAULTS
@@ -128,8 +129,6 @@ def plan_ddp(robot, task, *, w_track: float = DDP_DEFAULTS["w_track"], w_acc: fl
         A precomputed IKR plan (the dict :func:`planners.ikr.plan_ikr` returns), to share it.
 
     """
-    from . import _require_positive
-
     _require_positive(w_track=w_track, w_acc=w_acc, ikr_gain=ikr_gain, tol=tol, w_stroke=w_stroke)
     if int(node_samples) < 1 or int(max_iter) < 1:
         raise ValueError("node_samples and max_iter must be integers >= 1")
@@ -192,8 +191,6 @@ def plan_ddp_effort(robot, task, *, w_track: float = DDP_DEFAULTS["w_track"], w_
     Other parameters as :func:`plan_ddp`.
 
     """
-    from . import _require_positive
-
     _require_positive(w_effort=w_effort, w_speed=w_speed, w_stroke=w_stroke, rho=rho, growth=growth,
                       inner_tol=inner_tol, inner_max_iter=inner_max_iter)
     t0 = time.perf_counter()

@@ -32,10 +32,13 @@ import numpy as np
 
 from pkm_env.scores import score_motion
 
+from . import _require_positive, plan
 from ._common import upsample_zoh
-from .ipopt_reference import _casadi
+from .casadi_dynamics import require_casadi
+from .optimal_bound import dp_start
+from .optimal_nlp import build
 
-_casadi()          # ImportError (with the install hint) at import: the registry reports the planner unavailable
+require_casadi()   # ImportError (with the install hint) at import: the registry reports the planner unavailable
 
 __all__ = ["plan_optimal", "OPTIMAL_DEFAULTS", "interval_grid", "effort_model", "initial_guess", "node_motion"]
 
@@ -162,8 +165,6 @@ def initial_guess(robot, task, counts, dt, tp, *, start: str = "dp", grid_points
         xs = np.tile(np.r_[task.start_zeta, np.zeros(3)], (N + 1, 1))
         us = np.zeros((N, 3))
     elif start == "dp":
-        from .optimal_bound import dp_start
-
         p = robot.params
         spacing = 2.0 * p.zeta_max / (grid_points - 1)
         S = int(np.ceil(task.duration * 0.95 * p.zeta_speed_limit / spacing)) + 1
@@ -230,9 +231,6 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
         Extra IPOPT options (``("ipopt.mu_init", 1e-3)``, ...).
 
     """
-    from . import _require_positive
-    from .optimal_nlp import build
-
     _require_positive(rho_effort=rho_effort, rho_speed=rho_speed, rho_stroke=rho_stroke,
                       margin=margin, linear_tol=linear_tol, repair_margin=repair_margin, w_acc=w_acc, tol=tol)
     if int(max_outer) < 1 or int(max_iter) < 1 or int(max_repair) < 0 or int(n_intervals) < 2:
@@ -324,9 +322,7 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
     if fallback and not (first["scores"].feasible and solved):
         # not certified, or certified from an iterate IPOPT did not solve (a hard task): also solve from the
         # ddp-effort motion, and keep that plan itself as a candidate
-        from . import plan as _plan
-
-        de = _plan("ddp-effort", robot, task)
+        de = plan("ddp-effort", robot, task)
         tries.append(("ddp-effort", attempt(*node_motion(de.t, de.zeta, de.zetadot, tp[0::2]))))
         sd = score_motion(robot, task, de.t, de.zeta, de.zetadot, de.zetaddot, disturbance=False)
         if sd.feasible:

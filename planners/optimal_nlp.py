@@ -33,13 +33,9 @@ import time
 
 import numpy as np
 
+from .casadi_dynamics import casadi_inverse_dynamics, require_casadi
+
 __all__ = ["build", "MaxMinNLP", "kinematics_function", "psd_coefficients", "point_constraints", "effort_constraints"]
-
-
-def _casadi():
-    from .ipopt_reference import _casadi as get
-
-    return get()
 
 
 def kinematics_function(params):
@@ -48,7 +44,7 @@ def kinematics_function(params):
     Algebraic (no atan2): ``theta = atan2(r) + sigma acos-form``, ``B = A + l2 u(theta)``,
     ``u(beta) = (C - B) / l3``.
     """
-    ca = _casadi()
+    ca = require_casadi()
     p = params
     zeta, X = ca.SX.sym("zeta", 3), ca.SX.sym("X", 3)
     org, dirs, gam, sig = p.guide_origins, p.guide_directions, p.gamma_array, p.sigma_array
@@ -75,7 +71,7 @@ def kinematics_function(params):
 
 def psd_coefficients(S):
     """``(trace, sum of principal 2x2 minors, det)`` of a symmetric 3x3 CasADi matrix: all >= 0 iff PSD."""
-    ca = _casadi()
+    ca = require_casadi()
     e1 = S[0, 0] + S[1, 1] + S[2, 2]
     e2 = (S[0, 0] * S[1, 1] - S[0, 1] ** 2) + (S[0, 0] * S[2, 2] - S[0, 2] ** 2) + (S[1, 1] * S[2, 2] - S[1, 2] ** 2)
     return ca.vertcat(e1, e2, ca.det(S))
@@ -87,7 +83,7 @@ def point_constraints(params):
     Outputs: the two PSD conditions (6, each >= 0), the squared chain spans ``d^2`` (3, kept within the
     reach annulus less a margin by the bounds on g) and ``sign det(A_hat / l3)`` (1, >= 0).
     """
-    ca = _casadi()
+    ca = require_casadi()
     p = params
     kin = kinematics_function(p)
     z, X = ca.SX.sym("zeta", 3), ca.SX.sym("X", 3)
@@ -108,11 +104,9 @@ def effort_constraints(params, model: str):
     ``(zeta, zetadot, u, ref (9), r0 (6), J (54: 6 x 9 column-major))``, the first-order model
     ``r = r0 + J ((zeta, zetadot, u) - ref)`` of the ratios (see :mod:`planners.optimal`).
     """
-    ca = _casadi()
+    ca = require_casadi()
     z, zd, u = (ca.SX.sym(n, 3) for n in ("zeta", "zetadot", "u"))
     if model == "exact":
-        from .ipopt_reference import casadi_inverse_dynamics
-
         pose = ca.SX.sym("pose", 9)
         r = casadi_inverse_dynamics(params)(z, zd, u, pose[0:3], pose[3:6], pose[6:9]) / params.effort_limit_array
         ins = [z, zd, u, pose]
@@ -143,7 +137,7 @@ class MaxMinNLP:
 
     def __init__(self, params, N: int, *, effort_model: str = "linear", solver: str = "ipopt", w_acc: float = 1e-4,
                  tol: float = 1e-6, max_iter: int = 300, print_level: int = 0, options=()):
-        ca = _casadi()
+        ca = require_casadi()
         t0 = time.perf_counter()
         self.params, self.N, self.solver_name, self.effort_model = params, int(N), solver, effort_model
         N = self.N

@@ -16,7 +16,7 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from pkm_env.tasks import _grid, quintic, rigidity_grid
+from pkm_env.tasks import quintic, rigidity_grid, zeta_grid
 
 from . import _require_positive
 from ._common import PLAN_DT, efforts_along
@@ -117,7 +117,7 @@ def plan_truncated(robot, task, *, n_samples: int = 76, reach_margin: float = 2e
         return eff[0], margin[0], det[0]
 
     if starts is None:
-        Z = _grid(zmax, 9)
+        Z = zeta_grid(zmax, 9)
         kap, _ = rigidity_grid(p, X[:: max(1, len(ts) // 15)], Z)
         best_const = Z[int(np.argmax(np.min(kap, axis=0)))]
         starts = [np.zeros(6), np.tile(task.start_zeta, 2), np.tile(best_const, 2)]

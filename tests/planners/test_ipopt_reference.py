@@ -6,7 +6,8 @@ from planners.ddp import StageModel, solve
 
 pytest.importorskip("casadi")
 
-from planners.ipopt_reference import casadi_inverse_dynamics, solve_ipopt  # noqa: E402
+from planners.casadi_dynamics import casadi_inverse_dynamics  # noqa: E402
+from planners.ipopt_reference import solve_ipopt  # noqa: E402
 
 
 def test_energy_based_inverse_dynamics_matches_the_model(robot, rng):

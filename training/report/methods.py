@@ -16,11 +16,18 @@ dropped (see :func:`available_methods`).
 
 from __future__ import annotations
 
+import inspect
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+import planners
+from baselines.policies import load_policy
+from pkm_env.errors import InvalidInputError
+
+from .rollout import rollout_policy
 
 __all__ = ["Motion", "Method", "PlannerMethod", "PolicyMethod", "FixedMethod", "available_methods",
            "ZOO_DIR", "zoo_folders", "PLANNER_LABELS"]
@@ -102,10 +109,6 @@ class PlannerMethod(Method):
 
     def _shared_reference(self, shared):
         """The IKR plan of this task's ``ikr`` run, if this planner tracks an IKR reference of the same gain."""
-        import inspect
-
-        import planners
-
         if not shared or "ikr" not in shared or "reference" in self.options:
             return None
         params = inspect.signature(planners.get_planner(self.name)).parameters
@@ -123,8 +126,6 @@ class PlannerMethod(Method):
         same); the reference's planning time is then added to its own, so the time is what it would be
         alone.
         """
-        import planners
-
         ikr = self._shared_reference(shared)
         options = dict(self.options)
         extra_time, note = 0.0, ""
@@ -186,8 +187,6 @@ class PolicyMethod(Method):
     def load(self):
         """Load (once) and return the policy; raises the loader's error if the folder is broken."""
         if self._policy is None:
-            from baselines.policies import load_policy
-
             self._policy = load_policy(self.folder)
             meta = getattr(self._policy, "meta", {}) or {}
             algo = meta.get("algo")
@@ -197,8 +196,6 @@ class PolicyMethod(Method):
 
     def run(self, robot, task, shared=None) -> Motion:
         """Roll the policy out on ``task``; see :mod:`training.report.rollout`."""
-        from .rollout import rollout_policy
-
         policy = self.load()
         meta = getattr(policy, "meta", {}) or {}
         t, zeta, zetadot, zetaddot, per_step, steps, env_scores = rollout_policy(policy, robot, task, meta)
@@ -241,8 +238,6 @@ def available_methods(names=None, *, zoo_dir=None, include_fixed: bool = True):
         if not names:
             return methods, unavailable
     try:
-        import planners
-
         planner_names = list(planners.PLANNERS)
     except ImportError as exc:
         planner_names = []
@@ -272,8 +267,6 @@ def available_methods(names=None, *, zoo_dir=None, include_fixed: bool = True):
         known = {m.name for m in methods} | {u[0] for u in unavailable}
         unknown = [n for n in names if n not in known]
         if unknown:
-            from pkm_env.errors import InvalidInputError
-
             valid = planner_names + ["fixed"] + [f"policy:{p.name}" for p in zoo_folders(zoo_dir)]
             raise InvalidInputError(f"methods: unknown {', '.join(map(repr, unknown))}; valid: {', '.join(valid)}")
     return methods, unavailable
