@@ -5,7 +5,8 @@ A folder is one of three kinds:
 - a policy folder (:mod:`baselines.policy_folder`: ``policy.zip``, ``obs_norm.npz``, ``meta.json``) ->
   :class:`~baselines.sb3_policy.SavedPolicy` (extra ``train``), or its torch-free copy
   :class:`~baselines.numpy_policy.NumpyPolicy` when stable-baselines3 is missing and ``actor.npz`` is there;
-- a shield folder (``meta.json`` naming a base policy folder) -> :class:`~baselines.shield.LookaheadShield`.
+- a shield folder (``meta.json`` naming a base policy folder) -> :class:`~baselines.shield.LookaheadShield`
+  (:func:`load_shielded_policy`).
 
 The module also re-exports the public names of the folder format, the actors and the SB3 policy, so
 ``from baselines.policies import save_policy, SavedPolicy, NumpyActor`` keeps working.
@@ -13,6 +14,7 @@ The module also re-exports the public names of the folder format, the actors and
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from .actors import NumpyActor, StackedActors, mean_actor_action, single_action
@@ -30,11 +32,11 @@ from .policy_folder import (
     stroke_guard_from_meta,
 )
 from .sb3_policy import SavedPolicy, load_sb3_policy
-from .shield import load_shielded_policy
+from .shield import SHIELD_FORMAT, LookaheadShield, ShieldConfig
 
 __all__ = ["FORMAT", "SB3_CLASSES", "SavedPolicy", "NumpyActor", "StackedActors", "mean_actor_action",
            "single_action", "load_policy", "save_policy", "prepare_output_dir", "is_policy_dir", "check_spaces",
-           "checked_observation", "stroke_guard_from_meta"]
+           "checked_observation", "stroke_guard_from_meta", "load_shielded_policy"]
 
 
 def load_policy(path, *, env=None, device: str = "cpu") -> SavedPolicy:
@@ -74,3 +76,31 @@ def load_policy(path, *, env=None, device: str = "cpu") -> SavedPolicy:
             raise
         return load_numpy_policy(p, env=env)                      # the shipped numpy copy: no torch needed
     return load_sb3_policy(p, meta, sb3, env=env, device=device)
+
+
+def load_shielded_policy(path, *, env=None, device: str = "cpu") -> LookaheadShield:
+    """Load a shield folder written by :func:`baselines.shield.save_shielded_policy` (via :func:`load_policy`).
+
+    Raises :class:`baselines.errors.CheckpointError` if ``meta.json`` is corrupt, is not a shield folder,
+    its settings are invalid or its base policy cannot be loaded.
+    """
+    p = Path(path)
+    try:
+        meta = json.loads((p / "meta.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise CheckpointError(f"{str(p / 'meta.json')!r} is not valid JSON: {exc}") from exc
+    if not isinstance(meta, dict) or meta.get("format") != SHIELD_FORMAT or "base_policy" not in meta:
+        raise CheckpointError(f"policy folder {str(p)!r} lacks policy.zip and is not a shield folder "
+                              "(meta.json with format, base_policy and shield)")
+    try:
+        config = ShieldConfig(**(meta.get("shield") or {}))
+    except (TypeError, ValueError) as exc:
+        raise CheckpointError(f"{str(p / 'meta.json')!r}: invalid shield settings: {exc}") from exc
+    base_path = (p / meta["base_policy"]).resolve()
+    if base_path == p.resolve():
+        raise CheckpointError(f"{str(p / 'meta.json')!r}: base_policy names the shield folder itself")
+    base = load_policy(base_path, env=env, device=device)
+    dt = float((meta.get("env_kwargs") or {}).get("dt", 0.01))
+    shield = LookaheadShield(base, config, dt=dt)
+    shield.meta, shield.path, shield.name = meta, p, meta.get("name", p.name)
+    return shield

@@ -28,6 +28,7 @@ compute is counted in the policy's ``predict`` time. Its settings are saved in a
 
 from __future__ import annotations
 
+import importlib
 import itertools
 import json
 import os
@@ -51,7 +52,7 @@ except ImportError:
     _nb = None
 
 __all__ = ["ShieldConfig", "LookaheadShield", "HoldPolicy", "DIRECTIONS", "save_shielded_policy",
-           "load_shielded_policy", "SHIELD_FORMAT"]
+           "SHIELD_FORMAT"]
 
 #: ``meta.json`` ``format`` of a shield folder (the policy folder format of :mod:`baselines.policies`)
 SHIELD_FORMAT = "pkm-policy-1"
@@ -298,31 +299,8 @@ def save_shielded_policy(base, out, *, config: ShieldConfig | dict | None = None
     return out
 
 
-def load_shielded_policy(path, *, env=None, device: str = "cpu") -> LookaheadShield:
-    """Load a shield folder written by :func:`save_shielded_policy` (through :func:`baselines.policies.load_policy`).
-
-    Raises :class:`baselines.errors.CheckpointError` if ``meta.json`` is corrupt, is not a shield folder,
-    its settings are invalid or its base policy cannot be loaded.
-    """
-    from .policies import load_policy  # noqa: PLC0415 - policies imports this module (B splits it, issue 11)
-
-    p = Path(path)
-    try:
-        meta = json.loads((p / "meta.json").read_text())
-    except (OSError, ValueError) as exc:
-        raise CheckpointError(f"{str(p / 'meta.json')!r} is not valid JSON: {exc}") from exc
-    if not isinstance(meta, dict) or meta.get("format") != SHIELD_FORMAT or "base_policy" not in meta:
-        raise CheckpointError(f"policy folder {str(p)!r} lacks policy.zip and is not a shield folder "
-                              "(meta.json with format, base_policy and shield)")
-    try:
-        config = ShieldConfig(**(meta.get("shield") or {}))
-    except (TypeError, ValueError) as exc:
-        raise CheckpointError(f"{str(p / 'meta.json')!r}: invalid shield settings: {exc}") from exc
-    base_path = (p / meta["base_policy"]).resolve()
-    if base_path == p.resolve():
-        raise CheckpointError(f"{str(p / 'meta.json')!r}: base_policy names the shield folder itself")
-    base = load_policy(base_path, env=env, device=device)
-    dt = float((meta.get("env_kwargs") or {}).get("dt", 0.01))
-    shield = LookaheadShield(base, config, dt=dt)
-    shield.meta, shield.path, shield.name = meta, p, meta.get("name", p.name)
-    return shield
+def __getattr__(name: str):
+    """``load_shielded_policy`` lives with the other loaders in :mod:`baselines.policies`; kept importable here."""
+    if name == "load_shielded_policy":
+        return importlib.import_module(f"{__package__}.policies").load_shielded_policy
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
