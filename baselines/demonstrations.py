@@ -27,8 +27,16 @@ from pathlib import Path
 
 import numpy as np
 
+from pkm_env.envs import register_envs
+from pkm_env.errors import InvalidInputError
+from pkm_env.tasks import HELDOUT_SEEDS, TASK_IDS
+from planners import get_planner
+
 from .errors import DatasetError, require
-from .rollout import Episode
+from .parallel import fan_out
+from .planner_policy import PlannerPolicy
+from .policies import prepare_output_dir
+from .rollout import Episode, run_episode
 
 __all__ = ["write_dataset", "find_dataset", "load_dataset", "load_transitions", "Transitions", "info_arrays"]
 
@@ -247,8 +255,6 @@ def load_transitions(path, *, env=None, observation_space=None, action_space=Non
 #: random-task seeds that demonstrations never use: the held-out and the validation tasks
 def reserved_seeds() -> set:
     """Seeds of held-out (10000-10099) and validation (9000-9099) tasks, excluded from demonstrations."""
-    from pkm_env.tasks import HELDOUT_SEEDS
-
     return set(HELDOUT_SEEDS) | set(range(9000, 9100))
 
 
@@ -271,10 +277,6 @@ _WORKER_CACHE: dict = {}
 def _worker_env_policy(expert: str, env_kwargs: dict, planner_options: dict):
     import gymnasium as gym
 
-    from pkm_env.envs import register_envs
-
-    from .planner_policy import PlannerPolicy
-
     key = repr((expert, sorted(env_kwargs.items()), sorted(planner_options.items())))
     if key not in _WORKER_CACHE:
         register_envs()
@@ -293,8 +295,6 @@ def demonstration_task(spec: dict) -> dict:
     episode and ``dropped`` when the clean run is infeasible under ``only_feasible`` or the planner failed
     (``failed``: the error).
     """
-    from .rollout import run_episode
-
     env, policy = _worker_env_policy(spec["expert"], spec["env_kwargs"], spec["planner_options"])
     episodes = []
     for c, noise in enumerate(spec["noises"]):
@@ -358,13 +358,6 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
     """
     import gymnasium as gym
 
-    from pkm_env.errors import InvalidInputError
-    from pkm_env.tasks import TASK_IDS
-    from planners import get_planner
-
-    from .parallel import fan_out
-    from .policies import prepare_output_dir
-
     get_planner(expert)
     if task not in TASK_IDS:
         raise InvalidInputError(f"task: unknown id {task!r}; valid: {', '.join(TASK_IDS)}")
@@ -381,8 +374,6 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
         shutil.rmtree(out / "pkm", ignore_errors=True)    # a dataset half written when the run stopped
     else:
         out = prepare_output_dir(out, force=force)
-    from pkm_env.envs import register_envs
-
     register_envs()
     env_kwargs, planner_options = dict(env_kwargs or {}), dict(planner_options or {})
     noises = [0.0] + [noise_std] * noisy_copies if noise_std > 0 and noisy_copies > 0 else [noise_std]
