@@ -15,7 +15,7 @@ from pathlib import Path
 from baselines.errors import require
 from pkm_env.errors import InvalidInputError
 
-__all__ = ["ENV_ID", "load_config", "linear_schedule", "OUR_KEYS"]
+__all__ = ["ENV_ID", "load_config", "linear_schedule", "eval_dict", "OUR_KEYS"]
 
 ENV_ID = "pkm_env/Redundant3PRRR-v0"
 OUR_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "eval_freq", "eval_episodes",
@@ -31,7 +31,8 @@ def linear_schedule(initial: float):
     return schedule
 
 
-def _eval_dict(text: str, key: str):
+def eval_dict(text: str, key: str):
+    """The value of the config string ``text`` (``dict(...)``, ``nn.ReLU``) of config key ``key``."""
     nn = require("torch.nn", "train")
     try:
         return eval(text, {"__builtins__": {}}, {"dict": dict, "nn": nn, "True": True, "False": False})  # noqa: S307
@@ -58,7 +59,7 @@ def load_config(path, env_id: str = ENV_ID) -> dict:
     hp.update(doc.get(env_id) or {})
     for key in ("policy_kwargs", "normalize", "env_kwargs"):
         if isinstance(hp.get(key), str):
-            hp[key] = _eval_dict(hp[key], key)
+            hp[key] = eval_dict(hp[key], key)
     for key in ("learning_rate", "clip_range"):
         v = hp.get(key)
         if isinstance(v, str) and v.startswith("lin_"):

@@ -26,8 +26,10 @@ from pathlib import Path
 from baselines.errors import require
 from baselines.normalization import ObsNormalizer
 from baselines.policies import prepare_output_dir, save_policy
+from pkm_env.envs.sb3 import make_sb3_vec_env
 
-from .config import ENV_ID
+from .config import ENV_ID, eval_dict, load_config
+from .validation import Evaluator
 
 __all__ = ["ValidationCallback", "train_rl", "PERIODIC_KEYS"]
 
@@ -58,8 +60,6 @@ class ValidationCallback(_base_callback()):
         self.last_eval = self.last_ckpt = 0
 
     def _init_callback(self) -> None:
-        from .train import _Evaluator
-
         out = Path(self.out or "validation")
         out.mkdir(parents=True, exist_ok=True)
         env_kwargs = self.env_kwargs
@@ -70,7 +70,7 @@ class ValidationCallback(_base_callback()):
                 env_kwargs = {}
         meta = self.meta or {"name": out.name, "algo": type(self.model).__name__.lower(), "env_id": ENV_ID,
                              "env_kwargs": env_kwargs}
-        self.evaluator = _Evaluator(out, env_kwargs, self.eval_episodes, meta)
+        self.evaluator = Evaluator(out, env_kwargs, self.eval_episodes, meta)
 
     def normalizer(self) -> ObsNormalizer:
         """The observation statistics of the training env (identity without ``VecNormalize``)."""
@@ -104,9 +104,7 @@ def _experiment_manager_class():
             hyperparams, saved = super().read_hyperparameters()
             periodic = {k: hyperparams.pop(k) for k in PERIODIC_KEYS if k in hyperparams}
             if isinstance(hyperparams.get("env_kwargs"), str):      # "dict(task='random')" of older configs
-                from .config import _eval_dict
-
-                hyperparams["env_kwargs"] = _eval_dict(hyperparams["env_kwargs"], "env_kwargs")
+                hyperparams["env_kwargs"] = eval_dict(hyperparams["env_kwargs"], "env_kwargs")
             callbacks = hyperparams.get("callback") or []
             callbacks = [callbacks] if not isinstance(callbacks, list) else list(callbacks)
             ours = [c for c in callbacks if (next(iter(c)) if isinstance(c, dict) else c) == CALLBACK]
@@ -118,8 +116,6 @@ def _experiment_manager_class():
             return hyperparams, saved
 
         def create_envs(self, n_envs: int, eval_env: bool = False, no_log: bool = False):
-            from pkm_env.envs.sb3 import make_sb3_vec_env
-
             venv = make_sb3_vec_env(n_envs, **self.env_kwargs)
             venv.seed(self.seed)
             return self._maybe_normalize(VecMonitor(venv), eval_env)
@@ -138,8 +134,6 @@ def train_rl(algo: str, config, *, seed: int, out, force: bool = False, n_timest
     """
     th = require("torch", "train")
     from stable_baselines3.common.utils import set_random_seed
-
-    from .config import load_config
 
     hp = load_config(config)                     # validates the file and gives the meta's record
     out = prepare_output_dir(out, force=force)

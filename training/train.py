@@ -13,18 +13,22 @@ The held-out evaluation (``eval.json``) is a separate step, :mod:`training.evalu
 from __future__ import annotations
 
 import json
-import math
 import time
 from pathlib import Path
 
 import numpy as np
 
+import pkm_env  # noqa: F401 - registers the env ids
+from baselines.behaviour_cloning import behaviour_cloning, discounted_returns
+from baselines.dagger import dagger
+from baselines.demonstrations import Transitions, find_dataset, load_transitions
 from baselines.errors import require
 from baselines.normalization import ObsNormalizer
 from baselines.policies import SB3_CLASSES, prepare_output_dir, save_policy
 from pkm_env.errors import InvalidInputError
 
 from .config import ENV_ID, OUR_KEYS, load_config
+from .validation import Evaluator
 
 __all__ = ["ALGOS", "train", "make_vec_env"]
 
@@ -33,10 +37,8 @@ ALGOS = ("bc", "ppo", "sac")
 
 def make_vec_env(n_envs: int, env_kwargs: dict, seed: int):
     """An SB3 ``VecEnv`` of ``n_envs`` envs: the native vector env's adapter if available, else DummyVecEnv."""
-    import pkm_env  # noqa: F401
-
-    try:
-        from pkm_env.envs.sb3 import make_sb3_vec_env
+    try:                                          # the SB3 adapter module needs the extra itself
+        make_sb3_vec_env = require("pkm_env.envs.sb3", "train").make_sb3_vec_env
     except ImportError:
         make_sb3_vec_env = None
     from stable_baselines3.common.vec_env import VecMonitor
@@ -62,40 +64,7 @@ def _sb3_kwargs(cls, hp: dict) -> dict:
     return {k: v for k, v in hp.items() if k in allowed}
 
 
-class _Evaluator:
-    """Periodic evaluation on the validation tasks, keeping the best policy in ``out/best``."""
-
-    def __init__(self, out: Path, env_kwargs: dict, n_tasks: int, meta: dict):
-        from .evaluate import suite_tasks
-
-        self.out, self.env_kwargs, self.meta = out, {k: v for k, v in env_kwargs.items() if k != "task"}, meta
-        self.tasks = suite_tasks("validation", n_tasks)
-        self.best = -math.inf
-        self.history = []
-        self.members = []
-
-    def __call__(self, model, normalizer: ObsNormalizer, step: int, logger=None) -> dict:
-        from baselines.policies import SavedPolicy
-
-        from .evaluate import evaluate_policy
-
-        policy = SavedPolicy(model, normalizer, self.meta, self.out, self.members)
-        res = evaluate_policy(policy, self.tasks, env_kwargs=self.env_kwargs)["summary"]["random"]
-        res["step"] = int(step)
-        self.history.append(res)
-        if logger is not None:
-            for k in ("success_rate", "feasible_rate", "mean_min_rigidity", "mean_peak_effort_ratio"):
-                logger.record(f"validation/{k}", res[k])
-        key = res["success_rate"] + 0.5 * res["mean_min_rigidity"]
-        if key > self.best:
-            self.best = key
-            best = prepare_output_dir(self.out / "best", force=True)
-            save_policy(model, normalizer, best, meta=self.meta | {"validation": res}, members=self.members)
-        (self.out / "validation.json").write_text(json.dumps(self.history, indent=2) + "\n")
-        return res
-
-
-def _callback(evaluator: _Evaluator, venv_norm, eval_freq: int, checkpoint_freq: int, out: Path, n_envs: int):
+def _callback(evaluator: Evaluator, venv_norm, eval_freq: int, checkpoint_freq: int, out: Path, n_envs: int):
     from stable_baselines3.common.callbacks import BaseCallback
 
     class PeriodicCallback(BaseCallback):
@@ -126,8 +95,6 @@ def _dataset_list(dataset) -> list:
 
 
 def _concat(parts):
-    from baselines.demonstrations import Transitions
-
     offset, ids = 0, []
     for p in parts:
         ids.append(p.episode_ids + offset)
@@ -139,9 +106,6 @@ def _concat(parts):
 
 
 def _bc_stage(model, hp: dict, dataset, seed: int, out: Path, logger, progress: bool):
-    from baselines.behaviour_cloning import behaviour_cloning, discounted_returns
-    from baselines.demonstrations import load_transitions
-
     parts = [load_transitions(d, observation_space=model.observation_space, action_space=model.action_space)
              for d in _dataset_list(dataset)]
     tr = parts[0] if len(parts) == 1 else _concat(parts)
@@ -186,8 +150,6 @@ def _bc_stage(model, hp: dict, dataset, seed: int, out: Path, logger, progress: 
 
 def _bc_members(cls, hp: dict, venv, kwargs: dict, tr, normalizer, seed: int, progress: bool) -> list:
     """Further behaviour-cloned models of an ensemble (``bc_ensemble`` > 1), seeds ``seed + 1, ...``."""
-    from baselines.behaviour_cloning import behaviour_cloning
-
     k = int(hp.get("bc_ensemble", 1) or 1)
     if k > 1 and int(hp.get("n_timesteps", 0) or 0) > 0:
         raise InvalidInputError("bc_ensemble > 1 cannot be fine-tuned with PPO: set n_timesteps: 0")
@@ -208,8 +170,6 @@ def _bc_members(cls, hp: dict, venv, kwargs: dict, tr, normalizer, seed: int, pr
 def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwargs: dict, logger,
                   progress: bool) -> dict:
     import gymnasium as gym
-
-    from baselines.dagger import dagger
 
     env = gym.make(ENV_ID, **({k: v for k, v in env_kwargs.items() if k != "task"} | {"episode_scores": None}))
     n = int(hp["dagger_iterations"])
@@ -270,10 +230,10 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     if algo not in ALGOS:
         raise InvalidInputError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
     if algo != "bc":                             # RL from scratch: rl-zoo3's experiment manager
-        from .rl_zoo import train_rl
+        rl_zoo = require("training.rl_zoo", "zoo")   # imports stable-baselines3 at its top
 
-        return train_rl(algo, config, seed=seed, out=out, force=force, n_timesteps=n_timesteps, progress=progress,
-                        command=command, threads=threads)
+        return rl_zoo.train_rl(algo, config, seed=seed, out=out, force=force, n_timesteps=n_timesteps,
+                               progress=progress, command=command, threads=threads)
     th = require("torch", "train")
     sb3 = require("stable_baselines3", "train")
     from stable_baselines3.common.logger import configure
@@ -286,8 +246,6 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
         dataset = dataset or hp.get("dataset")
         if not dataset:
             raise InvalidInputError("algo 'bc' needs a dataset: --dataset DIR or the config key 'dataset'")
-        from baselines.demonstrations import find_dataset
-
         for d in _dataset_list(dataset):
             find_dataset(d)                      # fail before creating anything
     out = prepare_output_dir(out, force=force)
@@ -315,7 +273,7 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
             "env_kwargs": env_kwargs, "seed": seed, "command": command, "config": str(config),
             "hyperparameters": {k: (v if isinstance(v, (int, float, str, bool, list, dict, type(None))) else repr(v))
                                 for k, v in hp.items()}}
-    evaluator = _Evaluator(out, env_kwargs, int(hp.get("eval_episodes", 10)), meta)
+    evaluator = Evaluator(out, env_kwargs, int(hp.get("eval_episodes", 10)), meta)
     bc_result = None
     if algo == "bc":
         normalizer, bc_result, tr = _bc_stage(model, hp, dataset, seed, out, logger, progress)
