@@ -21,8 +21,16 @@ from pathlib import Path
 
 import numpy as np
 
+from baselines.parallel import add_fan_out_arguments, fan_out, fan_out_options
+from baselines.planner_policy import PlannerPolicy
+from baselines.policies import load_policy
+from baselines.rollout import run_episode
+from baselines.shield import HoldPolicy, LookaheadShield
+from pkm_env.envs import register_envs
 from pkm_env.errors import InvalidInputError
+from pkm_env.scores import score_motion
 from pkm_env.tasks import HELDOUT_SEEDS
+from planners import PLANNERS
 
 __all__ = ["SUITES", "suite_tasks", "make_eval_env", "evaluate_task", "evaluate_policy", "evaluate_suite",
            "evaluation_task", "summarise", "resolve_policy", "policy_env_kwargs", "policy_task_scores", "main"]
@@ -48,8 +56,6 @@ def make_eval_env(env_kwargs: dict | None = None):
     """A single ``pkm_env/Redundant3PRRR-v0`` with ``env_kwargs`` (``episode_scores="exact"`` unless given)."""
     import gymnasium as gym
 
-    from pkm_env.envs import register_envs
-
     register_envs()
 
     kw = dict(env_kwargs or {})
@@ -59,17 +65,10 @@ def make_eval_env(env_kwargs: dict | None = None):
 
 def resolve_policy(spec: str, *, env=None):
     """A policy object from a planner name (``ddp``, ...), ``shield:hold`` or a saved policy folder."""
-    from baselines.planner_policy import PlannerPolicy
-    from planners import PLANNERS
-
     if spec in PLANNERS:
         return PlannerPolicy(spec)
     if spec == "shield:hold":                 # the lookahead shield alone (the ablation of a shielded policy)
-        from baselines.shield import HoldPolicy, LookaheadShield
-
         return LookaheadShield(HoldPolicy())
-    from baselines.policies import load_policy
-
     return load_policy(spec, env=env)
 
 
@@ -83,8 +82,6 @@ def episode_scores(env, ep, *, disturbance: bool = False) -> dict:
         return dict(ep.final_info["episode_scores"])
     if ep.motion is None:
         return {"feasible": False}
-    from pkm_env.scores import score_motion
-
     m = ep.motion
     with np.errstate(all="ignore"):
         scores = score_motion(env.unwrapped.robot, env.unwrapped.task, m["t"], m["zeta"], m["zetadot"],
@@ -95,8 +92,6 @@ def episode_scores(env, ep, *, disturbance: bool = False) -> dict:
 
 def evaluate_task(env, policy, task_id: str, seed: int | None = None) -> dict:
     """Run ``policy`` on one task and return its entry (scores, termination, compute)."""
-    from baselines.rollout import run_episode
-
     ep = run_episode(env, policy, task_id, seed)
     final = ep.final_info
     scores = episode_scores(env, ep)
@@ -172,8 +167,6 @@ def evaluate_policy(policy, tasks: list, *, env_kwargs: dict | None = None, prog
     ``resume``). The entries are in the order of ``tasks`` and do not depend on where they ran (except
     the wall-time keys ``inference_time_s``, ``reset_time_s``, ``compute_s`` and their per-step means).
     """
-    from baselines.parallel import fan_out
-
     t0 = time.perf_counter()
     env_kwargs = dict(env_kwargs or {})
     if isinstance(policy, (str, Path)):
@@ -243,9 +236,6 @@ def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturban
     A terminated episode (stroke exit or unreachable pose) is infeasible; its scores are those of the
     record up to the end of the path as the env extrapolates it.
     """
-    from baselines.policies import load_policy
-    from baselines.rollout import run_episode
-
     policy = load_policy(path)
     env_kwargs = {k: v for k, v in (policy.meta.get("env_kwargs") or {}).items() if k != "task"}
     env_kwargs.update(episode_scores="exact", disturbance=bool(disturbance))
@@ -268,8 +258,6 @@ def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturban
 
 def main(argv: list[str] | None = None) -> int:
     """Command line: evaluate a policy folder or planner name on a suite and write the JSON."""
-    from baselines.parallel import add_fan_out_arguments, fan_out_options
-
     parser = argparse.ArgumentParser(prog="python -m training.evaluate", description=__doc__.splitlines()[0])
     parser.add_argument("policy", help="saved policy folder, a planner name (truncated, ikr, ddp, ddp-effort) or "
                         "shield:hold (the lookahead shield alone)")
