@@ -18,9 +18,15 @@ from pathlib import Path
 
 import numpy as np
 
+from baselines.parallel import fan_out
+from pkm_env import Robot
 from pkm_env.errors import InvalidInputError
+from pkm_env.scores import SCORE_KEYS, score_motion
+from pkm_env.tasks import HELDOUT_SEEDS, make_task
 
+from .compose import write_documents
 from .keys import BENCHMARK_TASKS, EXTRA_KEYS
+from .methods import FixedMethod, PlannerMethod, PolicyMethod, available_methods
 
 __all__ = ["MARKER", "BENCHMARK_TASKS", "TASKS_DIR", "ReportOutputError", "Entry", "ReportResult", "prepare_folder",
            "run_entries", "report_task", "record_of", "build_report"]
@@ -103,8 +109,6 @@ def record_of(method, task, motion, scores) -> dict:
 
 
 def _failed_record(method, task, error: str) -> dict:
-    from pkm_env.scores import SCORE_KEYS
-
     rec = {"method": method.name, "label": method.label, "kind": method.kind, "task_id": task.task_id,
            "seed": task.seed}
     rec.update({k: math.nan for k in SCORE_KEYS + EXTRA_KEYS})
@@ -115,8 +119,6 @@ def _failed_record(method, task, error: str) -> dict:
 
 def _run_one_task(robot, methods, task, disturbance: bool, keep: bool) -> list:
     """Run and score every method on one task, in order; ``[(record, motion, scores, error), ...]``."""
-    from pkm_env.scores import score_motion
-
     out, shared = [], {}
     for method in methods:
         t0 = time.perf_counter()
@@ -142,8 +144,6 @@ _WORKER_CACHE: dict = {}
 
 def _recipe(method):
     """A picklable, comparable description of ``method`` that a worker rebuilds it from; None: run it here."""
-    from .methods import FixedMethod, PlannerMethod, PolicyMethod
-
     if type(method) is PlannerMethod:
         return ("planner", method.name, dict(method.options))
     if type(method) is FixedMethod:
@@ -154,8 +154,6 @@ def _recipe(method):
 
 
 def _rebuild(recipe):
-    from .methods import FixedMethod, PlannerMethod, PolicyMethod
-
     kind = recipe[0]
     if kind == "planner":
         return PlannerMethod(recipe[1], **recipe[2])
@@ -173,9 +171,6 @@ def report_task(spec: dict) -> list:
     ``spec``: ``params`` (the robot's :class:`pkm_env.RobotParams`), ``methods`` (recipes, see
     :func:`_recipe`), ``task`` (``(task_id, seed)``), ``disturbance``, ``keep`` (keep Motion and Scores).
     """
-    from pkm_env import Robot
-    from pkm_env.tasks import make_task
-
     key = ("robot", spec["params"])
     if key not in _WORKER_CACHE:
         _WORKER_CACHE[key] = Robot(spec["params"])
@@ -199,8 +194,6 @@ def run_entries(robot, methods, tasks, *, disturbance: bool = True, keep_samples
     process. The entries come back in the same order, with the same numbers (all but the wall times),
     wherever they ran.
     """
-    from baselines.parallel import fan_out
-
     recipes = [_recipe(m) for m in methods]
     shipped = [m for m, r in zip(methods, recipes) if r is not None]
     local = [m for m, r in zip(methods, recipes) if r is None]
@@ -268,7 +261,7 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
     heldout_seeds : iterable of int, optional
         Seeds of the held-out ``random`` tasks (default :data:`pkm_env.tasks.HELDOUT_SEEDS`; none if quick).
     disturbance : bool, optional
-        Run the disturbed forward simulation (default: when :mod:`pkm_env.disturbance` imports).
+        Run the disturbed forward simulation of :mod:`pkm_env.disturbance` (default: True).
     progress : bool
         Show a tqdm progress bar on stderr.
     zoo_dir : path, optional
@@ -292,22 +285,11 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
     ReportResult
 
     """
-    import pkm_env
-    from pkm_env.tasks import HELDOUT_SEEDS, make_task
-
-    from .compose import write_documents
-    from .methods import available_methods
-
     t_start = time.perf_counter()
-    robot = robot if robot is not None else pkm_env.Robot()
+    robot = robot if robot is not None else Robot()
     unavailable = []
-    if disturbance is None:
-        try:
-            import pkm_env.disturbance  # noqa: F401
-            disturbance = True
-        except ImportError as exc:
-            disturbance = False
-            unavailable.append(("disturbed simulation", f"{type(exc).__name__}: {exc}"))
+    if disturbance is None:                  # pkm_env.disturbance is part of the core package
+        disturbance = True
     task_ids = tuple(task_ids) if task_ids is not None else BENCHMARK_TASKS
     for tid in task_ids:
         if tid not in BENCHMARK_TASKS:
