@@ -32,11 +32,12 @@ from pkm_env.errors import InvalidInputError
 from pkm_env.tasks import HELDOUT_SEEDS, TASK_IDS
 from planners import get_planner
 
+from . import rollout  # rollout.run_episode looked up per call (a test interrupts it there)
 from .errors import DatasetError, require
 from .parallel import fan_out
 from .planner_policy import PlannerPolicy
 from .policies import prepare_output_dir
-from .rollout import Episode, run_episode
+from .rollout import Episode
 
 __all__ = ["write_dataset", "find_dataset", "load_dataset", "load_transitions", "Transitions", "info_arrays"]
 
@@ -300,7 +301,7 @@ def demonstration_task(spec: dict) -> dict:
     for c, noise in enumerate(spec["noises"]):
         rng = np.random.default_rng(np.random.SeedSequence(spec["noise_seed"], spawn_key=(spec["index"], c)))
         try:
-            ep = run_episode(env, policy, spec["task"], spec["seed"], noise_std=noise, rng=rng)
+            ep = rollout.run_episode(env, policy, spec["task"], spec["seed"], noise_std=noise, rng=rng)
         except (ValueError, ArithmeticError) as exc:   # the planner failed on this task (e.g. a NaN plan)
             return {"episodes": [], "dropped": True, "failed": f"{type(exc).__name__}: {exc}"}
         if spec["only_feasible"] and noise == 0.0 and not (ep.final_info.get("episode_scores") or {}).get("feasible"):
