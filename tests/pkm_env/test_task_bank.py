@@ -9,7 +9,7 @@ import zlib
 import numpy as np
 import pytest
 
-from pkm_env import Robot, start_search, task_bank, tasks
+from pkm_env import Robot, start_search, task_bank, task_rule, tasks
 from pkm_env.envs.redundant_3prrr import Redundant3PRRR, draw_training_seed
 from pkm_env.envs.vector import Redundant3PRRRVectorEnv
 from pkm_env.errors import InvalidInputError
@@ -93,7 +93,7 @@ def test_the_key_follows_geometry_and_rule_and_a_new_key_rebuilds(tmp_path, monk
     key = task_bank.bank_key(PARAMS)
     assert task_bank.bank_key(RobotParams.with_friction()) == key          # masses, friction: same tasks
     assert task_bank.bank_key(PARAMS.replace(l2=0.2)) != key
-    monkeypatch.setattr(tasks, "_RANDOM_MIN_BOUND", 0.06)
+    monkeypatch.setattr(task_rule, "_RANDOM_MIN_BOUND", 0.06)          # the rule (pkm_env.task_rule)
     assert task_bank.bank_key(PARAMS) != key
     monkeypatch.undo()
     a = TaskBank(size=8, cache_dir=tmp_path, progress=False)
