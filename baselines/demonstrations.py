@@ -29,7 +29,7 @@ import numpy as np
 
 from pkm_env.envs import register_envs
 from pkm_env.errors import InvalidInputError
-from pkm_env.tasks import HELDOUT_SEEDS, TASK_IDS
+from pkm_env.tasks import HELDOUT_SEEDS, TASK_IDS, make_task
 from planners import get_planner
 
 from . import rollout  # rollout.run_episode looked up per call (a test interrupts it there)
@@ -315,6 +315,11 @@ def demonstration_task(spec: dict) -> dict:
     return {"episodes": episodes, "dropped": False, "failed": ""}
 
 
+def _task_duration(spec) -> float:
+    """A task's path duration [s] (the expert's planning time grows with it): the fan-out starts long ones first."""
+    return make_task(spec["task"], seed=spec["seed"]).duration
+
+
 def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: int = 0, noise_std: float = 0.0,
                           noisy_copies: int = 0, only_feasible: bool = False, force: bool = False,
                           progress: bool = True, env_kwargs: dict | None = None,
@@ -383,7 +388,7 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
               "only_feasible": bool(only_feasible), "env_kwargs": env_kwargs, "planner_options": planner_options}
              for j, s in enumerate(seeds)]
     results = fan_out(demonstration_task, specs, workers=workers, ray_address=ray_address, results_dir=partial,
-                      resume=resume, progress=progress, desc=f"demos {expert}/{task}")
+                      resume=resume, progress=progress, desc=f"demos {expert}/{task}", cost=_task_duration)
     recorded = [ep for r in results for ep in r["episodes"]]
     dropped = sum(r["dropped"] for r in results)
     failed = [(sp["seed"], r["failed"]) for sp, r in zip(specs, results) if r["failed"]]

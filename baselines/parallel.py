@@ -125,7 +125,7 @@ def _save(results_dir: Path | None, index: int, spec, result) -> None:
 
 def fan_out(fn: Callable, specs: Sequence, *, workers: int = 1, ray_address: str | None = None,
             results_dir=None, resume: bool = False, retries: int = 2, progress: bool = True,
-            desc: str = "tasks") -> list:
+            desc: str = "tasks", cost: Callable | None = None) -> list:
     """``[fn(spec) for spec in specs]``, the calls spread over ``workers`` processes or a Ray cluster.
 
     Parameters
@@ -150,6 +150,10 @@ def fan_out(fn: Callable, specs: Sequence, *, workers: int = 1, ray_address: str
         A tqdm bar on stderr counting finished tasks.
     desc : str
         The bar's label.
+    cost : callable, optional
+        ``cost(spec) -> float``, an estimate of a task's run time: the tasks are started longest first
+        (so that the last ones to finish are short and the workers idle less at the end). It changes
+        only the order in which tasks start, never the results or their order.
 
     Returns
     -------
@@ -167,6 +171,8 @@ def fan_out(fn: Callable, specs: Sequence, *, workers: int = 1, ray_address: str
     results_dir = Path(results_dir) if results_dir is not None else None
     done = _load_done(results_dir, specs, resume) if results_dir is not None else {}
     todo = [i for i in range(len(specs)) if i not in done]
+    if cost is not None:
+        todo.sort(key=lambda i: -float(cost(specs[i])))       # stable: equal costs keep the spec order
     from tqdm import tqdm
 
     bar = tqdm(total=len(specs), initial=len(done), desc=desc, unit="task", file=sys.stderr,

@@ -56,6 +56,19 @@ def test_serial_is_the_loop():
     assert {r["pid"] for r in res} == {os.getpid()}
 
 
+def test_cost_starts_long_tasks_first_and_keeps_the_results_in_spec_order():
+    started = []
+
+    def work(spec):
+        started.append(spec[0])
+        return _work(spec)
+
+    cost = {0: 1.0, 1: 3.0, 2: 2.0, 3: 3.0, 4: 0.5}
+    res = fan_out(work, SPECS, progress=False, cost=lambda spec: cost[spec[0]])
+    assert started == [1, 3, 2, 0, 4]                 # longest first, ties in spec order
+    _same(res, fan_out(_work, SPECS, progress=False))
+
+
 def test_processes_same_results_in_order(tmp_path):
     res = fan_out(_work, SPECS, workers=2, progress=False, results_dir=tmp_path / "r")
     _same(res, fan_out(_work, SPECS, progress=False))
