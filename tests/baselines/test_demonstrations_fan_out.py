@@ -104,7 +104,8 @@ def test_resume_after_an_interruption(serial, tmp_path, monkeypatch, ray_local):
     monkeypatch.setattr(rollout, "run_episode", interrupted)
     with pytest.raises(KeyboardInterrupt):
         main(ARGS + ["--out", str(tmp_path)])
-    assert sorted(p.name for p in (tmp_path / PARTIAL_DIR).glob("*.pkl")) == ["000000.pkl", "000001.pkl"]
+    # two tasks on disk (which two: the fan-out starts the longest paths first)
+    assert len(list((tmp_path / PARTIAL_DIR).glob("*.pkl"))) == 2
     monkeypatch.setattr(rollout, "run_episode", real)
     assert main(ARGS + ["--out", str(tmp_path)]) == 2          # not without --resume (or --force)
     assert main(ARGS + ["--out", str(tmp_path), "--resume", "--ray"]) == 0
