@@ -223,17 +223,28 @@ def _process_pool(workers: int):
 
 
 def _run_processes(fn, specs, todo, finished, workers: int, retries: int) -> None:
-    """At most ``workers`` tasks in flight; when a worker dies, those tasks are retried in a fresh pool."""
+    """At most ``workers`` tasks in flight; when a worker dies, those tasks are retried in a fresh pool.
+
+    A broken pool fails every task in flight, so the tasks in flight at a break are run again one at a time:
+    a task counts a death (and is given up after ``retries`` more) only when its worker died while it ran
+    alone, so the error names the task that kills its worker, not a neighbour.
+    """
     from concurrent.futures import FIRST_COMPLETED, wait
     from concurrent.futures.process import BrokenProcessPool
 
     pending, inflight, attempts = list(todo), {}, dict.fromkeys(todo, 0)
+    isolate = set()                          # tasks in flight when a pool broke: run alone to find the culprit
     pool = _process_pool(workers)
     try:
         while pending or inflight:
             while pending and len(inflight) < workers:
+                alone = pending[0] in isolate or any(j in isolate for j in inflight.values())
+                if alone and inflight:
+                    break
                 i = pending.pop(0)
                 inflight[pool.submit(fn, specs[i])] = i
+                if alone:
+                    break
             ready, _ = wait(inflight, return_when=FIRST_COMPLETED)
             lost = []
             for fut in ready:
@@ -250,10 +261,13 @@ def _run_processes(fn, specs, todo, finished, workers: int, retries: int) -> Non
                 lost += list(inflight.values())
                 inflight.clear()
                 pool.shutdown(wait=True, cancel_futures=True)
-                for i in lost:
+                if len(lost) == 1:           # it ran alone: its own worker died
+                    i = lost[0]
                     attempts[i] += 1
                     if attempts[i] > retries:
                         raise WorkerLostError(i, specs[i], attempts[i], "a worker process exited abruptly")
+                else:                        # any of them may have killed the pool: each runs alone next
+                    isolate.update(lost)
                 pending = sorted(lost) + pending
                 pool = _process_pool(workers)
     finally:
