@@ -28,7 +28,6 @@ compute is counted in the policy's ``predict`` time. Its settings are saved in a
 
 from __future__ import annotations
 
-import importlib
 import itertools
 import json
 import os
@@ -297,10 +296,3 @@ def save_shielded_policy(base, out, *, config: ShieldConfig | dict | None = None
                  "saved_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
     (out / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
     return out
-
-
-def __getattr__(name: str):
-    """``load_shielded_policy`` lives with the other loaders in :mod:`baselines.policies`; kept importable here."""
-    if name == "load_shielded_policy":
-        return importlib.import_module(f"{__package__}.policies").load_shielded_policy
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -102,25 +102,30 @@ class RobotConstants(NamedTuple):
         """(3, 2) unit vectors u(gamma_i)."""
         return np.array([[self.ug0x, self.ug0y], [self.ug1x, self.ug1y], [self.ug2x, self.ug2y]])
 
+    def _block(self, first: str, n: int) -> np.ndarray:
+        """The ``n`` consecutive fields from ``first`` on, as an array."""
+        i = self._fields.index(first)
+        return np.array(self[i:i + n])
+
     @property
     def coulomb(self) -> np.ndarray:
         """(6,) Coulomb friction, Theta order [N m x3, N x3]."""
-        return np.array(self[self._fields.index("coulomb0"):self._fields.index("coulomb0") + 6])
+        return self._block("coulomb0", 6)
 
     @property
     def viscous(self) -> np.ndarray:
         """(6,) viscous friction, Theta order [N m s/rad x3, N s/m x3]."""
-        return np.array(self[self._fields.index("viscous0"):self._fields.index("viscous0") + 6])
+        return self._block("viscous0", 6)
 
     @property
     def inv_effort_limits(self) -> np.ndarray:
         """(6,) 1 / effort limits, Theta order."""
-        return np.array(self[self._fields.index("inv_effort0"):self._fields.index("inv_effort0") + 6])
+        return self._block("inv_effort0", 6)
 
     @property
     def inv_theta_speed_limits(self) -> np.ndarray:
         """(3,) 1 / theta speed limits [s/rad]."""
-        return np.array(self[self._fields.index("inv_theta_speed0"):self._fields.index("inv_theta_speed0") + 3])
+        return self._block("inv_theta_speed0", 3)
 
 
 @functools.lru_cache(maxsize=64)
