@@ -37,7 +37,9 @@ __all__ = ["FORMAT", "SB3_CLASSES", "REQUIRED_FILES", "is_policy_dir", "prepare_
 FORMAT = "pkm-policy-1"
 #: algorithm name -> SB3 class name of the saved model
 SB3_CLASSES = {"bc": "PPO", "bc+ppo": "PPO", "bc+dagger": "PPO", "bc+dagger+ppo": "PPO", "ppo": "PPO",
-               "sac": "SAC"}
+               "sac": "SAC", "tqc": "TQC"}
+#: SB3 classes a policy folder may hold; TQC comes from sb3-contrib (extra ``zoo``)
+KNOWN_SB3_CLASSES = ("PPO", "SAC", "A2C", "TD3", "TQC")
 #: the files every (non-shield) policy folder holds
 REQUIRED_FILES = ("policy.zip", "obs_norm.npz", "meta.json")
 
@@ -128,7 +130,7 @@ def read_policy_meta(p: Path) -> dict:
         raise CheckpointError(f"{str(p / 'meta.json')!r} is not a {FORMAT} policy description "
                               f"(format {meta.get('format') if isinstance(meta, dict) else None!r})")
     cls_name = meta.get("sb3_class")
-    if cls_name not in ("PPO", "SAC", "A2C", "TD3"):
+    if cls_name not in KNOWN_SB3_CLASSES:
         raise CheckpointError(f"{str(p / 'meta.json')!r}: unknown sb3_class {cls_name!r}")
     return meta
 

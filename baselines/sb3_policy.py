@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from .actors import NumpyActor, StackedActors, mean_actor_action
-from .errors import CheckpointError
+from .errors import CheckpointError, require
 from .normalization import ObsNormalizer
 from .policy_folder import check_spaces, checked_observation, stroke_guard_from_meta
 
@@ -77,6 +77,14 @@ class SavedPolicy:
         return f"SavedPolicy({self.name!r}, algo={self.meta.get('algo')!r}, path={str(self.path)!r})"
 
 
+def _sb3_class(sb3, cls_name: str):
+    """The SB3 algorithm class ``cls_name``: from ``stable_baselines3``, else from ``sb3_contrib`` (TQC)."""
+    cls = getattr(sb3, cls_name, None)
+    if cls is None:
+        cls = getattr(require("sb3_contrib", "zoo"), cls_name)
+    return cls
+
+
 def load_sb3_policy(p: Path, meta: dict, sb3, *, env=None, device: str = "cpu") -> SavedPolicy:
     """The :class:`SavedPolicy` of the policy folder ``p`` whose checked ``meta.json`` is ``meta``.
 
@@ -100,8 +108,9 @@ def load_sb3_policy(p: Path, meta: dict, sb3, *, env=None, device: str = "cpu") 
 
     """
     cls_name = meta["sb3_class"]
+    cls = _sb3_class(sb3, cls_name)
     try:
-        model = getattr(sb3, cls_name).load(p / "policy.zip", device=device)
+        model = cls.load(p / "policy.zip", device=device)
     except Exception as exc:  # BadZipFile, KeyError, RuntimeError, pickle errors ...
         raise CheckpointError(f"{str(p / 'policy.zip')!r} could not be loaded as an SB3 {cls_name} model: "
                               f"{type(exc).__name__}: {exc}") from exc
@@ -111,7 +120,7 @@ def load_sb3_policy(p: Path, meta: dict, sb3, *, env=None, device: str = "cpu") 
         if not f.is_file():
             raise CheckpointError(f"policy folder {str(p)!r} lacks {f.name} (ensemble_size {meta['ensemble_size']})")
         try:
-            members.append(getattr(sb3, cls_name).load(f, device=device))
+            members.append(cls.load(f, device=device))
         except Exception as exc:
             raise CheckpointError(f"{str(f)!r} could not be loaded as an SB3 {cls_name} model: "
                                   f"{type(exc).__name__}: {exc}") from exc

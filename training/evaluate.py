@@ -33,7 +33,8 @@ from pkm_env.tasks import HELDOUT_SEEDS
 from planners import PLANNERS
 
 __all__ = ["SUITES", "suite_tasks", "make_eval_env", "evaluate_task", "evaluate_policy", "evaluate_suite",
-           "evaluation_task", "summarise", "resolve_policy", "policy_env_kwargs", "policy_task_scores", "main"]
+           "evaluation_task", "summarise", "resolve_policy", "policy_env_kwargs", "trained_env_kwargs",
+           "policy_task_scores", "main"]
 
 VALIDATION_SEEDS = range(9000, 9100)
 SUITES = ("heldout", "validation", "benchmarks")
@@ -166,9 +167,14 @@ def evaluate_policy(policy, tasks: list, *, env_kwargs: dict | None = None, prog
     cluster (``ray_address``; see :func:`baselines.parallel.fan_out`, also for ``results_dir`` and
     ``resume``). The entries are in the order of ``tasks`` and do not depend on where they ran (except
     the wall-time keys ``inference_time_s``, ``reset_time_s``, ``compute_s`` and their per-step means).
+    Without ``env_kwargs`` a saved policy runs in the env settings it was trained with (its ``meta.json``:
+    action mode, dt, reward settings), a planner in the default env.
     """
     t0 = time.perf_counter()
-    env_kwargs = dict(env_kwargs or {})
+    if env_kwargs is None:
+        env_kwargs = (policy_env_kwargs(str(policy)) if isinstance(policy, (str, Path))
+                      else trained_env_kwargs(getattr(policy, "meta", None)))
+    env_kwargs = dict(env_kwargs)
     if isinstance(policy, (str, Path)):
         specs = [{"policy": str(policy), "env_kwargs": env_kwargs, "task_id": task_id, "seed": seed}
                  for task_id, seed in tasks]
@@ -193,10 +199,18 @@ def evaluate_policy(policy, tasks: list, *, env_kwargs: dict | None = None, prog
     return {"summary": summarise(entries), "tasks": entries, "wall_time_s": time.perf_counter() - t0}
 
 
-def policy_env_kwargs(spec: str) -> dict:
-    """The env kwargs a policy was trained with (its ``meta.json``, without ``task``); ``{}`` for a planner."""
-    policy = resolve_policy(spec)
-    return {k: v for k, v in (getattr(policy, "meta", {}).get("env_kwargs") or {}).items() if k != "task"}
+def trained_env_kwargs(meta: dict | None) -> dict:
+    """The env kwargs of a policy's ``meta.json`` without ``task`` (``{}`` for None or a planner)."""
+    return {k: v for k, v in ((meta or {}).get("env_kwargs") or {}).items() if k != "task"}
+
+
+def policy_env_kwargs(spec) -> dict:
+    """The env kwargs a policy was trained with (its ``meta.json``, without ``task``); ``{}`` for a planner.
+
+    ``spec``: a spec string for :func:`resolve_policy` or a policy object with a ``meta`` dict.
+    """
+    policy = resolve_policy(spec) if isinstance(spec, (str, Path)) else spec
+    return trained_env_kwargs(getattr(policy, "meta", None))
 
 
 def evaluate_suite(spec: str, suite: str, n: int | None = None, *, out=None, workers: int = 1,

@@ -32,7 +32,7 @@ from .validation import Evaluator
 
 __all__ = ["ALGOS", "train", "make_vec_env"]
 
-ALGOS = ("bc", "ppo", "sac")
+ALGOS = ("bc", "ppo", "sac", "tqc")
 
 
 def make_vec_env(n_envs: int, env_kwargs: dict, seed: int):
@@ -204,7 +204,8 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
 
     Parameters
     ----------
-    algo : {"bc", "ppo", "sac"}
+    algo : {"bc", "ppo", "sac", "tqc"}
+        ``tqc`` (sb3-contrib) as ``ppo``/``sac``, through rl-zoo3.
     config : path of an rl-zoo3-style YAML (see :mod:`training.config`)
     seed : int
         Seeds torch, the envs' task draws and the BC split.

@@ -10,7 +10,7 @@ from training.train import train
 
 def configure(parser) -> None:
     """Add the options of ``pkm train``."""
-    parser.add_argument("--algo", required=True, choices=("bc", "ppo", "sac"), help="learning algorithm")
+    parser.add_argument("--algo", required=True, choices=("bc", "ppo", "sac", "tqc"), help="learning algorithm")
     parser.add_argument("--config", required=True, help="rl-zoo3-style YAML (training/configs/<algo>.yaml)")
     parser.add_argument("--seed", type=int, default=0, help="seed of torch, the task draws and the BC split")
     parser.add_argument("--out", required=True, help="output folder (must not exist or be empty, unless --force)")
