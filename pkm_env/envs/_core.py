@@ -26,6 +26,15 @@ from ..errors import InvalidInputError
 from ..evaluator import evaluate, quintic_path, robot_constants
 from . import _reward
 from .action_modes import DEFAULT_ACTION_MODE, KAPPA_GUARD, REACH_GUARD, AccelerationMode, check_action_mode
+from .observations import (
+    DEFAULT_OBSERVATION,
+    GRADIENT_SCALE,
+    GRADIENT_STEP,
+    LOOKAHEAD_SIZE,
+    check_observation,
+    lookahead_bounds,
+    lookahead_features,
+)
 
 __all__ = ["Core", "DEFAULT_REWARD_WEIGHTS", "OBS_SIZE", "PREVIEW_TIMES", "EFFORT_RATIO_CAP", "ActionRamp",
            "SubSamples", "numba_available"]
@@ -57,10 +66,11 @@ _INT_KEYS = [k for k, v in STEP_KEYS.items() if v is int]
 try:  # the optional compiled step (extra "fast"); PKM_ENV_BACKEND=numpy forces the numpy code
     if os.environ.get("PKM_ENV_BACKEND", "").lower() == "numpy":
         raise ImportError
+    from . import _numba_lookahead as _nbl
     from . import _numba_obs as _nbo
     from . import _numba_step as _nb
 except ImportError:
-    _nb = _nbo = None
+    _nb = _nbo = _nbl = None
 
 
 def numba_available() -> bool:
@@ -94,12 +104,15 @@ class SubSamples(NamedTuple):
     crossing: np.ndarray    #: (n, K) bool, det(A_hat) changed sign (or is 0) at the sub-sample
 
 
-def observation_bounds():
-    """``low, high`` (OBS_SIZE,) float32 of the observation space."""
+def observation_bounds(observation: str = DEFAULT_OBSERVATION):
+    """``low, high`` float32 of the observation space: (OBS_SIZE,), + LOOKAHEAD_SIZE for ``"lookahead"``."""
     lo = np.concatenate([[-1.1] * 3, [-1.0] * 3, [-1.5] * 3, [-5.0] * (3 * len(PREVIEW_TIMES)), [0.0], [0.0],
                          [-1.0] * 3, [0.0] * 6]).astype(np.float32)
     hi = np.concatenate([[1.1] * 3, [1.0] * 3, [1.5] * 3, [5.0] * (3 * len(PREVIEW_TIMES)), [1.0], [1.0],
                          [2.0] * 3, [EFFORT_RATIO_CAP] * 6]).astype(np.float32)
+    if check_observation(observation) == "lookahead":
+        llo, lhi = lookahead_bounds()
+        lo, hi = np.concatenate([lo, llo]), np.concatenate([hi, lhi])
     return lo, hi
 
 
@@ -131,8 +144,9 @@ class Core:
     """``n`` environments as arrays (see the module docstring). Not a public class."""
 
     def __init__(self, params, n: int, dt: float, rigidity_threshold: float, reward_weights: dict,
-                 record: bool, action_mode: str = DEFAULT_ACTION_MODE):
+                 record: bool, action_mode: str = DEFAULT_ACTION_MODE, observation: str = DEFAULT_OBSERVATION):
         self.params = params
+        self.observation_set = check_observation(observation)
         self.kc = robot_constants(params)
         self.n = n
         self.dt, self.K = check_dt(dt)
@@ -397,7 +411,23 @@ class Core:
 
     # ----------------------------------------------------------- observation
     def observation(self) -> np.ndarray:
-        """(n, OBS_SIZE) float32, the table of the env's docstring (a new array)."""
+        """(n, OBS_SIZE) float32, the table of the env's docstring (a new array); + the lookahead entries."""
+        obs = self._basic_observation()
+        if self.observation_set == "lookahead":
+            t = self.step_idx * self.dt
+            if self.backend == "numba":
+                extra = np.empty((self.n, LOOKAHEAD_SIZE))
+                _nbl.lookahead_nb(self._kv, self.zeta, self.zd, self.X0, self.dX, self.T, t, self.det,
+                                  np.asarray(PREVIEW_TIMES, float), self.params.zeta_max, GRADIENT_STEP,
+                                  GRADIENT_SCALE, MARGIN_SCALE, extra)
+            else:
+                extra = lookahead_features(self.params, self.zeta, self.zd, self.X0, self.dX, self.T, t, self.det,
+                                           PREVIEW_TIMES, self.params.zeta_max)
+            lo, hi = lookahead_bounds()
+            obs = np.concatenate([obs, np.clip(np.nan_to_num(extra, nan=0.0), lo, hi).astype(np.float32)], axis=1)
+        return obs
+
+    def _basic_observation(self) -> np.ndarray:
         if self.backend == "numba":
             obs = np.empty((self.n, OBS_SIZE), np.float32)
             _nbo.observation_nb(self._kv, self._sv, self.preview, POSE_SCALE, PREVIEW_SCALE, MARGIN_SCALE, self._lo,

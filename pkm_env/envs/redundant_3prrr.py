@@ -18,6 +18,7 @@ from ..tasks import TASK_IDS, Task, make_task
 from . import _core
 from ._crosscheck import PymunkCrossCheck
 from .action_modes import check_action_mode
+from .observations import check_observation
 from .rendering import Renderer
 
 __all__ = ["Redundant3PRRR", "draw_training_seed", "select_task", "TaskCache", "check_common", "init_common",
@@ -129,11 +130,12 @@ def terminated_scores(fast: dict) -> dict:
 
 
 def init_common(env, n, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores, disturbance,
-                task_pool, render_mode, action_mode="velocity", *, task_bank=DEFAULT_BANK_SIZE, task_bank_dir=None):
+                task_pool, render_mode, action_mode="velocity", *, task_bank=DEFAULT_BANK_SIZE, task_bank_dir=None,
+                observation="basic"):
     """Set the attributes shared by the single (``n = 1``) and the vector env, after :func:`check_common`.
 
     ``task_pool``, ``task_bank``, ``robot``, the task cache, ``task_spec``, ``episode_scores``,
-    ``disturbance``, ``render_mode``, ``action_mode``, the batched core of ``n`` envs and ``dt``.
+    ``disturbance``, ``render_mode``, ``action_mode``, ``observation``, the batched core of ``n`` envs and ``dt``.
     """
     env.task_pool = check_pool(task_pool)
     env.task_bank, env.task_bank_dir = check_bank(task_bank, task_bank_dir)
@@ -144,8 +146,10 @@ def init_common(env, n, task, robot_params, dt, rigidity_threshold, reward_weigh
     env.disturbance = bool(disturbance)
     env.render_mode = render_mode
     env._core = _core.Core(env.robot.params, n, dt, float(rigidity_threshold), _core.check_weights(reward_weights),
-                           record=episode_scores == "exact", action_mode=check_action_mode(action_mode))
+                           record=episode_scores == "exact", action_mode=check_action_mode(action_mode),
+                           observation=check_observation(observation))
     env.action_mode = action_mode
+    env.observation = observation
     env.dt = env._core.dt
 
 
@@ -235,6 +239,8 @@ class Redundant3PRRR(gym.Env):
 
     ## Observation Space
     `Box(low, high, (32,), float32)`; each entry is scaled to O(1) and clipped to its bounds.
+    `observation="lookahead"` appends 11 entries (`(43,)`): kappa_inv and the reach margin at the 4
+    preview poses with the zeta coasting, and d kappa_inv / d zeta now (`pkm_env.envs.observations`).
     t is the time at the end of the last step; "peak" is over that step's sub-samples.
 
     | Num | Observation | Unit | Min | Max |
@@ -343,6 +349,7 @@ class Redundant3PRRR(gym.Env):
     | `crosscheck` | `None` | - | `"pymunk"`: drive the pymunk model along the motion each step (slow) |
     | `render_mode` | `None` | - | `"rgb_array"` or `"human"` |
     | `action_mode` | `"velocity"` | - | `"velocity"` (zeta speed command) or `"acceleration"` (limit-aware, above) |
+    | `observation` | `"basic"` | - | `"basic"` (the 32 entries above) or `"lookahead"` (+11, below) |
 
     ## Version History
     - v0: initial version.
@@ -352,13 +359,14 @@ class Redundant3PRRR(gym.Env):
 
     def __init__(self, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
                  reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None, task_bank=4096,
-                 task_bank_dir=None, crosscheck=None, render_mode=None, action_mode="velocity"):
+                 task_bank_dir=None, crosscheck=None, render_mode=None, action_mode="velocity", observation="basic"):
         check_common(task, episode_scores, crosscheck, rigidity_threshold, render_mode, self.metadata)
         init_common(self, 1, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores, disturbance,
-                    task_pool, render_mode, action_mode, task_bank=task_bank, task_bank_dir=task_bank_dir)
+                    task_pool, render_mode, action_mode, task_bank=task_bank, task_bank_dir=task_bank_dir,
+                    observation=observation)
         self.crosscheck = crosscheck
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
-        lo, hi = _core.observation_bounds()
+        lo, hi = _core.observation_bounds(observation)
         self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
         self._renderer = None
         self._crosscheck = None

@@ -53,6 +53,8 @@ class Redundant3PRRRVectorEnv(VectorEnv):
     action_mode : {"velocity", "acceleration"}
         As for the single env: ``"velocity"`` (default) commands the zeta speeds, ``"acceleration"`` picks
         each zeta acceleration inside its admissible interval (:mod:`pkm_env.envs.action_modes`).
+    observation : {"basic", "lookahead"}
+        As for the single env: ``"lookahead"`` appends 11 entries (:mod:`pkm_env.envs.observations`).
 
     """
 
@@ -61,7 +63,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
     def __init__(self, num_envs=1, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
                  reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None, task_bank=4096,
                  task_bank_dir=None, autoreset_mode="next_step", max_episode_steps=None, render_mode=None,
-                 action_mode="velocity"):
+                 action_mode="velocity", observation="basic"):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise InvalidInputError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         check_common(task, episode_scores, None, rigidity_threshold, render_mode, self.metadata)
@@ -73,12 +75,13 @@ class Redundant3PRRRVectorEnv(VectorEnv):
             raise InvalidInputError(f"max_episode_steps must be None or an integer >= 1, got {max_episode_steps!r}")
         self.num_envs = int(num_envs)
         init_common(self, self.num_envs, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores,
-                    disturbance, task_pool, render_mode, action_mode, task_bank=task_bank, task_bank_dir=task_bank_dir)
+                    disturbance, task_pool, render_mode, action_mode, task_bank=task_bank, task_bank_dir=task_bank_dir,
+                    observation=observation)
         self.autoreset_mode = mode
         self.max_episode_steps = max_episode_steps
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
         self.single_action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
-        lo, hi = _core.observation_bounds()
+        lo, hi = _core.observation_bounds(observation)
         self.single_observation_space = spaces.Box(lo, hi, dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)

@@ -9,6 +9,9 @@ pkm_env/Redundant3PRRR-v0:
   env_kwargs:
     task: random
     action_mode: acceleration
+    observation: lookahead          # + rigidity and reach margin ahead, d kappa_inv / d zeta (docs/learning.md)
+    rigidity_threshold: 0.5         # the low-rigidity term acts below 0.5 (default 0.15) ...
+    reward_weights: {low_rigidity: 3.0}   # ... with 3x its default weight: the score is the minimum rigidity
   n_steps: 256
   batch_size: 2048
   n_epochs: 5

@@ -9,6 +9,7 @@ pkm_env/Redundant3PRRR-v0:
   env_kwargs:
     task: random
     action_mode: acceleration
+    observation: lookahead
     rigidity_threshold: 0.5
     reward_weights: {low_rigidity: 3.0}
   learning_rate: !!float 3e-4
