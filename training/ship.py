@@ -3,7 +3,8 @@
 ``python -m training.ship runs/bc --name bc-ddp-effort [--stroke-guard] [--force]``
 ``python -m training.ship training/zoo/bc-ensemble128-ddp-effort-mix --shield --name NAME`` (a shield folder)
 
-Copies ``policy.zip``, ``obs_norm.npz`` and ``meta.json`` (adding ``name``, the ship command and, with
+Copies ``policy.zip``, ``obs_norm.npz``, ``validation.json`` with its ``learning_curve.png``
+(:mod:`training.learning_curve`) and ``meta.json`` (adding ``name``, the ship command and, with
 ``--stroke-guard``, the :class:`baselines.safety.StrokeGuard` settings that ``load_policy`` then applies),
 and writes ``eval.json`` by :func:`training.evaluate.evaluate_policy` on the ``heldout`` suite (100 random
 tasks, seeds 10000-10099, and both benchmark tasks).
@@ -28,6 +29,7 @@ from baselines.policies import load_policy, prepare_output_dir
 from baselines.shield import save_shielded_policy
 
 from .evaluate import evaluate_policy, suite_tasks
+from .learning_curve import find_history, plot_learning_curve, read_history
 
 ZOO = Path(__file__).resolve().parent / "zoo"
 GUARD = {"zeta_max": 0.30, "v_max": 0.17, "dt": 0.01, "margin_m": 0.001, "brake_acc": 0.3}
@@ -73,6 +75,10 @@ def main(argv: list[str] | None = None) -> int:
     else:
         meta.pop("stroke_guard", None)
     (out / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
+    history = find_history(src)
+    if history is not None:                 # the learning curve of the run, next to the policy
+        shutil.copy2(history, out / "validation.json")
+        plot_learning_curve(read_history(history), out / "learning_curve.png", title=args.name)
     _write_eval(out, args.name, meta)
     export_actor(load_policy(out))                     # the torch-free copy (actor.npz) for the core install
     return 0
