@@ -28,4 +28,6 @@ def test_learning_curve_rejects_a_corrupt_history(tmp_path, capsys):
     (tmp_path / "validation.json").write_text("{not json")
     with pytest.raises(InvalidInputError, match="not a readable"):
         read_history(tmp_path / "validation.json")
-    assert main([str(tmp_path / "nothing")]) == 2 and "no validation.json" in capsys.readouterr().err
+    empty = tmp_path / "a" / "b" / "c" / "run"
+    empty.mkdir(parents=True)
+    assert main([str(empty)]) == 2 and "no validation.json" in capsys.readouterr().err
