@@ -5,7 +5,8 @@ A folder is one of three kinds:
 - a policy folder (:mod:`baselines.policy_folder`: ``policy.zip``, ``obs_norm.npz``, ``meta.json``) ->
   :class:`~baselines.sb3_policy.SavedPolicy` (extra ``train``), or its torch-free copy
   :class:`~baselines.numpy_policy.NumpyPolicy` when stable-baselines3 is missing and ``actor.npz`` is there;
-- a shield folder (``meta.json`` naming a base policy folder) -> :class:`~baselines.shield.LookaheadShield`
+- a shield folder (``meta.json`` naming a base policy folder, or ``"builtin:hold"`` for the shield alone
+  around :class:`~baselines.shield.HoldPolicy`) -> :class:`~baselines.shield.LookaheadShield`
   (:func:`load_shielded_policy`).
 
 The module also re-exports the public names of the folder format, the actors and the SB3 policy, so
@@ -32,7 +33,7 @@ from .policy_folder import (
     stroke_guard_from_meta,
 )
 from .sb3_policy import SavedPolicy, load_sb3_policy
-from .shield import SHIELD_FORMAT, LookaheadShield, ShieldConfig
+from .shield import SHIELD_FORMAT, HoldPolicy, LookaheadShield, ShieldConfig
 
 __all__ = ["FORMAT", "SB3_CLASSES", "SavedPolicy", "NumpyActor", "StackedActors", "mean_actor_action",
            "single_action", "load_policy", "save_policy", "prepare_output_dir", "is_policy_dir", "check_spaces",
@@ -96,10 +97,16 @@ def load_shielded_policy(path, *, env=None, device: str = "cpu") -> LookaheadShi
         config = ShieldConfig(**(meta.get("shield") or {}))
     except (TypeError, ValueError) as exc:
         raise CheckpointError(f"{str(p / 'meta.json')!r}: invalid shield settings: {exc}") from exc
-    base_path = (p / meta["base_policy"]).resolve()
-    if base_path == p.resolve():
-        raise CheckpointError(f"{str(p / 'meta.json')!r}: base_policy names the shield folder itself")
-    base = load_policy(base_path, env=env, device=device)
+    if str(meta["base_policy"]).startswith("builtin:"):        # a model-free base: the shield alone
+        if meta["base_policy"] != "builtin:hold":
+            raise CheckpointError(f"{str(p / 'meta.json')!r}: base_policy {meta['base_policy']!r} is not a "
+                                  "built-in policy; valid: builtin:hold, or a policy folder's relative path")
+        base = HoldPolicy()
+    else:
+        base_path = (p / meta["base_policy"]).resolve()
+        if base_path == p.resolve():
+            raise CheckpointError(f"{str(p / 'meta.json')!r}: base_policy names the shield folder itself")
+        base = load_policy(base_path, env=env, device=device)
     dt = float((meta.get("env_kwargs") or {}).get("dt", 0.01))
     shield = LookaheadShield(base, config, dt=dt)
     shield.meta, shield.path, shield.name = meta, p, meta.get("name", p.name)

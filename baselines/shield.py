@@ -147,8 +147,11 @@ class LookaheadShield:
 
     Attributes
     ----------
-    steps, replaced : int
-        Steps seen and commands replaced since construction (``replaced / steps`` is the shield's rate).
+    steps, replaced, overridden : int
+        Since construction: steps seen, steps where the prediction of the policy's command was unsafe (the
+        shield intervened), and steps where the command sent differs from the policy's own (clipped)
+        command (``overridden / steps`` is the override rate the report shows; an intervention can keep
+        the policy's command when no candidate scores better).
 
     """
 
@@ -165,7 +168,7 @@ class LookaheadShield:
         self._ramp = self._s <= self.dt + 1e-12
         self.task = None
         self.step_index = 0
-        self.steps = self.replaced = 0
+        self.steps = self.replaced = self.overridden = 0
         self.backend = "numba" if _nb is not None else "numpy"
         self._dirs = DIRECTIONS[self.config.directions]
         self._horizon = self._s[1:]
@@ -267,6 +270,8 @@ class LookaheadShield:
         out = self.filter(obs, action)
         self.step_index += 1
         self.steps += 1
+        if np.any(out != np.clip(np.asarray(action, np.float32).reshape(3), -1.0, 1.0)):
+            self.overridden += 1
         return out, self.replaced > before
 
     def __repr__(self) -> str:

@@ -6,7 +6,8 @@ Suites: ``heldout`` = the 100 held-out ``random`` tasks (seeds 10000-10099) plus
 ``line-singular``; ``validation`` = ``random`` seeds 9000-9099 (used during training, never for the
 shipped numbers); ``benchmarks`` = the two benchmark tasks. Each task's entry holds the env's final SPEC
 scores plus ``terminated``, ``steps`` and the policy's compute: ``inference_time_s`` (all its ``predict``
-calls) and ``reset_time_s`` (planning, for a planner policy). A task's entry is reproduced by
+calls) and ``reset_time_s`` (planning, for a planner policy); a filtered policy's entry adds
+``filter_overrides`` and ``override_rate`` (:func:`filter_counts`). A task's entry is reproduced by
 ``pkm evaluate --planner PATH --task ID [--seed S] --json``.
 """
 
@@ -32,8 +33,9 @@ from pkm_env.scores import score_motion
 from pkm_env.tasks import HELDOUT_SEEDS
 from planners import PLANNERS
 
-__all__ = ["SUITES", "suite_tasks", "make_eval_env", "evaluate_task", "evaluate_policy", "evaluate_suite",
-           "evaluation_task", "summarise", "resolve_policy", "policy_env_kwargs", "policy_task_scores", "main"]
+__all__ = ["SUITES", "suite_tasks", "make_eval_env", "filter_counts", "evaluate_task", "evaluate_policy",
+           "evaluate_suite", "evaluation_task", "summarise", "resolve_policy", "policy_env_kwargs",
+           "policy_task_scores", "main"]
 
 VALIDATION_SEEDS = range(9000, 9100)
 SUITES = ("heldout", "validation", "benchmarks")
@@ -90,8 +92,30 @@ def episode_scores(env, ep, *, disturbance: bool = False) -> dict:
     return scores
 
 
+def filter_counts(policy) -> tuple[int, int] | None:
+    """``(overridden, steps)``: the cumulative counters of a model-based filter, or None for an unfiltered policy.
+
+    A filter (:class:`baselines.shield.LookaheadShield`, a verified fallback) counts the control steps it
+    saw (``steps``) and those where the command it sent differed from its base policy's own command
+    (``overridden``; a filter without it falls back to ``replaced``, the steps where it intervened).
+    The difference of two readings around an episode gives that episode's overrides.
+    """
+    steps = getattr(policy, "steps", None)
+    over = getattr(policy, "overridden", None)
+    if over is None:
+        over = getattr(policy, "replaced", None)
+    if not (isinstance(steps, int) and isinstance(over, int)):
+        return None
+    return over, steps
+
+
 def evaluate_task(env, policy, task_id: str, seed: int | None = None) -> dict:
-    """Run ``policy`` on one task and return its entry (scores, termination, compute)."""
+    """Run ``policy`` on one task and return its entry (scores, termination, compute).
+
+    For a filtered policy (:func:`filter_counts`) the entry adds ``filter_overrides`` (steps where the
+    filter's command differed from its base policy's) and ``override_rate`` (their share of the steps).
+    """
+    before = filter_counts(policy)
     ep = run_episode(env, policy, task_id, seed)
     final = ep.final_info
     scores = episode_scores(env, ep)
@@ -102,6 +126,11 @@ def evaluate_task(env, policy, task_id: str, seed: int | None = None) -> dict:
            "inference_time_per_step_s": ep.inference_time_s / max(len(ep), 1), "reset_time_s": ep.reset_time_s,
            "episode_return": float(np.sum(ep.rewards))}
     out["success"] = bool(scores.get("feasible", False)) and not terminated
+    after = filter_counts(policy)
+    if before is not None and after is not None:
+        n_over, n_steps = after[0] - before[0], after[1] - before[1]
+        out["filter_overrides"] = int(n_over)
+        out["override_rate"] = n_over / n_steps if n_steps > 0 else math.nan
     return out
 
 
@@ -109,7 +138,8 @@ def summarise(entries: list) -> dict:
     """Aggregate per-task entries: per group (``random``, each benchmark id) rates and means.
 
     ``mean_min_rigidity`` and ``mean_mean_rigidity`` count a terminated episode as 0 (it did not do the
-    task); ``mean_min_rigidity_of_successes`` averages over the successful episodes only.
+    task); ``mean_min_rigidity_of_successes`` averages over the successful episodes only. A filtered
+    policy's group adds ``override_rate``: overridden steps / steps over the group's episodes.
     """
     groups: dict[str, list] = {}
     for e in entries:
@@ -134,6 +164,10 @@ def summarise(entries: list) -> dict:
                   "median_peak_effort_ratio": float(np.median([e.get("peak_effort_ratio", math.inf) for e in es])),
                   "mean_compute_s_per_task": mean("compute_s"),
                   "mean_inference_time_per_step_s": mean("inference_time_per_step_s")}
+        if any("override_rate" in e for e in es):         # a filtered policy: the share of overridden steps
+            steps = sum(e["steps"] for e in es if "filter_overrides" in e)
+            out[g]["override_rate"] = (sum(e["filter_overrides"] for e in es if "filter_overrides" in e) / steps
+                                       if steps else math.nan)
     return out
 
 

@@ -227,7 +227,8 @@ def test_a_policy_is_rolled_out_in_the_env_and_scored_on_its_recorded_motion():
     m = PolicyMethod.from_policy(PlannerPolicy("ikr"), "planner-ikr")
     (e,) = run_entries(robot, [m], [task], disturbance=False, progress=False)
     assert not e.error, e.error
-    assert e.record["compute_kind"] == "inference per step" and e.record["nit"] > 10
+    assert e.record["compute_kind"] == "inference per task (predict + reset)" and e.record["nit"] > 10
+    assert e.record["group"] == "learned" and e.record["filter_overrides"] is None     # no filter around it
     assert e.motion.t[0] == 0.0 and abs(e.motion.t[-1] - task.duration) < 1e-9
     env_scores = e.motion.diagnostics["env_scores"]       # what the env itself computed on the episode
     for k in ("peak_effort_ratio", "min_rigidity", "mean_rigidity", "feasible"):

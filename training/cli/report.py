@@ -9,6 +9,22 @@ from baselines.parallel import add_fan_out_arguments, fan_out_options
 from pkm_env.errors import InvalidInputError
 from pkm_env.tasks import HELDOUT_SEEDS
 from training.report import build_report
+from training.report.readme import read_block, update_readme
+
+
+def _check_update_readme(args) -> None:
+    """``--update-readme`` needs the canonical quick run and a file with the markers: checked before running."""
+    bad = [flag for flag, value in (("--methods", args.methods), ("--zoo", args.zoo), ("--heldout", args.heldout),
+                                    ("--no-disturbance", args.no_disturbance)) if value not in (None, False)]
+    if not args.quick or bad:
+        raise InvalidInputError("--update-readme writes the summary of the default quick report: use it with "
+                                "--quick and without " + ", ".join(bad or ["--methods, --zoo, --heldout, "
+                                                                          "--no-disturbance"]))
+    try:
+        text = open(args.update_readme).read()
+    except OSError as exc:
+        raise InvalidInputError(f"--update-readme: cannot read {args.update_readme!r}: {exc}") from None
+    read_block(text, args.update_readme)          # the markers: ReadmeBlockError before any planning
 
 
 def configure(parser) -> None:
@@ -28,6 +44,10 @@ def configure(parser) -> None:
     add_fan_out_arguments(parser, workers=None, workers_help="the usable CPUs, at most 4; numbers do not depend on it")
     parser.add_argument("--no-disturbance", action="store_true", help="skip the disturbed forward simulations")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--update-readme", nargs="?", const="README.md", default=None, metavar="PATH",
+                        help="with --quick and the default methods: rewrite the summary block of PATH (default: "
+                             "README.md) between its '<!-- report-summary:start -->' and "
+                             "'<!-- report-summary:end -->' lines, nothing else")
 
 
 def run(args) -> int:
@@ -39,6 +59,8 @@ def run(args) -> int:
         return 2
     if args.heldout is not None and args.heldout < 0:
         raise InvalidInputError(f"--heldout must be >= 0, got {args.heldout}")
+    if args.update_readme is not None:
+        _check_update_readme(args)
     seeds = None
     if args.heldout is not None:
         seeds = list(HELDOUT_SEEDS)[:args.heldout]
@@ -58,6 +80,9 @@ def run(args) -> int:
                        zoo_dir=args.zoo)
     for f in res.findings:
         print(f"- {f.title}: {f.verdict}")
+    if args.update_readme is not None:
+        changed = update_readme(res.readme_block, args.update_readme)
+        print(f"{args.update_readme}: summary block {'rewritten' if changed else 'already up to date'}")
     print(f"report written to {res.folder}/report.md and report.html ({len(res.files)} files, "
           f"{res.elapsed_s:.0f} s)")
     return 0

@@ -25,14 +25,18 @@ from pkm_env.scores import SCORE_KEYS, score_motion
 from pkm_env.tasks import HELDOUT_SEEDS, make_task
 
 from .compose import write_documents
+from .groups import method_group
 from .keys import BENCHMARK_TASKS, EXTRA_KEYS
 from .methods import FixedMethod, PlannerMethod, PolicyMethod, available_methods
+from .readme import readme_block
 
-__all__ = ["MARKER", "BENCHMARK_TASKS", "TASKS_DIR", "ReportOutputError", "Entry", "ReportResult", "prepare_folder",
-           "run_entries", "report_task", "record_of", "build_report"]
+__all__ = ["MARKER", "SUMMARY_BLOCK", "BENCHMARK_TASKS", "TASKS_DIR", "ReportOutputError", "Entry", "ReportResult",
+           "prepare_folder", "run_entries", "report_task", "record_of", "build_report"]
 
 #: name of the marker file that says "this folder was written by pkm report"
 MARKER = ".pkm-report"
+#: the README summary block of the run (Markdown; ``pkm report --quick --update-readme`` copies it)
+SUMMARY_BLOCK = "readme_summary.md"
 TIME_KEYS = ("compute_time_s", "wall_time_s")
 
 
@@ -62,6 +66,9 @@ class ReportResult:
     unavailable: list
     elapsed_s: float
     findings: list = field(default_factory=list)
+    #: the README summary block of this run (:func:`training.report.readme.readme_block`), also in
+    #: :data:`SUMMARY_BLOCK` in the folder
+    readme_block: str = ""
 
 
 def prepare_folder(out, *, force: bool = False) -> Path:
@@ -95,9 +102,13 @@ def _write_marker(folder: Path, files) -> None:
 
 
 def record_of(method, task, motion, scores) -> dict:
-    """The row of one (method, task): score keys, extra effort ratios, times, and what the method said."""
-    rec = {"method": method.name, "label": method.label, "kind": method.kind, "task_id": task.task_id,
-           "seed": task.seed}
+    """The row of one (method, task): score keys, extra effort ratios, times, and what the method said.
+
+    Also the method's ``group`` and ``filter`` (:mod:`training.report.groups`) and, for a filtered
+    policy, ``filter_overrides`` and ``override_rate`` (None and NaN for every other method).
+    """
+    rec = {"method": method.name, "label": method.label, "kind": method.kind, "group": method_group(method),
+           "filter": method.filter, "task_id": task.task_id, "seed": task.seed}
     rec.update(scores.as_dict())
     ratio = np.asarray(scores.effort_ratio)
     rec["peak_theta_torque_ratio"] = float(np.max(ratio[:, :3]))
@@ -105,15 +116,19 @@ def record_of(method, task, motion, scores) -> dict:
     rec["peak_zeta_force_N"] = float(np.max(np.abs(np.asarray(scores.efforts)[:, 3:])))
     rec.update({"compute_time_s": motion.compute_time_s, "compute_kind": motion.compute_kind,
                 "success": motion.success, "message": motion.message, "nit": motion.nit})
+    overrides = motion.diagnostics.get("filter_overrides") if method.kind == "policy" else None
+    rec.update({"filter_overrides": overrides,
+                "override_rate": float(motion.diagnostics.get("override_rate", math.nan))
+                if overrides is not None else math.nan})
     return rec
 
 
 def _failed_record(method, task, error: str) -> dict:
-    rec = {"method": method.name, "label": method.label, "kind": method.kind, "task_id": task.task_id,
-           "seed": task.seed}
+    rec = {"method": method.name, "label": method.label, "kind": method.kind, "group": method_group(method),
+           "filter": method.filter, "task_id": task.task_id, "seed": task.seed}
     rec.update({k: math.nan for k in SCORE_KEYS + EXTRA_KEYS})
     rec.update({"feasible": False, "compute_time_s": math.nan, "compute_kind": "", "success": False,
-                "message": error, "nit": 0})
+                "message": error, "nit": 0, "filter_overrides": None, "override_rate": math.nan})
     return rec
 
 
@@ -311,7 +326,10 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
                                           disturbance=disturbance, quick=quick, progress=progress,
                                           t_start=t_start, command=command, jobs=jobs)
     files += doc_files
+    block = readme_block(entries, [t for t in task_ids], findings)
+    (folder / SUMMARY_BLOCK).write_text(block)
+    files.append(SUMMARY_BLOCK)
     elapsed = time.perf_counter() - t_start
     _write_marker(folder, files)
     shutil.rmtree(folder / TASKS_DIR, ignore_errors=True)
-    return ReportResult(folder, files, entries, unavailable, elapsed, findings)
+    return ReportResult(folder, files, entries, unavailable, elapsed, findings, block)

@@ -13,43 +13,106 @@ from pkm_env.dynamics import THETA_IDX, X_IDX, ZETA_IDX
 from pkm_env.scores import SCORE_KEYS
 
 from . import figures as F
-from .document import Bullets, Figure, Heading, Paragraph, Table, fmt, to_html, to_markdown
+from .document import Bullets, Figure, Heading, Paragraph, Table, fmt, fmt_share, to_html, to_markdown
 from .findings import PRECISE_DEG, PRECISE_MM, RIGID_MIN, judge_findings
+from .groups import FILTERED_GROUPS, GROUP_TITLES, GROUPS, method_group
 from .keys import BENCHMARK_TASKS, EXTRA_KEYS
 
-__all__ = ["write_documents", "SUMMARY_COLUMNS", "summary_rows"]
+__all__ = ["write_documents", "SUMMARY_COLUMNS", "OVERRIDE_COLUMN", "TIME_COLUMN", "summary_rows",
+           "summary_header", "summary_tables", "summary_blocks", "groups_present"]
 
 #: (record key, column title) of the summary table, one row per method and benchmark task
 SUMMARY_COLUMNS = (("feasible", "feasible"), ("peak_effort_ratio", "peak effort / limit"),
                    ("peak_zeta_force_N", "peak zeta force [N]"), ("min_rigidity", "min rigidity"),
                    ("mean_rigidity", "mean rigidity"), ("disturbed_final_error_mm", "disturbed final error [mm]"),
-                   ("disturbed_final_error_deg", "disturbed final error [deg]"), ("compute_time_s", "time [s]"))
+                   ("disturbed_final_error_deg", "disturbed final error [deg]"),
+                   ("compute_time_s", "time per task [s]"))
+#: the title of the time column (the only column that varies between runs)
+TIME_COLUMN = dict(SUMMARY_COLUMNS)["compute_time_s"]
+#: the extra column of the filtered groups' tables (share of steps where the filter replaced the command)
+OVERRIDE_COLUMN = "override rate"
 _HELDOUT_MEDIANS = ("peak_effort_ratio", "min_rigidity", "disturbed_final_error_mm", "disturbed_final_error_deg")
 
 
-def summary_rows(entries, task_ids) -> tuple:
-    """Rows ``(task, method label, formatted cells...)`` of the summary table."""
+def groups_present(methods) -> list[str]:
+    """The groups of ``methods`` (:data:`training.report.groups.GROUPS` order), each once."""
+    have = {method_group(m) for m in methods}
+    return [g for g in GROUPS if g in have]
+
+
+def summary_header(group: str) -> tuple:
+    """Column titles of the summary table of ``group`` (filtered groups add the override rate)."""
+    extra = (OVERRIDE_COLUMN,) if group in FILTERED_GROUPS else ()
+    return ("task", "method") + extra + tuple(c for _, c in SUMMARY_COLUMNS)
+
+
+def summary_rows(entries, task_ids, group: str | None = None) -> tuple:
+    """Rows ``(task, method label, [override rate,] formatted cells...)`` of the summary table.
+
+    ``group``: only the methods of that group (and the override rate for a filtered group); None: all
+    methods, no override column.
+    """
     rows = []
     for tid in task_ids:
         for e in entries:
-            if e.task.task_id == tid:
-                rows.append((tid, e.method.label) + tuple(fmt(e.record[k]) for k, _ in SUMMARY_COLUMNS))
+            if e.task.task_id != tid or (group is not None and method_group(e.method) != group):
+                continue
+            extra = (fmt_share(e.record.get("override_rate")),) if group in FILTERED_GROUPS else ()
+            rows.append((tid, e.method.label) + extra + tuple(fmt(e.record[k]) for k, _ in SUMMARY_COLUMNS))
     return tuple(rows)
+
+
+def summary_tables(entries, task_ids) -> list:
+    """``[(group, Table), ...]``: the summary table split into the groups present, in :data:`GROUPS` order."""
+    out = []
+    for g in groups_present([e.method for e in entries]):
+        rows = summary_rows(entries, task_ids, g)
+        if rows:
+            out.append((g, Table(summary_header(g), rows)))
+    return out
+
+
+def summary_blocks(entries, task_ids) -> list:
+    """The summary as document blocks: per group a bold title paragraph and its table."""
+    blocks = []
+    for g, table in summary_tables(entries, task_ids):
+        blocks += [Paragraph(f"**{GROUP_TITLES[g]}**"), table]
+    return blocks
+
+
+_GROUP_NOTE = ("Rows are in separately labelled groups: **planners**; **learned** (a network alone: nothing but "
+               "the trained network runs); **model-based filter alone** (a filter around a policy with nothing "
+               "learned, e.g. the lookahead shield around 'hold the previous command'); **learned + filter** "
+               "(a network behind a model-based filter: the lookahead shield or a verified fallback); the "
+               "**reference**. A policy's group comes from its folder's `meta.json` "
+               "(`training/report/groups.py`). The **override rate** of a filtered row is the share of control "
+               "steps where the filter's command differed from its base policy's. **time per task** is the "
+               "planning wall time for a planner, and for a policy the wall time of all its `predict` calls "
+               "plus `reset` over the episode: the same unit, seconds per task.")
 
 
 def _full_table(entries, tid) -> Table:
     es = [e for e in entries if e.task.task_id == tid]
-    keys = SCORE_KEYS + EXTRA_KEYS + ("compute_time_s", "nit", "success", "message")
-    rows = tuple((k,) + tuple(fmt(e.record[k]) if k != "message" else str(e.record[k])[:100] for e in es)
-                 for k in keys)
+    keys = SCORE_KEYS + EXTRA_KEYS + ("compute_time_s", "override_rate", "nit", "success", "message")
+
+    def cell(e, k):
+        if k == "message":
+            return str(e.record[k])[:100]
+        if k == "override_rate":
+            return fmt_share(e.record.get(k))
+        return fmt(e.record[k])
+
+    rows = ((("group",) + tuple(method_group(e.method) for e in es)),) + tuple(
+        (k,) + tuple(cell(e, k) for e in es) for k in keys)
     return Table(("score",) + tuple(e.method.label for e in es), rows,
-                 caption=f"Every score on `{tid}` (`pkm_env.scores.score_motion`; time = planning wall time, "
-                         "or inference time per step for a policy).")
+                 caption=f"Every score on `{tid}` (`pkm_env.scores.score_motion`; compute_time_s = seconds per "
+                         "task: planning wall time, or for a policy all `predict` calls plus `reset`; "
+                         "override_rate: filtered policies only).")
 
 
 def _heldout_table(entries, methods) -> Table:
     rows = []
-    for m in methods:
+    for m in sorted(methods, key=lambda m: GROUPS.index(method_group(m))):
         recs = [e.record for e in entries if e.method is m and e.task.task_id == "random"]
         if not recs:
             continue
@@ -60,12 +123,16 @@ def _heldout_table(entries, methods) -> Table:
         med = [fmt(float(np.nanmedian([r[k] for r in recs]))) if any(not math.isnan(r[k]) for r in recs)
                else "n/a" for k in _HELDOUT_MEDIANS]
         times = [r["compute_time_s"] for r in recs if not math.isnan(r["compute_time_s"])]
-        rows.append((m.label, str(n), str(errors), f"{feas}/{n}", *med, str(lost),
-                     fmt(float(np.mean(times))) if times else "n/a"))
-    return Table(("method", "tasks", "errors", "feasible", "median peak effort / limit", "median min rigidity",
-                  "median disturbed final error [mm]", "median disturbed final error [deg]",
-                  "lost under disturbance", "mean time [s]"), tuple(rows),
-                 caption="Held-out random tasks (SPEC section 5): counts and medians over the suite; "
+        counted = [r for r in recs if r.get("filter_overrides") is not None]
+        steps = sum(int(r["nit"]) for r in counted)
+        rate = fmt_share(sum(r["filter_overrides"] for r in counted) / steps) if steps else "n/a"
+        rows.append((GROUP_TITLES[method_group(m)].split(" (")[0], m.label, str(n), str(errors), f"{feas}/{n}", *med,
+                     str(lost), rate, fmt(float(np.mean(times))) if times else "n/a"))
+    return Table(("group", "method", "tasks", "errors", "feasible", "median peak effort / limit",
+                  "median min rigidity", "median disturbed final error [mm]", "median disturbed final error [deg]",
+                  "lost under disturbance", OVERRIDE_COLUMN, "mean time per task [s]"), tuple(rows),
+                 caption="Held-out random tasks (SPEC section 5): counts and medians over the suite, by group; "
+                         "override rate: overridden steps / steps over the suite (filtered policies only); "
                          "every per-task number is in `scores.csv` / `scores.json`.")
 
 
@@ -181,8 +248,11 @@ def write_documents(folder, robot, methods, tasks, entries, unavailable, *, dist
     scope = (f"the benchmark tasks {', '.join(f'`{t}`' for t in task_ids)}"
              + (f" and {len(seeds)} held-out random tasks (seeds {seeds[0]}..{seeds[-1]})" if seeds else
                 " only (`--quick`: no held-out random suite)"))
+    by_group = "; ".join(f"{GROUP_TITLES[g].split(' (')[0].lower()}: "
+                         + ", ".join(f"**{m.label}** (`{m.name}`)" for m in methods if method_group(m) == g)
+                         for g in groups_present(methods))
     blocks.append(Paragraph(
-        f"Methods: {', '.join(f'**{m.label}** (`{m.name}`)' for m in methods)}, on {scope}. Every number comes "
+        f"Methods ({by_group}), on {scope}. Every number comes "
         "from `pkm_env.scores.score_motion` (SPEC section 6) on the motion each method produced, sampled at 1 ms; "
         f"the disturbed errors come from the forward simulation under the paper's "
         f"{robot.params.disturbance_moment:+.1f} N m moment on alpha with the saturated tracking controller"
@@ -207,10 +277,9 @@ def write_documents(folder, robot, methods, tasks, entries, unavailable, *, dist
                              if heldout else ".")))
     blocks.append(Bullets(tuple(f.sentence() for f in findings)))
     blocks.append(Heading("Summary table"))
-    blocks.append(Table(("task", "method") + tuple(c for _, c in SUMMARY_COLUMNS), summary_rows(entries, task_ids),
-                        caption="One row per method and benchmark task. time = planning wall time [s] (or "
-                                "inference time per control step for a policy): the only column that varies "
-                                "between runs."))
+    blocks.append(Paragraph("One row per method and benchmark task. " + _GROUP_NOTE + " The time column is the "
+                            "only one that varies between runs."))
+    blocks += summary_blocks(entries, task_ids)
     for tid in task_ids:
         blocks.append(Heading(f"Task `{tid}`"))
         for fname, cap in figs[tid]:
@@ -232,9 +301,11 @@ def write_documents(folder, robot, methods, tasks, entries, unavailable, *, dist
                             "`docs/report.md`."))
     if heldout:
         blocks.append(Heading("Appendix: every held-out task"))
-        rows = tuple((f"random #{e.task.seed}", e.method.label) + tuple(fmt(e.record[k]) for k, _ in SUMMARY_COLUMNS)
-                     for e in sorted(heldout, key=lambda e: e.task.seed))
-        blocks.append(Table(("task", "method") + tuple(c for _, c in SUMMARY_COLUMNS), rows,
+        rows = tuple((f"random #{e.task.seed}", method_group(e.method), e.method.label,
+                      fmt_share(e.record.get("override_rate")))
+                     + tuple(fmt(e.record[k]) for k, _ in SUMMARY_COLUMNS)
+                     for e in sorted(heldout, key=lambda e: (e.task.seed, GROUPS.index(method_group(e.method)))))
+        blocks.append(Table(("task", "group", "method", OVERRIDE_COLUMN) + tuple(c for _, c in SUMMARY_COLUMNS), rows,
                             caption="The summary columns for every method and held-out task (all the scores: "
                                     "`scores.csv`)."))
     (folder / "report.md").write_text(to_markdown(blocks))

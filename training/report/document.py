@@ -14,7 +14,7 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
-__all__ = ["Heading", "Paragraph", "Bullets", "Table", "Figure", "fmt", "to_markdown", "to_html"]
+__all__ = ["Heading", "Paragraph", "Bullets", "Table", "Figure", "fmt", "fmt_share", "to_markdown", "to_html"]
 
 
 @dataclass(frozen=True)
@@ -70,6 +70,16 @@ def fmt(value) -> str:
     if math.isinf(v):
         return "inf" if v > 0 else "-inf"
     return f"{v:.4g}"
+
+
+def fmt_share(value) -> str:
+    """A share in [0, 1] as a percentage with one decimal (``"62.3 %"``); ``n/a`` for None or NaN."""
+    if value is None:
+        return "n/a"
+    v = float(value)
+    if math.isnan(v):
+        return "n/a"
+    return f"{100.0 * v:.1f} %"
 
 
 def _md_cell(s: str) -> str:

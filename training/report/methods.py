@@ -5,9 +5,12 @@ Three kinds:
 - ``planner``: every name in :data:`planners.PLANNERS` (``truncated``, ``ikr``, ``ddp``, ``ddp-effort``,
   ``optimal``; the last needs casadi and is reported unavailable without it),
   run through :func:`planners.plan`; its compute cost is the planning wall time.
-- ``policy``: every shipped learned policy, i.e. every folder ``training/zoo/<name>/`` holding a
-  ``meta.json`` (and the ``policy.zip`` it describes), loaded with :func:`baselines.policies.load_policy`
-  and rolled out in the environment; its compute cost is the inference time per control step.
+- ``policy``: every shipped policy, i.e. every folder ``training/zoo/<name>/`` holding a ``meta.json``
+  (and the ``policy.zip`` it describes, or the base policy a filter folder names), loaded with
+  :func:`baselines.policies.load_policy` and rolled out in the environment; its compute cost per task is
+  the wall time of all its ``predict`` calls plus ``reset(task)`` (the unit of planning time). Its group
+  (a network alone, a model-based filter alone, a network behind a filter) comes from the folder's
+  ``meta.json`` (:mod:`training.report.groups`), and a filtered policy's record carries its override rate.
 - ``reference``: ``fixed`` holds zeta at the task's ``start_zeta`` (no redundancy resolution at all).
 
 Planners or policies that cannot be imported or loaded are reported as unavailable, never silently
@@ -17,6 +20,7 @@ dropped (see :func:`available_methods`).
 from __future__ import annotations
 
 import inspect
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -27,6 +31,7 @@ import planners
 from baselines.policies import load_policy
 from pkm_env.errors import InvalidInputError
 
+from .groups import filter_name, policy_group, policy_label
 from .rollout import rollout_policy
 
 __all__ = ["Motion", "Method", "PlannerMethod", "PolicyMethod", "FixedMethod", "available_methods",
@@ -44,7 +49,8 @@ class Motion:
     """A motion of the redundant joints along a task, and what it cost to compute.
 
     t : (N,) [s] from 0 to the task's duration at <= 1 ms; zeta, zetadot, zetaddot : (N, 3) [m, m/s, m/s^2].
-    compute_time_s : [s] planning wall time (planners) or mean inference time per step (policies).
+    compute_time_s : [s] per task: planning wall time (planners), or all ``predict`` calls plus
+    ``reset(task)`` (policies).
     reference : ``(t (M,), zeta (M, 3))`` of the IKR reference a global optimisation tracked, or None.
     """
 
@@ -65,11 +71,16 @@ class Motion:
 
 
 class Method:
-    """Base class: ``name`` (key), ``label`` (display), ``kind`` (planner, policy or reference)."""
+    """Base class: ``name`` (key), ``label`` (display), ``kind`` (planner, policy or reference), ``group``.
+
+    ``group`` is one of :data:`training.report.groups.GROUPS` (the table a method's rows go to).
+    """
 
     name: str = ""
     label: str = ""
     kind: str = ""
+    group: str = ""
+    filter: str = ""
 
     def run(self, robot, task, shared=None) -> Motion:  # pragma: no cover - interface
         """Plan or roll out the motion of the redundant joints along ``task``.
@@ -101,6 +112,7 @@ class PlannerMethod(Method):
     """A planner of :data:`planners.PLANNERS`, with optional keyword options."""
 
     kind = "planner"
+    group = "planner"
 
     def __init__(self, name: str, **options):
         self.name = name
@@ -153,6 +165,7 @@ class FixedMethod(Method):
     name = "fixed"
     label = "fixed zeta (reference)"
     kind = "reference"
+    group = "reference"
 
     def run(self, robot, task, shared=None) -> Motion:
         """The constant motion; no compute cost."""
@@ -163,10 +176,13 @@ class FixedMethod(Method):
 
 
 class PolicyMethod(Method):
-    """A shipped learned policy, rolled out deterministically in the environment.
+    """A shipped policy, rolled out deterministically in the environment.
 
     The rollout uses :func:`training.report.rollout.rollout_policy` (which reads the motion the env
-    recorded at 1 ms); the compute cost is the mean wall time of ``policy.predict`` per control step.
+    recorded at 1 ms); the compute cost per task is the wall time of all ``policy.predict`` calls plus
+    ``policy.reset(task)``. ``group``, ``filter`` and ``label`` come from the folder's ``meta.json``
+    (:func:`training.report.groups.policy_group`), read when the method is made (or, for a policy held
+    in memory, from its ``meta`` when loaded).
     """
 
     kind = "policy"
@@ -174,33 +190,51 @@ class PolicyMethod(Method):
     def __init__(self, folder):
         self.folder = Path(folder)
         self.name = f"policy:{self.folder.name}"
-        self.label = f"learned: {self.folder.name}"
         self._policy = None
+        meta = {}
+        try:
+            meta = json.loads((self.folder / "meta.json").read_text())
+        except (OSError, ValueError):
+            pass                          # a missing or broken meta.json: load() reports it
+        self._set_meta(meta if isinstance(meta, dict) else {})
+
+    def _set_meta(self, meta: dict) -> None:
+        try:
+            self.group = policy_group(meta)
+        except ValueError:
+            self.group = "learned"        # load() raises the same error through the loader's checks
+        self.filter = filter_name(meta)
+        self.label = policy_label(self.folder.name, meta)
 
     @classmethod
     def from_policy(cls, policy, name: str):
         """A method around an already loaded policy object (``predict``, optional ``reset``, ``meta``)."""
         m = cls(Path(name))
         m._policy = policy
+        m._set_meta(getattr(policy, "meta", {}) or {})
         return m
 
     def load(self):
-        """Load (once) and return the policy; raises the loader's error if the folder is broken."""
+        """Load (once) and return the policy; raises the loader's error if the folder is broken.
+
+        Raises ValueError if ``meta.json`` names a ``group`` that is not a policy group.
+        """
         if self._policy is None:
             self._policy = load_policy(self.folder)
             meta = getattr(self._policy, "meta", {}) or {}
-            algo = meta.get("algo")
-            if algo:
-                self.label = f"learned: {self.folder.name} ({algo})"
+            policy_group(meta)            # an invalid explicit group is an error, not a silent default
+            self._set_meta(meta)
         return self._policy
 
     def run(self, robot, task, shared=None) -> Motion:
         """Roll the policy out on ``task``; see :mod:`training.report.rollout`."""
         policy = self.load()
         meta = getattr(policy, "meta", {}) or {}
-        t, zeta, zetadot, zetaddot, per_step, steps, env_scores = rollout_policy(policy, robot, task, meta)
-        return Motion(self.name, t, zeta, zetadot, zetaddot, per_step, "inference per step", True,
-                      f"{steps} control steps", steps, {"env_scores": env_scores})
+        r = rollout_policy(policy, robot, task, meta)
+        return Motion(self.name, r.t, r.zeta, r.zetadot, r.zetaddot, r.compute_time_s,
+                      "inference per task (predict + reset)", True, f"{r.steps} control steps", r.steps,
+                      {"env_scores": r.env_scores, "filter_overrides": r.filter_overrides,
+                       "override_rate": r.override_rate})
 
 
 def zoo_folders(zoo_dir=None) -> list[Path]:

@@ -7,12 +7,15 @@ as the planners. The episode runs through :func:`baselines.rollout.run_episode` 
 
 from __future__ import annotations
 
+import math
+from typing import NamedTuple
+
 import numpy as np
 
 from baselines.rollout import run_episode
-from training.evaluate import make_eval_env
+from training.evaluate import filter_counts, make_eval_env
 
-__all__ = ["rollout_policy"]
+__all__ = ["rollout_policy", "PolicyRollout"]
 
 
 def _motion_arrays(source):
@@ -26,16 +29,38 @@ def _motion_arrays(source):
     return tuple(np.asarray(a, dtype=float) for a in arrs)
 
 
-def rollout_policy(policy, robot, task, meta: dict):
+class PolicyRollout(NamedTuple):
+    """What :func:`rollout_policy` returns.
+
+    t : (N,) [s]; zeta, zetadot, zetaddot : (N, 3) [m, m/s, m/s^2], the env's 1 ms record.
+    compute_time_s : [s] per task: all ``predict`` calls plus ``reset(task)`` (the unit of planning time).
+    steps : control steps. env_scores : the env's own final ``info["episode_scores"]`` or None.
+    filter_overrides : steps where a model-based filter's command differed from its base policy's
+    (:func:`training.evaluate.filter_counts`), None for an unfiltered policy; override_rate : their share
+    of ``steps`` (NaN for an unfiltered policy).
+    """
+
+    t: np.ndarray
+    zeta: np.ndarray
+    zetadot: np.ndarray
+    zetaddot: np.ndarray
+    compute_time_s: float
+    steps: int
+    env_scores: dict | None
+    filter_overrides: int | None
+    override_rate: float
+
+
+def rollout_policy(policy, robot, task, meta: dict) -> PolicyRollout:
     """Run ``policy`` on ``task`` in ``pkm_env/Redundant3PRRR-v0`` (with ``meta['env_kwargs']``).
 
-    Returns ``t (N,), zeta, zetadot, zetaddot (N, 3), inference_time_per_step_s, steps, env_scores``
-    (the scores the env itself reported in its final ``info["episode_scores"]``, or None).
-    Raises RuntimeError if the environment did not expose the recorded motion.
+    Returns a :class:`PolicyRollout`. Raises RuntimeError if the environment did not expose the recorded
+    motion.
     """
     env_kwargs = {k: v for k, v in (meta.get("env_kwargs") or {}).items() if k != "task"}
     env_kwargs["episode_scores"] = "exact"           # the env then records the motion at 1 ms
     env = make_eval_env(env_kwargs)
+    before = filter_counts(policy)
     try:
         ep = run_episode(env, policy, task.task_id, task.seed)
         final = getattr(ep, "final_info", {}) or {}
@@ -47,4 +72,10 @@ def rollout_policy(policy, robot, task, meta: dict):
         raise RuntimeError("the environment exposed no recorded motion (t, zeta, zetadot, zetaddot)")
     steps = len(ep)
     env_scores = final.get("episode_scores")
-    return (*arrs, float(ep.inference_time_s) / max(steps, 1), steps, dict(env_scores) if env_scores else None)
+    after = filter_counts(policy)
+    overrides, rate = None, math.nan
+    if before is not None and after is not None:
+        overrides = int(after[0] - before[0])
+        rate = overrides / (after[1] - before[1]) if after[1] > before[1] else math.nan
+    return PolicyRollout(*arrs, float(ep.inference_time_s) + float(ep.reset_time_s), steps,
+                         dict(env_scores) if env_scores else None, overrides, rate)
