@@ -113,9 +113,12 @@ def evaluate_task(env, policy, task_id: str, seed: int | None = None) -> dict:
     """Run ``policy`` on one task and return its entry (scores, termination, compute).
 
     For a filtered policy (:func:`filter_counts`) the entry adds ``filter_overrides`` (steps where the
-    filter's command differed from its base policy's) and ``override_rate`` (their share of the steps).
+    filter's command differed from its base policy's) and ``override_rate`` (their share of the steps),
+    and, for a filter that also counts ``replaced`` (the lookahead shield), ``filter_interventions``
+    (steps where it found the base policy's command unsafe; it may still have sent it).
     """
     before = filter_counts(policy)
+    replaced_before = getattr(policy, "replaced", None) if before is not None else None
     ep = run_episode(env, policy, task_id, seed)
     final = ep.final_info
     scores = episode_scores(env, ep)
@@ -131,6 +134,8 @@ def evaluate_task(env, policy, task_id: str, seed: int | None = None) -> dict:
         n_over, n_steps = after[0] - before[0], after[1] - before[1]
         out["filter_overrides"] = int(n_over)
         out["override_rate"] = n_over / n_steps if n_steps > 0 else math.nan
+        if isinstance(replaced_before, int):       # the lookahead shield: steps where it intervened at all
+            out["filter_interventions"] = int(getattr(policy, "replaced") - replaced_before)
     return out
 
 
