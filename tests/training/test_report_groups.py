@@ -101,6 +101,11 @@ def test_override_rate_of_the_shield_alone_is_the_share_of_changed_commands(task
     assert e.record["group"] == "filter" and e.record["filter"] == "shield"
     entry = evaluate_task(env, load_policy(ZOO / "shield-hold"), task_id, None)    # training.evaluate records it too
     assert entry["filter_overrides"] == n and entry["override_rate"] == pytest.approx(n / len(ep), abs=1e-15)
+    assert entry["filter_interventions"] >= n                 # an intervention may keep the command
+    from training.evaluate import summarise
+
+    twice = summarise([entry, dict(entry, filter_overrides=0, steps=3 * entry["steps"])])[task_id]
+    assert twice["override_rate"] == pytest.approx(n / (4 * entry["steps"]), abs=1e-15)    # steps-weighted
     env.close()
 
 

@@ -25,7 +25,7 @@ from pkm_env.scores import SCORE_KEYS, score_motion
 from pkm_env.tasks import HELDOUT_SEEDS, make_task
 
 from .compose import write_documents
-from .groups import method_group
+from .groups import group_order, method_group
 from .keys import BENCHMARK_TASKS, EXTRA_KEYS
 from .methods import FixedMethod, PlannerMethod, PolicyMethod, available_methods
 from .readme import readme_block
@@ -313,6 +313,7 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
     tasks = [make_task(tid, robot=robot) for tid in task_ids] + [make_task("random", seed=int(s), robot=robot)
                                                                  for s in seeds]
     meths, unavail = available_methods(methods, zoo_dir=zoo_dir, include_fixed=include_fixed)
+    meths = sorted(meths, key=lambda m: group_order(method_group(m)))     # tables and figures by group
     unavailable += unavail
     if not meths:
         raise InvalidInputError(f"no method to run; unavailable: {unavailable}")

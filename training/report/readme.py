@@ -5,13 +5,15 @@ from a report's entries and findings (the summary tables in their groups, then t
 :func:`replace_block` puts it in place (only between the markers: every other byte of the file stays);
 :func:`block_differences` compares two blocks the way ``tests/training/test_readme_block.py`` does: the
 same groups, rows and columns in the same order, equal text, numbers equal to their printed precision,
-the time column (wall clock) left out, and rows of near-singular motions (peak effort > 2 x the limit,
-where round-off in the actions moves the numbers) compared on feasibility and rigidity only.
+the time column (wall clock) and the numbers of the prose lines (the machine's load when written) left
+out, and rows of near-singular motions (peak effort > 2 x the limit, where round-off in the actions moves
+the numbers) compared on feasibility and rigidity only.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import re
 from pathlib import Path
 
@@ -46,10 +48,20 @@ def readme_block(entries, task_ids, findings, *, command: str = "pkm report --qu
         "filter), each filtered row with its override rate (the share of control steps where the filter's "
         "command replaced the network's). Time per task: seconds of wall time on the machine that ran it, "
         "planning for a planner, all `predict` calls plus `reset` for a policy (the only column that varies "
-        "between runs).")
+        f"between runs; {_machine()}).")
     blocks = [note] + summary_blocks(entries, task_ids)
     blocks += [Paragraph("Findings (from the same run):"), Bullets(tuple(f.sentence() for f in findings))]
     return intro + "\n\n" + to_markdown(blocks)
+
+
+def _machine() -> str:
+    """The load the times were measured under: ``load average 1.2 on 2 usable CPUs when written``."""
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    try:
+        load = f"load average {os.getloadavg()[0]:.1f}"
+    except OSError:                     # pragma: no cover - no load average on this platform
+        load = "load unknown"
+    return f"{load} on {cpus} usable CPUs when written"
 
 
 def _spans(text: str, source: str):
@@ -166,6 +178,6 @@ def block_differences(old: str, new: str, *, rel: float = 2e-3, sentence_rel: fl
         elif x.startswith("- ") and y.startswith("- "):
             if not _close_text(x, y, sentence_rel):
                 out.append(f"line {i + 1}: finding differs:\n  README: {x[:200]}\n  fresh:  {y[:200]}")
-        elif x != y:
+        elif _NUMBER.sub("#", x) != _NUMBER.sub("#", y):      # prose: the same words (its numbers: the load)
             out.append(f"line {i + 1}: {x[:120]!r} != {y[:120]!r}")
     return out
