@@ -97,13 +97,16 @@ def filter_counts(policy) -> tuple[int, int] | None:
 
     A filter (:class:`baselines.shield.LookaheadShield`, a verified fallback) counts the control steps it
     saw (``steps``) and those where the command it sent differed from its base policy's own command
-    (``overridden``; a filter without it falls back to ``replaced``, the steps where it intervened).
-    The difference of two readings around an episode gives that episode's overrides.
+    (``overridden``; a filter without it is read through ``fallback_steps``, the steps a verified
+    fallback executed an older plan, else ``replaced``, the steps where it intervened). The difference
+    of two readings around an episode gives that episode's overrides.
     """
     steps = getattr(policy, "steps", None)
-    over = getattr(policy, "overridden", None)
-    if over is None:
-        over = getattr(policy, "replaced", None)
+    over = None
+    for name in ("overridden", "fallback_steps", "replaced"):
+        over = getattr(policy, name, None)
+        if over is not None:
+            break
     if not (isinstance(steps, int) and isinstance(over, int)):
         return None
     return over, steps

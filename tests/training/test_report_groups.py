@@ -160,3 +160,22 @@ def test_an_added_zoo_folder_needs_no_code(tmp_path):
     assert [r[1] for r in tables["learned+filter"].rows] == ["new-one (shield around bc-ddp-effort)"]
     assert [r[1] for r in tables["learned"].rows] == ["bc-ddp-effort (bc)"]
     assert "override rate" not in tables["learned"].header
+
+
+def test_the_heldout_table_shows_groups_and_the_suite_override_rate(tmp_path):
+    """The held-out table's override rate is overridden steps / steps over the suite, from scores.json."""
+    from training.report import build_report
+    from training.report.document import fmt_share
+
+    res = build_report(tmp_path / "rep", methods=["fixed", "policy:shield-hold"], heldout_seeds=[10000, 10001],
+                       disturbance=False, progress=False)
+    records = json.loads((res.folder / "scores.json").read_text())
+    mine = [r for r in records if r["method"] == "policy:shield-hold" and r["task_id"] == "random"]
+    assert len(mine) == 2 and all(r["group"] == "filter" for r in mine)
+    rate = sum(r["filter_overrides"] for r in mine) / sum(r["nit"] for r in mine)
+    md = (res.folder / "report.md").read_text()
+    rows = [line for line in md.splitlines() if line.startswith("| Model-based filter alone | shield-hold")]
+    assert len(rows) == 1 and f"| {fmt_share(rate)} |" in rows[0]
+    assert any(line.startswith("| Reference | fixed zeta") and "| n/a |" in line for line in md.splitlines())
+    assert "| random #10000 | filter | shield-hold (shield around hold) |" in md      # the appendix, by group
+    assert (res.folder / "readme_summary.md").read_text() == res.readme_block
