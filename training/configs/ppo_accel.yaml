@@ -11,7 +11,9 @@ pkm_env/Redundant3PRRR-v0:
     action_mode: acceleration
     observation: lookahead          # + rigidity and reach margin ahead, d kappa_inv / d zeta (docs/learning.md)
     rigidity_threshold: 0.5         # the low-rigidity term acts below 0.5 (default 0.15) ...
-    reward_weights: {low_rigidity: 3.0}   # ... with 3x its default weight: the score is the minimum rigidity
+    # ... with 3x its default weight (the score is the minimum rigidity), and a termination penalty above the
+    # discounted sum of the worst step rewards (~3.5 / (1 - gamma)), so that ending an episode early never pays
+    reward_weights: {low_rigidity: 3.0, termination: 400.0}
   n_steps: 256
   batch_size: 2048
   n_epochs: 5

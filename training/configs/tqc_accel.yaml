@@ -11,7 +11,7 @@ pkm_env/Redundant3PRRR-v0:
     action_mode: acceleration
     observation: lookahead
     rigidity_threshold: 0.5
-    reward_weights: {low_rigidity: 3.0}
+    reward_weights: {low_rigidity: 3.0, termination: 400.0}
   learning_rate: !!float 3e-4
   buffer_size: 1000000
   learning_starts: 10000
