@@ -5,6 +5,9 @@
     python benchmarks/bench_planners.py --json out.json
     python benchmarks/bench_planners.py --optimal-only            # only section 4 on the benchmark tasks
     python benchmarks/bench_planners.py --optimal-only --heldout 30   # ... and on held-out seeds 10000-10029
+    # the slow reference once, in the background, resumable; then optimal's figures (on a quiet machine)
+    nice -n 19 python benchmarks/bench_planners.py --optimal-only --heldout 30 --part reference --json runs/h.json
+    python benchmarks/bench_planners.py --optimal-only --heldout 30 --part optimal --json runs/h.json
 
 1. The findings table of docs/planners.md: every planner on both benchmark tasks with the default robot,
    scored by ``pkm_env.scores.score_motion`` (disturbance included).
@@ -18,13 +21,18 @@
    (``planners.optimal_bound.path_bound``): min kappa_inv, feasibility and time per task, ``ddp-effort``
    beside them; with ``--heldout N`` also on the random tasks of seeds 10000 .. 10000 + N - 1 (medians
    printed). ``optimal``'s time is that of a call after the solver was built (the build, once per process,
-   is printed separately).
+   is left out), wall and CPU. Each reference start has a CPU-time limit (``--ref-time-limit``; where
+   it ran out is recorded and counted), and the reference's plan is checked again at 1 ms by
+   ``planners.ipopt_reference.independent_check`` (energy-based efforts). With ``--json`` the rows are
+   written after every task and an existing file is continued: ``--part reference`` fills in the tasks
+   without a reference, ``--part optimal`` recomputes ``optimal``'s columns only.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import time
 
@@ -176,86 +184,156 @@ def _min_kappa(robot, task, res):
     return float(s.min_rigidity), bool(s.feasible)
 
 
-def optimal_vs_reference(robot, tasks, ref_starts, ref_intervals):
-    """Section 4: one row per task (see the module docstring)."""
+def _task_key(task):
+    return task.task_id if task.seed is None else f"random {task.seed}"
+
+
+def reference_row(robot, task, ref_starts, ref_intervals, ref_time_limit):
+    """The slow half of a section-4 row: the IPOPT reference, the path-wise bound and ``ddp-effort``."""
     from planners.ipopt_reference import maxmin_reference
     from planners.optimal_bound import path_bound
 
-    rows = []
-    first = True
-    for task in tasks:
+    de = planners.plan("ddp-effort", robot, task)
+    k_de, f_de = _min_kappa(robot, task, de)
+    ref = maxmin_reference(robot, task, starts=ref_starts, n_intervals=ref_intervals, time_limit_s=ref_time_limit)
+    b = path_bound(robot, task)
+    return dict(reference=ref["min_rigidity"], reference_feasible=ref["feasible"], reference_best=ref["best"],
+                reference_setup_s=ref["setup_time_s"], reference_solve_s=ref["solve_time_s"],
+                reference_runs=ref["runs"], reference_check=ref["check"], reference_intervals=ref["n_intervals"],
+                reference_time_limit_s=ref["time_limit_s"], reference_starts=ref["starts"],
+                bound=b["bound"], bound_error=b["search_error"],
+                ddp_effort=k_de, ddp_effort_feasible=f_de, ddp_effort_s=de.planning_time_s)
+
+
+def optimal_row(robot, task, repeat=1):
+    """The fast half: ``optimal``'s min kappa_inv, feasibility and planning time (median of ``repeat`` calls
+    after the solver was built; wall and CPU time)."""
+    walls, cpus = [], []
+    for _ in range(max(1, int(repeat))):
+        c0 = time.process_time()
         res = planners.plan("optimal", robot, task)
-        build_s = res.diagnostics["nlp_setup_time_s"]
-        if first:                       # time a second call: the solver is built once per process
-            res = planners.plan("optimal", robot, task)
-            first = False
-        k_opt, f_opt = _min_kappa(robot, task, res)
-        de = planners.plan("ddp-effort", robot, task)
-        k_de, f_de = _min_kappa(robot, task, de)
-        ref = maxmin_reference(robot, task, starts=ref_starts, n_intervals=ref_intervals)
-        b = path_bound(robot, task)
-        rows.append(dict(task=task.task_id if task.seed is None else f"random {task.seed}", optimal=k_opt,
-                         optimal_feasible=f_opt, optimal_s=res.planning_time_s, optimal_build_s=build_s,
-                         optimal_used=res.diagnostics["used"], reference=ref["min_rigidity"],
-                         reference_feasible=ref["feasible"], reference_best=ref["best"],
-                         reference_setup_s=ref["setup_time_s"], reference_solve_s=ref["solve_time_s"],
-                         reference_runs=ref["runs"], bound=b["bound"], bound_error=b["search_error"],
-                         ddp_effort=k_de, ddp_effort_feasible=f_de, ddp_effort_s=de.planning_time_s))
-        r = rows[-1]
-        ratio = r["optimal"] / r["reference"] if r["reference"] else float("nan")
-        print(f"| {r['task']} | {r['optimal']:.4f} | {'yes' if f_opt else 'NO'} | {r['optimal_s']:.2f} "
-              f"(build {build_s:.1f}) | {r['reference'] if r['reference'] is None else round(r['reference'], 4)} "
-              f"({r['reference_best']}) | {'yes' if r['reference_feasible'] else 'NO'} | "
-              f"{r['reference_setup_s']:.1f} + {r['reference_solve_s']:.1f} | {100 * ratio:.1f} % | "
-              f"{r['bound']:.4f} +- {r['bound_error']:.1e} | {k_de:.4f} {'' if f_de else '(infeasible)'} |",
-              flush=True)
-    return rows
+        cpus.append(time.process_time() - c0)
+        walls.append(res.planning_time_s)
+    k_opt, f_opt = _min_kappa(robot, task, res)
+    return dict(optimal=k_opt, optimal_feasible=f_opt, optimal_s=statistics.median(walls),
+                optimal_cpu_s=statistics.median(cpus), optimal_used=res.diagnostics["used"],
+                optimal_nit=int(res.nit), optimal_build_s=res.diagnostics["nlp_setup_time_first_build_s"])
+
+
+def _save(path, data):
+    if path:
+        tmp = path + ".tmp"
+        with open(tmp, "w") as fh:
+            json.dump(data, fh, indent=1, default=float)
+        os.replace(tmp, path)
+
+
+def optimal_vs_reference(robot, tasks, ref_starts, ref_intervals, *, ref_time_limit=120.0, part="both",
+                         json_path=None, data=None, repeat=1):
+    """Section 4 on ``tasks`` (see the module docstring); returns the rows.
+
+    ``part``: ``"reference"`` (the reference, bound and ``ddp-effort`` of every task that has none in
+    ``data`` yet), ``"optimal"`` (``optimal``'s figures, always recomputed) or ``"both"``. ``data``
+    (``{"tasks": {key: row}}``, loaded from ``json_path``) is updated and written after every task, so an
+    interrupted run continues where it stopped.
+    """
+    data = {"tasks": {}} if data is None else data
+    rows = data.setdefault("tasks", {})
+    if part in ("optimal", "both") and tasks:       # build the solver outside the timed calls
+        t0 = time.perf_counter()
+        planners.plan("optimal", robot, tasks[0])
+        data["optimal_first_call_s"] = time.perf_counter() - t0
+    out = []
+    for task in tasks:
+        key = _task_key(task)
+        row = rows.setdefault(key, {"task": key})
+        if part in ("reference", "both") and "reference" not in row:
+            row.update(reference_row(robot, task, ref_starts, ref_intervals, ref_time_limit))
+            _save(json_path, data)
+        if part in ("optimal", "both"):
+            row.update(optimal_row(robot, task, repeat))
+            _save(json_path, data)
+        print_optimal_row(row)
+        out.append(row)
+    return out
+
+
+def print_optimal_row(r):
+    def f(v, fmt=".4f"):
+        return "-" if v is None else format(v, fmt)
+
+    has_ref, has_opt = "reference" in r, "optimal" in r
+    ratio = r["optimal"] / r["reference"] if has_ref and has_opt and r["reference"] else None
+    timed = sum(x.get("timed_out", False) for x in r.get("reference_runs", []))
+    chk = r.get("reference_check") or {}
+    print(f"| {r['task']} | {f(r.get('optimal'))} | {('yes' if r['optimal_feasible'] else 'NO') if has_opt else '-'} "
+          f"| {f(r.get('optimal_s'), '.2f')} / {f(r.get('optimal_cpu_s'), '.2f')} "
+          f"| {f(r.get('reference'))} ({r.get('reference_best')}) "
+          f"| {('yes' if r['reference_feasible'] else 'NO') if has_ref else '-'} "
+          f"| {f(chk.get('peak_effort_ratio'), '.4f')} "
+          f"| {f(r.get('reference_setup_s'), '.1f')} + {f(r.get('reference_solve_s'), '.1f')}"
+          f"{f' ({timed} capped)' if timed else ''} | {'-' if ratio is None else f'{100 * ratio:.1f} %'} "
+          f"| {f(r.get('bound'))} +- {f(r.get('bound_error'), '.1e')} | {f(r.get('ddp_effort'))}"
+          f"{'' if r.get('ddp_effort_feasible', True) else ' (infeasible)'} |", flush=True)
 
 
 def print_optimal_header():
-    print("\n| task | optimal min kappa_inv | feasible | time [s] | IPOPT reference min kappa_inv (best start) "
-          "| feasible | set-up + solve [s] | optimal / reference | path-wise bound +- search error "
-          "| ddp-effort min kappa_inv |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("\n| task | optimal min kappa_inv | feasible | time wall / CPU [s] | IPOPT reference min kappa_inv "
+          "(best start) | feasible | reference peak effort ratio, energy-based check | set-up + solve [s] "
+          "| optimal / reference | path-wise bound +- search error | ddp-effort min kappa_inv |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def summarise(rows):
+    rows = [r for r in rows if "optimal" in r and "reference" in r]
+    if not rows:
+        return
     both = [r for r in rows if r["reference_feasible"]]
     ratios = [r["optimal"] / r["reference"] for r in both]
     print(f"\n{len(rows)} tasks: optimal feasible on {sum(r['optimal_feasible'] for r in rows)}, reference on "
           f"{len(both)}; optimal feasible where the reference is: "
           f"{sum(r['optimal_feasible'] for r in both)} / {len(both)}; median optimal / reference "
           f"{100 * statistics.median(ratios):.1f} % (min {100 * min(ratios):.1f} %); median time "
-          f"{statistics.median(r['optimal_s'] for r in rows):.2f} s (max {max(r['optimal_s'] for r in rows):.2f} s); "
-          f"never above the bound + error: {all(r['optimal'] <= r['bound'] + r['bound_error'] + 1e-9 for r in rows)}")
+          f"{statistics.median(r['optimal_s'] for r in rows):.2f} s wall, "
+          f"{statistics.median(r['optimal_cpu_s'] for r in rows):.2f} s CPU "
+          f"(max {max(r['optimal_s'] for r in rows):.2f} s wall); "
+          f"never above the bound + error: {all(r['optimal'] <= r['bound'] + r['bound_error'] + 1e-9 for r in rows)}; "
+          f"reference starts capped on {sum(any(x.get('timed_out') for x in r['reference_runs']) for r in rows)} tasks")
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--skip-ipopt", action="store_true")
-    ap.add_argument("--json", default=None)
+    ap.add_argument("--json", default=None, help="write the results here (section 4: read first and continued)")
     ap.add_argument("--hard-rho", type=float, default=1.0, help="fraction of each limit in the hard-limit problem")
     ap.add_argument("--optimal-only", action="store_true", help="only section 4 (optimal vs its IPOPT reference)")
     ap.add_argument("--heldout", type=int, default=0, help="section 4 also on this many held-out random tasks")
+    ap.add_argument("--heldout-only", action="store_true", help="section 4 without the two benchmark tasks")
+    ap.add_argument("--part", choices=("both", "reference", "optimal"), default="both",
+                    help="section 4: the reference (kept once in --json), optimal (always redone) or both")
+    ap.add_argument("--optimal-repeat", type=int, default=1, help="section 4: optimal's time = median of this many")
     ap.add_argument("--ref-starts", default="optimal,ddp-effort,dp,hold",
                     help="comma-separated starts of the IPOPT reference")
     ap.add_argument("--ref-intervals", type=int, default=120, help="intervals of the IPOPT reference's grid")
+    ap.add_argument("--ref-time-limit", type=float, default=120.0,
+                    help="[s] CPU-time limit of each reference start's solve (0: none)")
     args = ap.parse_args()
     robot = pkm_env.Robot()
     starts = tuple(args.ref_starts.split(","))
+    cap = args.ref_time_limit if args.ref_time_limit > 0 else None
     if args.optimal_only:
-        out = {}
+        data = {"tasks": {}}
+        if args.json and os.path.exists(args.json):
+            with open(args.json) as fh:
+                data = json.load(fh)
+        tasks = [] if args.heldout_only else [pkm_env.make_task(t, robot=robot) for t in TASKS]
+        tasks += [pkm_env.make_task("random", seed=s, robot=robot) for s in range(10000, 10000 + args.heldout)]
         print_optimal_header()
-        out["optimal"] = optimal_vs_reference(robot, [pkm_env.make_task(t, robot=robot) for t in TASKS], starts,
-                                              args.ref_intervals)
-        if args.heldout:
-            held = [pkm_env.make_task("random", seed=s, robot=robot) for s in range(10000, 10000 + args.heldout)]
-            out["heldout"] = optimal_vs_reference(robot, held, starts, args.ref_intervals)
-            summarise(out["heldout"])
-        if args.json:
-            with open(args.json, "w") as fh:
-                json.dump(out, fh, indent=1, default=float)
+        rows = optimal_vs_reference(robot, tasks, starts, args.ref_intervals, ref_time_limit=cap, part=args.part,
+                                    json_path=args.json, data=data, repeat=args.optimal_repeat)
+        held = [r for r in rows if r["task"].startswith("random")]
+        summarise(held)
         return
     out = {"findings": findings(robot)}
     print_findings(out["findings"])
@@ -264,10 +342,9 @@ def main():
         out["ddp_vs_ipopt"] = ddp_vs_ipopt(robot, args.hard_rho)
         print_optimal_header()
         out["optimal"] = optimal_vs_reference(robot, [pkm_env.make_task(t, robot=robot) for t in TASKS], starts,
-                                              args.ref_intervals)
+                                              args.ref_intervals, ref_time_limit=cap)
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(out, fh, indent=1, default=float)
+        _save(args.json, out)
 
 
 if __name__ == "__main__":

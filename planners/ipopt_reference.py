@@ -10,11 +10,13 @@ Needs the extra ``bench`` (``pip install "pkm-env[bench]"``, i.e. casadi). Two i
   and, optionally, the dead-zone-squared effort/speed/stroke penalties) on the same nodes, by direct
   multiple shooting; or, with ``hard_limits=True``, the limits as hard constraints instead of penalties.
 * :func:`maxmin_reference`: the reference of the ``optimal`` planner: its max-min rigidity problem on a
-  fine grid, from several starts, certified at 1 ms.
+  fine grid, from several starts (a wall-time limit per start), certified at 1 ms, and its plan checked
+  again at 1 ms by :func:`independent_check` (the energy-based efforts and the algebraic kinematics).
 """
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -24,9 +26,9 @@ import planners
 from .casadi_dynamics import casadi_inverse_dynamics, require_casadi
 from .ddp import rollout
 from .optimal import interval_grid, node_motion, plan_optimal
-from .optimal_nlp import build
+from .optimal_nlp import build, kinematics_function
 
-__all__ = ["casadi_inverse_dynamics", "solve_ipopt", "IpoptResult", "maxmin_reference"]
+__all__ = ["casadi_inverse_dynamics", "solve_ipopt", "IpoptResult", "maxmin_reference", "independent_check"]
 
 
 class IpoptResult(dict):
@@ -120,8 +122,41 @@ def solve_ipopt(model, x0, *, us0=None, hard_limits: bool = False, tol: float = 
     return out
 
 
+@functools.lru_cache(maxsize=4)
+def _check_functions(params):
+    return casadi_inverse_dynamics(params), kinematics_function(params)
+
+
+def independent_check(robot, task, t, zeta, zetadot, zetaddot) -> dict:
+    """A 1 ms motion checked by the pieces written a second time, not by the planners' models.
+
+    t : (T,) [s]; zeta, zetadot, zetaddot : (T, 3) [m, m/s, m/s^2]. The efforts at every sample from
+    :func:`casadi_inverse_dynamics` (kinetic energy and virtual work, not eq. 18 nor the linear model the
+    NLPs use), and kappa_inv = sqrt(e_min / e_max) of ``M = A^T A`` with ``A`` the rows of ``A_hat / l3``
+    of the algebraic :func:`planners.optimal_nlp.kinematics_function` (not the angle-based model). Returns
+    ``peak_effort_ratio`` (max over samples and efforts of ``|tau| / limit``), ``min_rigidity`` and
+    ``n_samples``; a sample where a chain cannot close gives NaN (so the maxima are NaN too).
+    """
+    f_tau, f_kin = _check_functions(robot.params)
+    X, Xd, Xdd = task.pose(np.asarray(t, float))
+    T = len(t)
+    tau = np.asarray(f_tau.map(T)(np.asarray(zeta).T, np.asarray(zetadot).T, np.asarray(zetaddot).T, X.T, Xd.T,
+                                  Xdd.T)).T                                         # (T, 6)
+    ratio = np.abs(tau) / robot.params.effort_limit_array
+    rows = np.asarray(f_kin.map(T)(np.asarray(zeta).T, X.T)[0]).reshape(3, T, 3)   # [i, t, j] = row i of sample t
+    A = np.transpose(rows, (1, 0, 2))                                               # (T, 3, 3): rows of A_hat / l3
+    if not np.all(np.isfinite(A)):
+        kappa = np.nan
+    else:
+        e = np.linalg.eigvalsh(np.einsum("kij,kil->kjl", A, A))
+        kappa = float(np.min(np.sqrt(np.maximum(e[:, 0], 0.0) / e[:, -1])))
+    return dict(peak_effort_ratio=float(np.max(ratio)) if np.all(np.isfinite(ratio)) else float("nan"),
+                min_rigidity=kappa, n_samples=int(T))
+
+
 def maxmin_reference(robot, task, *, n_intervals: int = 120, starts=("optimal", "ddp-effort", "dp", "hold"),
-                     linear_tol: float = 1e-4, tol: float = 1e-8, max_iter: int = 1000, max_outer: int = 15) -> dict:
+                     linear_tol: float = 1e-4, tol: float = 1e-8, max_iter: int = 1000, max_outer: int = 15,
+                     time_limit_s: float | None = 120.0) -> dict:
     """The reference of the ``optimal`` planner: its max-min problem on a fine grid, from several starts.
 
     The same NLP (:class:`planners.optimal_nlp.MaxMinNLP`, IPOPT) with ``n_intervals`` intervals (120: 12.5 ms
@@ -133,10 +168,22 @@ def maxmin_reference(robot, task, *, n_intervals: int = 120, starts=("optimal", 
     and the motion holding ``start_zeta``. Every solution is certified at 1 ms by
     :func:`pkm_env.scores.score_motion` (inside :func:`planners.optimal.plan_optimal`).
 
+    Not independent of ``optimal``: the NLP, its linearised effort model and the start of the same name
+    are shared. What is independent is the final check: the best plan is checked again at every 1 ms
+    sample by :func:`independent_check` (the energy-based CasADi efforts, the algebraic kinematics),
+    recorded in ``check``; a plan it finds over a limit by more than 1e-6 is not counted as feasible.
+
+    time_limit_s : float or None
+        [s] CPU-time budget of each start's solve (``plan_optimal(time_limit_s=..., time_limit_clock="cpu")``:
+        CPU, so that a loaded machine does not weaken the reference; the start planner's own time apart);
+        ``runs[i]["timed_out"]`` records where it ran out (the last iterate is still certified and may
+        count). None: no limit.
+
     Returns a dict: ``best`` (the start with the largest certified min kappa_inv, or None), ``min_rigidity``,
-    ``feasible``, ``plan`` (``t, zeta, zetadot, zetaddot`` of the best), ``runs`` (one per start: success,
-    min kappa_inv, iterations, wall time), ``setup_time_s`` (the solver's build, once per process) and
-    ``solve_time_s`` (all starts).
+    ``feasible``, ``plan`` (``t, zeta, zetadot, zetaddot`` of the best), ``check`` (:func:`independent_check`
+    of the best, or None), ``runs`` (one per start: success, min kappa_inv, iterations, wall time, timed out),
+    ``setup_time_s`` (the solver's build, once per process), ``solve_time_s`` (all starts) and the settings
+    (``n_intervals``, ``time_limit_s``, ``starts``).
     """
     t = task.sample_times(1e-3)
     n = t.size - 1
@@ -144,25 +191,40 @@ def maxmin_reference(robot, task, *, n_intervals: int = 120, starts=("optimal", 
     counts, dt, tp = interval_grid(n, N, t[1] - t[0])
     tn = tp[0::2]
     t0 = time.perf_counter()
-    build(robot.params, N, "linear", "ipopt", 1e-4, float(tol), int(max_iter), ())      # solver_options=()
+    build(robot.params, N, "linear", "ipopt", 1e-4, float(tol), int(max_iter), (), time_limit_s is not None)
     setup = time.perf_counter() - t0
     opts = dict(n_intervals=N, rho_effort=1.0, rho_speed=1.0, rho_stroke=1.0, linear_tol=linear_tol, tol=tol,
-                max_iter=max_iter, max_outer=max_outer, solver_options=())
-    runs, best, total = [], None, 0.0
+                max_iter=max_iter, max_outer=max_outer, solver_options=(), time_limit_s=time_limit_s,
+                time_limit_clock="cpu")
+    runs, cands, total = [], [], 0.0
     for name in starts:
         t1 = time.perf_counter()
         if name in ("dp", "hold"):
+            start_s = 0.0
             out = plan_optimal(robot, task, start=name, fallback=False, **opts)
         else:
             res = planners.plan(name, robot, task)
+            start_s = time.perf_counter() - t1
             out = plan_optimal(robot, task, warm=node_motion(res.t, res.zeta, res.zetadot, tn), fallback=False, **opts)
         wall = time.perf_counter() - t1
         total += wall
         d = out["diagnostics"]
         runs.append(dict(start=name, feasible=bool(out["success"]), min_rigidity=d["min_rigidity_1ms"],
-                         iterations=int(out["nit"]), wall_time_s=wall, statuses=[e["status"] for e in d["log"]]))
-        if out["success"] and (best is None or d["min_rigidity_1ms"] > best[0]):
-            best = (d["min_rigidity_1ms"], name, {k: out[k] for k in ("t", "zeta", "zetadot", "zetaddot")})
+                         iterations=int(out["nit"]), wall_time_s=wall, start_planner_s=start_s,
+                         timed_out=bool(d["timed_out"]), statuses=[e["status"] for e in d["log"]]))
+        if out["success"]:
+            cands.append((d["min_rigidity_1ms"], name, {k: out[k] for k in ("t", "zeta", "zetadot", "zetaddot")}))
+    best = check = None
+    for k, name, pl in sorted(cands, key=lambda c: -c[0]):      # the most rigid one the independent check passes
+        c = independent_check(robot, task, pl["t"], pl["zeta"], pl["zetadot"], pl["zetaddot"])
+        ok = np.isfinite(c["peak_effort_ratio"]) and c["peak_effort_ratio"] <= 1.0 + 1e-6
+        for r in runs:
+            if r["start"] == name:
+                r["independent_check"] = dict(c, passed=bool(ok))
+        if ok:
+            best, check = (k, name, pl), c
+            break
     return dict(best=None if best is None else best[1], min_rigidity=None if best is None else best[0],
-                feasible=best is not None, plan=None if best is None else best[2], runs=runs, setup_time_s=setup,
-                solve_time_s=total, n_intervals=N)
+                feasible=best is not None, plan=None if best is None else best[2], check=check, runs=runs,
+                setup_time_s=setup, solve_time_s=total, n_intervals=N, time_limit_s=time_limit_s,
+                starts=list(starts))

@@ -151,7 +151,21 @@ def _lam_tau(robot, Xp, zp):
     return lam, max(tau, 1e-6)
 
 
-def initial_guess(robot, task, counts, dt, tp, *, start: str = "dp", grid_points: int = 21):
+def _fit_motion(zeta0, z_target, dt, tn, eps):
+    """The motion from rest at ``zeta0`` whose node positions fit ``z_target`` (N + 1, 3) best in least squares
+    (plus ``eps |u|^2``): states (N + 1, 6) and controls (N, 3), consistent with the dynamics (the NLP then
+    starts without defects). ``z_k = zeta0 + sum_{i<k} h_i (t_k - t_i - h_i / 2) u_i``."""
+    h, ti = dt, tn[:-1]
+    G = np.where(np.arange(tn.size)[:, None] > np.arange(h.size)[None, :],
+                 h[None, :] * (tn[:, None] - ti[None, :] - 0.5 * h[None, :]), 0.0)        # (N + 1, N)
+    A = G.T @ G + float(eps) * np.eye(h.size)
+    us = np.linalg.solve(A, G.T @ (z_target - zeta0))                                     # (N, 3)
+    z = zeta0 + G @ us
+    zd = np.concatenate([np.zeros((1, 3)), np.cumsum(h[:, None] * us, axis=0)])
+    return np.concatenate([z, zd], axis=1), us
+
+
+def initial_guess(robot, task, counts, dt, tp, *, start: str = "dp", grid_points: int = 21, fit: float = 1e-6):
     """A start for the NLP: states (N + 1, 6), controls (N, 3), lam (P,), tau.
 
     ``start="hold"``: the motion holding ``task.start_zeta``. ``"dp"``: the grid motion of
@@ -171,10 +185,13 @@ def initial_guess(robot, task, counts, dt, tp, *, start: str = "dp", grid_points
         ts = np.linspace(0.0, task.duration, max(S, 3))
         zs, _ = dp_start(robot, task, ts, grid_points=grid_points)
         z = np.stack([np.interp(tn, ts, zs[:, i]) for i in range(3)], axis=1)
-        zd = np.clip(np.gradient(z, tn, axis=0), -p.zeta_speed_limit, p.zeta_speed_limit)
-        zd[0] = 0.0
-        xs = np.concatenate([z, zd], axis=1)
-        us = np.diff(zd, axis=0) / dt[:, None]
+        if fit:
+            xs, us = _fit_motion(task.start_zeta, z, dt, tn, fit)
+        else:
+            zd = np.clip(np.gradient(z, tn, axis=0), -p.zeta_speed_limit, p.zeta_speed_limit)
+            zd[0] = 0.0
+            xs = np.concatenate([z, zd], axis=1)
+            us = np.diff(zd, axis=0) / dt[:, None]
     else:
         raise ValueError(f"start must be 'dp' or 'hold', got {start!r}")
     lam, tau = _lam_tau_safe(robot, task.pose(tp)[0], _point_states(xs, us, dt)[0])
@@ -194,7 +211,8 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
                  repair_margin: float = OPTIMAL_DEFAULTS["repair_margin"], w_acc: float = OPTIMAL_DEFAULTS["w_acc"],
                  tol: float = OPTIMAL_DEFAULTS["tol"], max_iter: int = OPTIMAL_DEFAULTS["max_iter"],
                  start: str = OPTIMAL_DEFAULTS["start"], warm=None, fallback: bool = True,
-                 solver_options=OPTIMAL_DEFAULTS["solver_options"]):
+                 solver_options=OPTIMAL_DEFAULTS["solver_options"], time_limit_s=None,
+                 time_limit_clock: str = "wall"):
     """Maximise the minimum kappa_inv along ``task`` under hard limits; see the module docstring.
 
     Parameters
@@ -229,10 +247,22 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
         ``ddp-effort`` plan itself (``diagnostics["used"]`` says which).
     solver_options : tuple of (str, value)
         Extra IPOPT options (``("ipopt.mu_init", 1e-3)``, ...).
+    time_limit_s : float, optional
+        [s] wall-time budget of the call: no solve starts after it and a running IPOPT solve is stopped
+        there (an iteration callback, built into a separate cached solver); the last iterate is still
+        certified at 1 ms, and ``diagnostics["timed_out"]`` records whether the budget ran out. None: no limit.
+    time_limit_clock : str
+        ``"wall"`` (default) or ``"cpu"`` (this process's CPU time: a budget that a loaded machine does not
+        shrink, used by the IPOPT reference).
 
     """
     _require_positive(rho_effort=rho_effort, rho_speed=rho_speed, rho_stroke=rho_stroke,
                       margin=margin, linear_tol=linear_tol, repair_margin=repair_margin, w_acc=w_acc, tol=tol)
+    if time_limit_s is not None:
+        _require_positive(time_limit_s=time_limit_s)
+    if time_limit_clock not in ("wall", "cpu"):
+        raise ValueError(f"time_limit_clock must be 'wall' or 'cpu', got {time_limit_clock!r}")
+    clock = time.perf_counter if time_limit_clock == "wall" else time.process_time
     if int(max_outer) < 1 or int(max_iter) < 1 or int(max_repair) < 0 or int(n_intervals) < 2:
         raise ValueError("max_outer and max_iter must be integers >= 1, max_repair >= 0, n_intervals >= 2")
     t0 = time.perf_counter()
@@ -245,8 +275,16 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
     Xp, Xdp, Xddp = task.pose(tp)
     poses = np.concatenate([Xp, Xdp, Xddp], axis=1)                          # (P, 9)
     t_build = time.perf_counter()
-    nlp = build(p, N, "linear", "ipopt", float(w_acc), float(tol), int(max_iter), tuple(solver_options))
+    limited = time_limit_s is not None
+    nlp = build(p, N, "linear", "ipopt", float(w_acc), float(tol), int(max_iter), tuple(solver_options), limited)
     setup_s = time.perf_counter() - t_build
+    deadline = clock() + float(time_limit_s) if limited else None
+    timed_out = [False]
+
+    def out_of_time():
+        if limited and clock() > deadline:
+            timed_out[0] = True
+        return timed_out[0]
     x0 = np.r_[task.start_zeta, np.zeros(3)]
     pe = poses[nlp.effort_pose_index]
 
@@ -259,15 +297,19 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
         lam_g = lam_x = None
         for repair in range(int(max_repair) + 1):
             for outer in range(int(max_outer)):
+                if out_of_time():
+                    log.append(dict(repair=repair, outer=outer, status="time_limit", iterations=0, solve_time_s=0.0))
+                    break
                 xs, us, _, _ = nlp.unpack(w)
                 _, ze, zde, ue = _point_states(xs, us, dt)
                 r0, J, ref = effort_model(robot, pe, ze, zde, ue)
                 kw = dict(rho_effort=rho["effort"], rho_speed=rho["speed"], rho_stroke=rho["stroke"],
                           margin=rho["margin"], terminal_rest=terminal_rest, linear=(ref, r0, J))
+                kw.update(deadline=deadline, clock=clock)
                 w_new, info = nlp.solve(w, dt, poses, x0, task.branch_sign, lam_g0=lam_g, lam_x0=lam_x, **kw)
                 nit += info["iterations"]
                 solve_s += info["solve_time_s"]
-                if not info["success"] and lam_g is not None:      # the warm re-solve failed: solve cold
+                if not info["success"] and lam_g is not None and not out_of_time():   # warm re-solve failed: cold
                     log.append(dict(repair=repair, outer=outer, status=info["status"],
                                     iterations=info["iterations"], solve_time_s=info["solve_time_s"], warm=True))
                     w_new, info = nlp.solve(w, dt, poses, x0, task.branch_sign, **kw)
@@ -296,7 +338,7 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
             scores = score_motion(robot, task, t, zeta, zetadot, zetaddot, disturbance=False)
             log[-1].update(certified=bool(scores.feasible), min_rigidity=float(scores.min_rigidity),
                            peak_effort_ratio=float(scores.peak_effort_ratio))
-            if scores.feasible or repair == int(max_repair):
+            if scores.feasible or repair == int(max_repair) or out_of_time():
                 break
             # repair: lower the fraction of each failing limit by its excess at 1 ms
             if scores.peak_effort_ratio > 1.0 and np.isfinite(scores.peak_effort_ratio):
@@ -345,10 +387,11 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
                     rho_speed=rho_speed, rho_stroke=rho_stroke, margin=margin, terminal_rest=bool(terminal_rest),
                     max_outer=int(max_outer), linear_tol=linear_tol, max_repair=int(max_repair),
                     repair_margin=repair_margin, w_acc=w_acc, tol=tol, max_iter=int(max_iter), fallback=bool(fallback),
-                    solver_options=dict(solver_options))
+                    solver_options=dict(solver_options), time_limit_s=time_limit_s,
+                    time_limit_clock=time_limit_clock)
     ok = bool(scores.feasible)
     diagnostics = dict(log=log, final_fractions=rho, used=name, attempts=[nm for nm, _ in tries],
-                       nlp_setup_time_s=setup_s,
+                       nlp_setup_time_s=setup_s, timed_out=bool(timed_out[0]),
                        nlp_setup_time_first_build_s=nlp.setup_time_s, ipopt_time_s=solve_s,
                        min_rigidity_1ms=float(scores.min_rigidity), epigraph_kappa=float(np.sqrt(max(tau_n, 0.0))),
                        n_check_points=int(nlp.n_points))

@@ -120,9 +120,16 @@ def dp_start(robot, task, times, *, grid_points: int = 25, slack: float = 0.02):
     spacing = ax[1] - ax[0]
     times = np.asarray(times, float)
     X = task.pose(times)[0]
-    K = _branch_kappa(p, X, Z, task.branch_sign).reshape(len(times), n, n, n)
     start = tuple(int(np.argmin(np.abs(ax - z))) for z in task.start_zeta)
     radius = [max(1, int(np.floor(p.zeta_speed_limit * dt / spacing))) for dt in np.diff(times)]
+    # kappa only in the box of cells reachable from the start by sample j (elsewhere 0: no motion gets there,
+    # so both passes give the same result as with kappa everywhere, at a fraction of the evaluations)
+    K = np.zeros((len(times), n, n, n))
+    idx3 = np.stack(np.meshgrid(*[np.arange(n)] * 3, indexing="ij"), axis=-1).reshape(-1, 3)
+    reach = np.concatenate([[0], np.cumsum(radius)])
+    for j in range(len(times)):
+        box = np.all(np.abs(idx3 - np.array(start)) <= reach[j], axis=1)
+        K[j].reshape(-1)[box] = _branch_kappa(p, X[j:j + 1], Z[box], task.branch_sign)[0]
     # pass 1: the max-min value
     V = np.full((n, n, n), -1.0)
     V[start] = K[0][start]

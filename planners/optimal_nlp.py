@@ -35,7 +35,51 @@ import numpy as np
 
 from .casadi_dynamics import casadi_inverse_dynamics, require_casadi
 
-__all__ = ["build", "MaxMinNLP", "kinematics_function", "psd_coefficients", "point_constraints", "effort_constraints"]
+__all__ = ["build", "MaxMinNLP", "kinematics_function", "psd_coefficients", "shifted_psd_conditions",
+           "point_constraints", "effort_constraints"]
+
+
+#: iterations of a warm re-solve at most (after it fails, the caller solves cold)
+_WARM_MAX_ITER = 60
+
+
+def _deadline_callback(n_x: int, n_g: int, n_p: int):
+    """An IPOPT iteration callback that stops the solve once ``clock()`` passes its ``deadline``.
+
+    IPOPT's own ``max_wall_time`` is fixed when the solver is built; this one is set per call (the
+    attributes ``deadline`` [s], ``inf`` for none, and ``clock``, ``time.perf_counter`` for wall time or
+    ``time.process_time`` for CPU time). A stopped solve returns the status ``User_Requested_Stop`` and its
+    last iterate.
+    """
+    ca = require_casadi()
+
+    class Deadline(ca.Callback):
+        def __init__(self):
+            ca.Callback.__init__(self)
+            self.deadline = float("inf")
+            self.clock = time.perf_counter
+            self.construct("deadline", {})
+
+        def get_n_in(self):
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self):
+            return 1
+
+        def get_name_in(self, i):
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i):
+            return "stop"
+
+        def get_sparsity_in(self, i):
+            n = {"f": 1, "x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "lam_p": n_p}.get(ca.nlpsol_out(i))
+            return ca.Sparsity(0, 0) if n is None else ca.Sparsity.dense(n)
+
+        def eval(self, arg):
+            return [1 if self.clock() > self.deadline else 0]
+
+    return Deadline()
 
 
 def kinematics_function(params):
@@ -77,22 +121,43 @@ def psd_coefficients(S):
     return ca.vertcat(e1, e2, ca.det(S))
 
 
+def shifted_psd_conditions(c1, c2, c3, lam, mu):
+    """The PSD conditions of ``lam I - M`` and ``M - mu I`` (6) from the invariants of a symmetric 3x3 ``M``.
+
+    ``c1 = tr M``, ``c2`` the sum of its principal 2x2 minors, ``c3 = det M``: for ``S = M - s I`` the
+    trace, minors and determinant are ``c1 - 3 s``, ``c2 - 2 s c1 + 3 s^2`` and ``c3 - s c2 + s^2 c1 - s^3``
+    (the characteristic polynomial), so both matrices cost a few products once the invariants are known.
+    Same values as :func:`psd_coefficients` of the two matrices.
+    """
+    ca = require_casadi()
+    return ca.vertcat(3 * lam - c1, 3 * lam * lam - 2 * lam * c1 + c2, ((lam - c1) * lam + c2) * lam - c3,
+                      c1 - 3 * mu, c2 - 2 * mu * c1 + 3 * mu * mu, c3 - mu * c2 + mu * mu * c1 - mu * mu * mu)
+
+
 def point_constraints(params):
     """CasADi Function ``(zeta (3), lam, tau, X (3), sign) -> (10,)`` of one rigidity point.
 
-    Outputs: the two PSD conditions (6, each >= 0), the squared chain spans ``d^2`` (3, kept within the
-    reach annulus less a margin by the bounds on g) and ``sign det(A_hat / l3)`` (1, >= 0).
+    Outputs: the two PSD conditions (6, each >= 0: :func:`psd_coefficients` of ``lam I - M`` and of
+    ``M - tau lam I``, ``M = R^T R`` with ``R`` the rows of ``A_hat / l3``), the squared chain spans ``d^2``
+    (3, kept within the reach annulus less a margin by the bounds on g) and ``sign det(R)`` (1, >= 0).
+    The invariants of ``M`` come from ``R`` directly (fewer operations for IPOPT's derivatives):
+    ``tr M = |R|_F^2``, the principal minors' sum = the sum of the squared 2x2 minors of ``R``
+    (Cauchy-Binet), ``det M = det(R)^2``; see :func:`shifted_psd_conditions`.
     """
     ca = require_casadi()
     p = params
     kin = kinematics_function(p)
     z, X = ca.SX.sym("zeta", 3), ca.SX.sym("X", 3)
     lam, tau, sign = (ca.SX.sym(n) for n in ("lam", "tau", "sign"))
-    rows, d2 = kin(z, X)
-    M = ca.mtimes(rows.T, rows)
-    eye = ca.SX.eye(3)
-    out = ca.vertcat(psd_coefficients(lam * eye - M), psd_coefficients(M - tau * lam * eye), d2,
-                     sign * ca.det(rows))
+    R, d2 = kin(z, X)
+    c1 = ca.sumsqr(R)
+    c2 = 0
+    for a, b in ((0, 1), (0, 2), (1, 2)):           # rows a, b and columns j, k
+        for j, k in ((0, 1), (0, 2), (1, 2)):
+            c2 += (R[a, j] * R[b, k] - R[a, k] * R[b, j]) ** 2
+    det_r = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+             + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
+    out = ca.vertcat(shifted_psd_conditions(c1, c2, det_r * det_r, lam, tau * lam), d2, sign * det_r)
     return ca.Function("point_constraints", [z, lam, tau, X, sign], [out])
 
 
@@ -136,7 +201,7 @@ class MaxMinNLP:
     """
 
     def __init__(self, params, N: int, *, effort_model: str = "linear", solver: str = "ipopt", w_acc: float = 1e-4,
-                 tol: float = 1e-6, max_iter: int = 300, print_level: int = 0, options=()):
+                 tol: float = 1e-6, max_iter: int = 300, print_level: int = 0, options=(), deadline: bool = False):
         ca = require_casadi()
         t0 = time.perf_counter()
         self.params, self.N, self.solver_name, self.effort_model = params, int(N), solver, effort_model
@@ -200,6 +265,10 @@ class MaxMinNLP:
             opts = {"print_time": False, "expand": expand, "structure_detection": "auto", "show_eval_warnings": False,
                     "fatrop.print_level": print_level, "fatrop.tol": tol, "fatrop.max_iter": int(max_iter)}
         opts.update(dict(options))
+        # a per-call wall-time limit (solve(..., deadline=...)); built only when asked (a Python call per iteration)
+        self._deadline = _deadline_callback(self.n_w, self.n_g, par.shape[0]) if deadline else None
+        if self._deadline is not None:
+            opts["iteration_callback"] = self._deadline
         self._nlp, self._opts = nlp, opts
         self._solver = ca.nlpsol("maxmin", solver, nlp, opts)
         self._warm_solver = None
@@ -207,7 +276,7 @@ class MaxMinNLP:
             wopts = dict(opts, **{"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5,
                                   "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6,
                                   "ipopt.warm_start_slack_bound_push": 1e-6, "ipopt.mu_strategy": "monotone",
-                                  "ipopt.max_iter": min(int(max_iter), 60)})
+                                  "ipopt.max_iter": min(int(max_iter), _WARM_MAX_ITER)})
             wopts.update(dict(options))
             self._warm_solver = ca.nlpsol("maxmin_warm", solver, nlp, wopts)
         self.setup_time_s = time.perf_counter() - t0
@@ -254,13 +323,16 @@ class MaxMinNLP:
         return lbx, ubx, lbg, ubg
 
     def solve(self, w0, dt, poses, x0, sign, *, rho_effort, rho_speed, rho_stroke, margin, terminal_rest,
-              linear=None, lam_g0=None, lam_x0=None):
+              linear=None, lam_g0=None, lam_x0=None, deadline=None, clock=time.perf_counter):
         """Solve from ``w0``; returns ``(w, info)`` with the solver's status, iterations and times.
 
         dt : (N,) [s]; poses : (P, 9) ``X, Xdot, Xddot`` at the rigidity points; x0 : (6,) the start;
         sign : +1 or -1, the branch; ``linear = (ref (E, 9), r0 (E, 6), J (E, 6, 9))`` for the linear
-        effort model.
+        effort model; ``deadline`` [s on ``clock``, wall time by default]: stop IPOPT there (the solver must
+        be built with ``deadline=True``; the status is then ``User_Requested_Stop``).
         """
+        if deadline is not None and self._deadline is None:
+            raise ValueError("deadline needs a solver built with deadline=True")
         parts = [np.asarray(dt, float), np.asarray(poses, float).ravel(), [float(sign)]]
         if self.effort_model == "linear":
             ref, r0, J = (np.asarray(a, float) for a in linear)
@@ -277,6 +349,9 @@ class MaxMinNLP:
             kw["lam_x0"] = lam_x0
         warm = lam_g0 is not None and lam_x0 is not None and self._warm_solver is not None
         solver = self._warm_solver if warm else self._solver
+        if self._deadline is not None:
+            self._deadline.deadline = float("inf") if deadline is None else float(deadline)
+            self._deadline.clock = clock
         t0 = time.perf_counter()
         sol = solver(**kw)
         wall = time.perf_counter() - t0
@@ -289,10 +364,11 @@ class MaxMinNLP:
 
 @functools.lru_cache(maxsize=32)
 def build(params, N: int, effort_model: str = "linear", solver: str = "ipopt", w_acc: float = 1e-4,
-          tol: float = 1e-6, max_iter: int = 300, options: tuple = ()) -> MaxMinNLP:
+          tol: float = 1e-6, max_iter: int = 300, options: tuple = (), deadline: bool = False) -> MaxMinNLP:
     """The cached :class:`MaxMinNLP` for these parameters (built on first use in the process).
 
-    ``options``: extra solver options as a tuple of ``(name, value)`` pairs (hashable, for the cache).
+    ``options``: extra solver options as a tuple of ``(name, value)`` pairs (hashable, for the cache);
+    ``deadline``: build the per-call wall-time limit (see :meth:`MaxMinNLP.solve`).
     """
     return MaxMinNLP(params, N, effort_model=effort_model, solver=solver, w_acc=w_acc, tol=tol, max_iter=max_iter,
-                     options=options)
+                     options=options, deadline=deadline)

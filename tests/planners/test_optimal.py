@@ -243,9 +243,13 @@ def test_reference_from_optimal_is_not_worse(planned):
     from planners.ipopt_reference import maxmin_reference
 
     robot, task, res = planned("optimal", "rotate-singular")
-    ref = maxmin_reference(robot, task, n_intervals=40, starts=("optimal",))
+    ref = maxmin_reference(robot, task, n_intervals=40, starts=("optimal",), time_limit_s=600.0)
     k = res.diagnostics["min_rigidity_1ms"]
     assert ref["feasible"] and ref["best"] == "optimal" and ref["min_rigidity"] >= k - 1e-3
+    assert ref["time_limit_s"] == 600.0 and ref["runs"][0]["timed_out"] is False
+    # the best plan passed the independent 1 ms check (energy-based efforts), which agrees with score_motion
+    assert ref["check"]["peak_effort_ratio"] <= 1.0 + 1e-6 and ref["runs"][0]["independent_check"]["passed"]
     s = score_motion(robot, task, ref["plan"]["t"], ref["plan"]["zeta"], ref["plan"]["zetadot"],
                      ref["plan"]["zetaddot"], disturbance=False)
     assert s.feasible and s.min_rigidity == pytest.approx(ref["min_rigidity"], abs=1e-12)
+    assert ref["check"]["peak_effort_ratio"] == pytest.approx(s.peak_effort_ratio, rel=1e-8)
