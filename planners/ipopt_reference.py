@@ -160,7 +160,7 @@ def maxmin_reference(robot, task, *, n_intervals: int = 120, starts=("optimal", 
     """The reference of the ``optimal`` planner: its max-min problem on a fine grid, from several starts.
 
     The same NLP (:class:`planners.optimal_nlp.MaxMinNLP`, IPOPT) with ``n_intervals`` intervals (120: 12.5 ms
-    on the benchmark tasks, three times finer than ``optimal``), the limits at their full values (no
+    on the benchmark tasks, four times finer than ``optimal``), the limits at their full values (no
     fractions below 1 except where the 1 ms repair lowers them), the efforts re-linearised until their
     model matches the true ratios at every check point to ``linear_tol`` (so the solution satisfies the
     exact constraints there: an SQP on the efforts), a tighter IPOPT tolerance, and several starts: the

@@ -6,7 +6,7 @@ the stroke, a reach margin and no sign change of ``det(A_hat)``, all as hard con
 
 Method (:mod:`planners.optimal_nlp` holds the NLP):
 
-1. A coarse grid: ``N`` intervals of whole milliseconds (``n_intervals``, 40), the acceleration held
+1. A coarse grid: ``N`` intervals of whole milliseconds (``n_intervals``, 30), the acceleration held
    over each, so the plan is exact at 1 ms. The rigidity epigraph and the reach / branch constraints at the
    nodes and midpoints, the efforts at both ends and the middle of every interval.
 2. Sequential linearisation of the efforts (an SQP on the hardest part of the model): the efforts' ratios
@@ -42,9 +42,10 @@ require_casadi()   # ImportError (with the install hint) at import: the registry
 
 __all__ = ["plan_optimal", "OPTIMAL_DEFAULTS", "interval_grid", "effort_model", "initial_guess", "node_motion"]
 
-OPTIMAL_DEFAULTS = {"n_intervals": 40, "rho_effort": 0.995, "rho_speed": 0.999, "rho_stroke": 1.0, "margin": 1e-3,
+OPTIMAL_DEFAULTS = {"n_intervals": 30, "rho_effort": 0.995, "rho_speed": 0.999, "rho_stroke": 1.0, "margin": 1e-3,
                     "terminal_rest": False, "max_outer": 8, "linear_tol": 2e-3, "max_repair": 4,
                     "repair_margin": 2e-3, "w_acc": 1e-4, "tol": 1e-6, "max_iter": 300, "start": "dp",
+                    "max_total_iter": 600,
                     # IPOPT may stop at "acceptable" accuracy: the efforts are re-linearised anyway, the last
                     # (warm) solve and the 1 ms check decide
                     "solver_options": (("ipopt.acceptable_tol", 1e-3), ("ipopt.acceptable_iter", 2),
@@ -152,9 +153,11 @@ def _lam_tau(robot, Xp, zp):
 
 
 def _fit_motion(zeta0, z_target, dt, tn, eps):
-    """The motion from rest at ``zeta0`` whose node positions fit ``z_target`` (N + 1, 3) best in least squares
-    (plus ``eps |u|^2``): states (N + 1, 6) and controls (N, 3), consistent with the dynamics (the NLP then
-    starts without defects). ``z_k = zeta0 + sum_{i<k} h_i (t_k - t_i - h_i / 2) u_i``."""
+    """The motion from rest at ``zeta0`` fitting the node positions ``z_target`` (N + 1, 3) [m].
+
+    Least squares plus ``eps |u|^2``; returns states (N + 1, 6) and controls (N, 3) [m/s^2], consistent with
+    the dynamics (the NLP then starts without defects): ``z_k = zeta0 + sum_{i<k} h_i (t_k - t_i - h_i / 2) u_i``.
+    """
     h, ti = dt, tn[:-1]
     G = np.where(np.arange(tn.size)[:, None] > np.arange(h.size)[None, :],
                  h[None, :] * (tn[:, None] - ti[None, :] - 0.5 * h[None, :]), 0.0)        # (N + 1, N)
@@ -212,15 +215,17 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
                  tol: float = OPTIMAL_DEFAULTS["tol"], max_iter: int = OPTIMAL_DEFAULTS["max_iter"],
                  start: str = OPTIMAL_DEFAULTS["start"], warm=None, fallback: bool = True,
                  solver_options=OPTIMAL_DEFAULTS["solver_options"], time_limit_s=None,
+                 max_total_iter: int = OPTIMAL_DEFAULTS["max_total_iter"],
                  time_limit_clock: str = "wall"):
     """Maximise the minimum kappa_inv along ``task`` under hard limits; see the module docstring.
 
     Parameters
     ----------
     n_intervals : int
-        Intervals of the NLP (whole milliseconds each, lengths differing by at most 1 ms): 40 for every
+        Intervals of the NLP (whole milliseconds each, lengths differing by at most 1 ms): 30 for every
         duration, so that one solver built per process serves every task (the interval lengths are
-        parameters); 37.5 ms on the 1.5 s benchmark tasks.
+        parameters); 50 ms on the 1.5 s benchmark tasks (40 before: the same min kappa_inv to
+        about 1e-3, half the time).
     rho_effort, rho_speed, rho_stroke : float
         Fractions of the effort, zeta speed and stroke limits imposed at the check points (the repair lowers
         them where the 1 ms check fails).
@@ -251,6 +256,11 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
         [s] wall-time budget of the call: no solve starts after it and a running IPOPT solve is stopped
         there (an iteration callback, built into a separate cached solver); the last iterate is still
         certified at 1 ms, and ``diagnostics["timed_out"]`` records whether the budget ran out. None: no limit.
+    max_total_iter : int
+        IPOPT iterations of the whole call (all solves, both attempts) after which no solve starts (600;
+        checked before each solve, so one solve may run past it by up to ``max_iter``); the last iterate is
+        certified as with the time limit, and ``diagnostics["iteration_budget_spent"]`` records it. A
+        deterministic cap on the hard tasks' tail (on 30 held-out tasks only seed 10026 reaches it).
     time_limit_clock : str
         ``"wall"`` (default) or ``"cpu"`` (this process's CPU time: a budget that a loaded machine does not
         shrink, used by the IPOPT reference).
@@ -263,8 +273,10 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
     if time_limit_clock not in ("wall", "cpu"):
         raise ValueError(f"time_limit_clock must be 'wall' or 'cpu', got {time_limit_clock!r}")
     clock = time.perf_counter if time_limit_clock == "wall" else time.process_time
-    if int(max_outer) < 1 or int(max_iter) < 1 or int(max_repair) < 0 or int(n_intervals) < 2:
-        raise ValueError("max_outer and max_iter must be integers >= 1, max_repair >= 0, n_intervals >= 2")
+    if int(max_outer) < 1 or int(max_iter) < 1 or int(max_repair) < 0 or int(n_intervals) < 2 \
+            or int(max_total_iter) < 1:
+        raise ValueError("max_outer, max_iter and max_total_iter must be integers >= 1, max_repair >= 0, "
+                         "n_intervals >= 2")
     t0 = time.perf_counter()
     p = robot.params
     t = task.sample_times(1e-3)
@@ -279,12 +291,15 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
     nlp = build(p, N, "linear", "ipopt", float(w_acc), float(tol), int(max_iter), tuple(solver_options), limited)
     setup_s = time.perf_counter() - t_build
     deadline = clock() + float(time_limit_s) if limited else None
-    timed_out = [False]
+    timed_out, budget_spent, spent = [False], [False], [0]        # spent: IPOPT iterations of the whole call
 
     def out_of_time():
+        """True once the time limit or the iteration budget ``max_total_iter`` is used up."""
         if limited and clock() > deadline:
             timed_out[0] = True
-        return timed_out[0]
+        if spent[0] >= int(max_total_iter):
+            budget_spent[0] = True
+        return timed_out[0] or budget_spent[0]
     x0 = np.r_[task.start_zeta, np.zeros(3)]
     pe = poses[nlp.effort_pose_index]
 
@@ -298,7 +313,8 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
         for repair in range(int(max_repair) + 1):
             for outer in range(int(max_outer)):
                 if out_of_time():
-                    log.append(dict(repair=repair, outer=outer, status="time_limit", iterations=0, solve_time_s=0.0))
+                    log.append(dict(repair=repair, outer=outer, status="time_limit" if timed_out[0] else
+                                    "iteration_budget", iterations=0, solve_time_s=0.0))
                     break
                 xs, us, _, _ = nlp.unpack(w)
                 _, ze, zde, ue = _point_states(xs, us, dt)
@@ -308,12 +324,14 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
                 kw.update(deadline=deadline, clock=clock)
                 w_new, info = nlp.solve(w, dt, poses, x0, task.branch_sign, lam_g0=lam_g, lam_x0=lam_x, **kw)
                 nit += info["iterations"]
+                spent[0] += info["iterations"]
                 solve_s += info["solve_time_s"]
                 if not info["success"] and lam_g is not None and not out_of_time():   # warm re-solve failed: cold
                     log.append(dict(repair=repair, outer=outer, status=info["status"],
                                     iterations=info["iterations"], solve_time_s=info["solve_time_s"], warm=True))
                     w_new, info = nlp.solve(w, dt, poses, x0, task.branch_sign, **kw)
                     nit += info["iterations"]
+                    spent[0] += info["iterations"]
                     solve_s += info["solve_time_s"]
                 if not np.all(np.isfinite(w_new)):
                     log.append(dict(repair=repair, outer=outer, status=info["status"], finite=False))
@@ -387,11 +405,13 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
                     rho_speed=rho_speed, rho_stroke=rho_stroke, margin=margin, terminal_rest=bool(terminal_rest),
                     max_outer=int(max_outer), linear_tol=linear_tol, max_repair=int(max_repair),
                     repair_margin=repair_margin, w_acc=w_acc, tol=tol, max_iter=int(max_iter), fallback=bool(fallback),
+                    max_total_iter=int(max_total_iter),
                     solver_options=dict(solver_options), time_limit_s=time_limit_s,
                     time_limit_clock=time_limit_clock)
     ok = bool(scores.feasible)
     diagnostics = dict(log=log, final_fractions=rho, used=name, attempts=[nm for nm, _ in tries],
                        nlp_setup_time_s=setup_s, timed_out=bool(timed_out[0]),
+                       iteration_budget_spent=bool(budget_spent[0]),
                        nlp_setup_time_first_build_s=nlp.setup_time_s, ipopt_time_s=solve_s,
                        min_rigidity_1ms=float(scores.min_rigidity), epigraph_kappa=float(np.sqrt(max(tau_n, 0.0))),
                        n_check_points=int(nlp.n_points))

@@ -105,3 +105,13 @@ def test_independent_check_agrees_with_score_motion(planned, task_id):
     assert c["n_samples"] == res.t.size
     assert c["peak_effort_ratio"] == pytest.approx(s.peak_effort_ratio, rel=1e-8)
     assert c["min_rigidity"] == pytest.approx(s.min_rigidity, abs=1e-7)
+
+
+def test_iteration_budget_stops_after_the_first_solve(robot):
+    task = pkm_env.make_task("rotate-singular", robot=robot)
+    out = plan_optimal(robot, task, fallback=False, max_total_iter=1)
+    d = out["diagnostics"]
+    assert d["iteration_budget_spent"] and not d["timed_out"]
+    solves = [e for e in d["log"] if e["status"] not in ("iteration_budget",)]
+    assert len(solves) == 1 and d["log"][-1]["status"] == "iteration_budget"
+    assert out["nit"] == solves[0]["iterations"]
