@@ -1,0 +1,20 @@
+"""training/zoo/README.md: every folder's held-out success / rigidity (and override rate) is its eval.json's."""
+
+import json
+import re
+from pathlib import Path
+
+ZOO = Path(__file__).resolve().parents[2] / "training" / "zoo"
+ROW = re.compile(r"^\| `(?P<name>[^`]+)` \|.*\| (?P<succ>\d+) % / (?P<rig>\d\.\d{3}) \|(?: (?P<ovr>[\d.]+) % \|)?$")
+
+
+def test_zoo_readme_rows_match_each_eval_json():
+    rows = [m for line in (ZOO / "README.md").read_text().splitlines() if (m := ROW.match(line.strip()))]
+    folders = sorted(p.name for p in ZOO.iterdir() if (p / "eval.json").is_file())
+    assert sorted(m["name"] for m in rows) == folders, "every zoo folder has one README row"
+    for m in rows:
+        summary = json.loads((ZOO / m["name"] / "eval.json").read_text())["summary"]["random"]
+        assert int(m["succ"]) == round(100 * summary["success_rate"]), m["name"]
+        assert float(m["rig"]) == round(summary["mean_min_rigidity"], 3), m["name"]
+        if m["ovr"] is not None:
+            assert float(m["ovr"]) == round(100 * summary["override_rate"], 1), m["name"]
