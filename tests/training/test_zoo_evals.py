@@ -32,3 +32,25 @@ def test_eval_json_benchmark_entries_are_reproduced(folder):
         for key in ("peak_effort_ratio", "min_rigidity", "mean_rigidity"):
             assert got[key] == pytest.approx(want[key], rel=1e-5, abs=1e-9), (task_id, key)
     env.close()
+
+
+@pytest.mark.parametrize("folder", FOLDERS, ids=[f.name for f in FOLDERS])
+def test_eval_json_heldout_entries_are_reproduced(folder):
+    """10 of the held-out random tasks (seeds 10000-10009) of each ``eval.json``, by a fresh rollout."""
+    from baselines.policies import load_policy
+    from training.evaluate import evaluate_task, make_eval_env
+
+    policy = load_policy(folder)
+    shipped = [e for e in json.loads((folder / "eval.json").read_text())["tasks"] if e["task_id"] == "random"][:10]
+    assert [e["seed"] for e in shipped] == list(range(10000, 10010))
+    env = make_eval_env({k: v for k, v in (policy.meta.get("env_kwargs") or {}).items() if k != "task"})
+    for want in shipped:
+        got = evaluate_task(env, policy, "random", want["seed"])
+        assert (got["success"], got["terminated"], got["steps"]) == (want["success"], want["terminated"],
+                                                                    want["steps"]), want["seed"]
+        if want["peak_effort_ratio"] > 2.0 or want["terminated"]:   # ill-conditioned near a singularity
+            assert got["min_rigidity"] == pytest.approx(want["min_rigidity"], abs=1e-2), want["seed"]
+            continue
+        for key in ("peak_effort_ratio", "min_rigidity", "mean_rigidity"):
+            assert got[key] == pytest.approx(want[key], rel=1e-5, abs=1e-9), (want["seed"], key)
+    env.close()
