@@ -47,7 +47,8 @@ from .params import RobotParams
 from .tasks import HELDOUT_SEEDS, VALIDATION_SEEDS, Task
 
 __all__ = ["TaskBank", "get_bank", "training_seeds", "training_index", "resolve_cache_dir", "bank_key", "DEFAULT_SIZE",
-           "CACHE_ENV", "COLUMNS", "BANK_FORMAT", "EXCLUDED_SEEDS", "RULE_FIELDS"]
+           "CACHE_ENV", "COLUMNS", "COL_DURATION", "COL_X_START", "COL_X_END",
+           "COL_START_ZETA", "BANK_FORMAT", "EXCLUDED_SEEDS", "RULE_FIELDS"]
 
 #: seeds in the bank by default (a few seconds to build with the ``fast`` extra)
 DEFAULT_SIZE = 4096
@@ -60,6 +61,9 @@ RULE_FIELDS = ("h", "a", "l2", "l3", "gamma", "sigma", "zeta_max")
 #: columns of a row
 COLUMNS = ("seed", "duration", "x_start", "y_start", "alpha_start", "x_end", "y_end", "alpha_end",
            "zeta1_start", "zeta2_start", "zeta3_start", "branch_sign", "branch_bound", "other_branch_bound")
+#: positions in a row of the duration and of the first entry of X_start, X_end and start_zeta (3 each)
+COL_DURATION, COL_X_START, COL_X_END, COL_START_ZETA = (COLUMNS.index(c) for c in
+                                                        ("duration", "x_start", "x_end", "zeta1_start"))
 #: seed ranges never in the bank, sorted
 EXCLUDED_SEEDS = (VALIDATION_SEEDS, HELDOUT_SEEDS)
 _MAGIC = float(0x504B4D42)          # "PKMB"
@@ -258,6 +262,8 @@ class TaskBank:
     Attributes
     ----------
     rows : (size, len(COLUMNS)) float64 ndarray (read-only, memory-mapped)
+    array : (size, len(COLUMNS)) float64 ndarray
+        The same memory as a plain (read-only) ndarray, for the compiled reset and fast indexing.
     seeds : (size,) int64 ndarray
     path : pathlib.Path
 
@@ -275,7 +281,7 @@ class TaskBank:
         self.path = resolve_cache_dir(cache_dir) / f"task-bank-{self.key}.npy"
         self.rows = _open(params, self.path, self.key, self.size, progress, float(lock_timeout))
         self.seeds = self.rows[:, 0].astype(np.int64)
-        self._plain = np.asarray(self.rows)         # the same memory without np.memmap's slower indexing
+        self.array = np.asarray(self.rows)          # the same memory without np.memmap's slower indexing
         self._tasks: dict = {}
 
     def __len__(self) -> int:
@@ -287,7 +293,7 @@ class TaskBank:
         if task is None:
             if not 0 <= index < self.size:
                 raise InvalidInputError(f"index must be in [0, {self.size}), got {index!r}")
-            task = _row_task(self._plain[index])
+            task = _row_task(self.array[index])
             self._tasks[index] = task
         return task
 

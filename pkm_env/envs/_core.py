@@ -24,7 +24,9 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..evaluator import evaluate, quintic_path, robot_constants
+from ..task_bank import COL_DURATION, COL_START_ZETA, COL_X_END, COL_X_START
 from . import _reward
+from ._task_slots import TaskSlots
 from .action_modes import DEFAULT_ACTION_MODE, KAPPA_GUARD, REACH_GUARD, AccelerationMode, check_action_mode
 
 __all__ = ["Core", "DEFAULT_REWARD_WEIGHTS", "OBS_SIZE", "PREVIEW_TIMES", "EFFORT_RATIO_CAP", "ActionRamp",
@@ -53,14 +55,21 @@ STEP_KEYS = {"reward": float, "terminated": bool, "truncated": bool, "stroke_exi
              "action_clipped_total": int, "t": float, "action_infeasible": bool}
 _BOOL_KEYS = [k for k, v in STEP_KEYS.items() if v is bool]
 _INT_KEYS = [k for k, v in STEP_KEYS.items() if v is int]
+_BOOL_ROWS = np.array([j for j, v in enumerate(STEP_KEYS.values()) if v is bool])
+_INT_ROWS = np.array([j for j, v in enumerate(STEP_KEYS.values()) if v is int])
+#: (key, block, row) of :meth:`Core.info_arrays`: block 0 the float rows, 1 the bool rows, 2 the int rows
+_INFO_LAYOUT = [(k, 1, _BOOL_ROWS.tolist().index(j)) if v is bool else
+                ((k, 2, _INT_ROWS.tolist().index(j)) if v is int else (k, 0, j))
+                for j, (k, v) in enumerate(STEP_KEYS.items())]
 
 try:  # the optional compiled step (extra "fast"); PKM_ENV_BACKEND=numpy forces the numpy code
     if os.environ.get("PKM_ENV_BACKEND", "").lower() == "numpy":
         raise ImportError
     from . import _numba_obs as _nbo
     from . import _numba_step as _nb
+    from . import _numba_vector as _nbv
 except ImportError:
-    _nb = _nbo = None
+    _nb = _nbo = _nbv = None
 
 
 def numba_available() -> bool:
@@ -157,7 +166,7 @@ class Core:
         self.zeta, self.zd = z3.copy(), z3.copy()
         self.step_idx = np.zeros(n, dtype=np.int64)
         self.X0, self.dX, self.T = z3.copy(), z3.copy(), np.ones(n)
-        self.tasks = [None] * n
+        self.tasks = TaskSlots(n)
         self.kappa = np.zeros(n)
         self.det = np.zeros(n)
         self.margin = np.zeros((n, 3))
@@ -200,6 +209,31 @@ class Core:
         z0 = np.broadcast_to(np.array([t.start_zeta for t in rows]), (len(idx), 3))
         for i, t in zip(idx, tasks):
             self.tasks[i] = t
+        self._reset_rest(idx, z0)
+
+    def reset_rows(self, idx: np.ndarray, bank, rows: np.ndarray):
+        """:meth:`reset` to the tasks of the rows ``rows`` (m,) int64 of ``bank`` (a ``TaskBank``), no Task built.
+
+        With the compiled backend one call (:func:`._numba_vector.reset_rows_nb`) for all the envs ``idx``
+        (m,) int64; the same state, bit for bit, as :meth:`reset` with the rows' ``Task`` objects.
+        """
+        self.tasks.set_rows(idx, rows, bank)
+        R = bank.array
+        if self.backend != "numba":
+            g = R[rows]
+            xs = g[:, COL_X_START:COL_X_START + 3]
+            self.X0[idx], self.dX[idx] = xs, g[:, COL_X_END:COL_X_END + 3] - xs
+            self.T[idx] = g[:, COL_DURATION]
+            return self._reset_rest(idx, g[:, COL_START_ZETA:COL_START_ZETA + 3])
+        _nbv.reset_rows_nb(self._kv, R, rows, idx, self.params.zeta_max * (1 + 1e-9), self.X0, self.dX, self.T,
+                           self.zeta, self.zd, self.step_idx, self.ratio, self.clipped_total, self.L0, self.kappa,
+                           self.det, self.margin, self.s_peak, self.s_kmin, self.s_ksum, self.s_count, self.s_stroke,
+                           self.s_speed, self.s_cross, self.s_reach)
+        if self.record:
+            self._record_start(idx)
+
+    def _reset_rest(self, idx, z0):
+        """The rest of a reset once the path (X0, dX, T) of the envs ``idx`` is set: zeta ``z0`` (m, 3), at rest."""
         self.zeta[idx] = z0
         self.zd[idx] = 0.0
         self.step_idx[idx] = 0
@@ -232,9 +266,13 @@ class Core:
         self.s_cross[idx] = self.det[idx] == 0.0
         self.s_reach[idx] = reach
         if self.record:
-            self._grow_history(int(np.max([math.ceil(t.duration / self.dt - _T_EPS) for t in tasks])))
-            self.zeta_hist[idx, 0] = z0
-            self.v_hist[idx, 0] = 0.0
+            self._record_start(idx)
+
+    def _record_start(self, idx):
+        """The first entry of the motion record of the envs ``idx`` (after their reset)."""
+        self._grow_history(int(np.max(np.ceil(self.T[idx] / self.dt - _T_EPS))))
+        self.zeta_hist[idx, 0] = self.zeta[idx]
+        self.v_hist[idx, 0] = 0.0
 
     def _margin(self, d2):
         d = np.sqrt(d2)
@@ -267,11 +305,18 @@ class Core:
         return self._O
 
     @staticmethod
-    def info_arrays(O: np.ndarray) -> dict:
-        """The step outputs as a dict of typed (n,) arrays (bool, int or float per :data:`STEP_KEYS`)."""
-        O = O.copy()                    # rows: contiguous (n,) arrays, independent of the buffer
-        return {key: (O[j] != 0) if kind is bool else (O[j].astype(np.int64) if kind is int else O[j])
-                for j, (key, kind) in enumerate(STEP_KEYS.items())}
+    def info_arrays(O: np.ndarray, zero: np.ndarray | None = None) -> dict:
+        """The step outputs as a dict of typed (n,) arrays (bool, int or float per :data:`STEP_KEYS`).
+
+        ``zero``: (m,) int, envs whose outputs are set to 0 (False) (the vector env's just-reset envs).
+        Every entry is a row of one of three fresh blocks (float, bool, int), independent of ``O``.
+        """
+        F = O.copy()
+        if zero is not None and zero.size:
+            F[:, zero] = 0.0
+        Bo, In = F[_BOOL_ROWS] != 0.0, F[_INT_ROWS].astype(np.int64)
+        blocks = (F, Bo, In)
+        return {key: blocks[b][r] for key, b, r in _INFO_LAYOUT}
 
     @staticmethod
     def info_row(O: np.ndarray, i: int) -> dict:
@@ -458,6 +503,57 @@ class Core:
                 "stroke_ok": stroke, "speed_ok": speed, "singularity_crossing": cross,
                 "disturbed_final_error_mm": nan, "disturbed_final_error_deg": nan,
                 "disturbed_max_error_mm": nan, "disturbed_max_error_deg": nan}
+
+    #: keys of :meth:`fast_scores_masked`: its float rows, its bool rows and the disturbance entries (NaN)
+    _SCORE_FLOATS = ("peak_effort_ratio", "min_rigidity", "mean_rigidity")
+    _SCORE_BOOLS = ("feasible", "stroke_ok", "speed_ok", "singularity_crossing")
+    _SCORE_ORDER = ("peak_effort_ratio", "feasible", "min_rigidity", "mean_rigidity", "stroke_ok", "speed_ok",
+                    "singularity_crossing")
+    _DISTURBED = ("disturbed_final_error_mm", "disturbed_final_error_deg", "disturbed_max_error_mm",
+                  "disturbed_max_error_deg")
+
+    def fast_scores_masked(self, idx: np.ndarray, terminated: np.ndarray) -> dict:
+        """:meth:`fast_scores_arrays` of the envs ``idx`` (m,) int as (n,) arrays with Gymnasium's ``_key`` masks.
+
+        The vector env's ``info["episode_scores"]``: entries of other envs are 0 (False) and masked out;
+        after a termination (``terminated`` (n,) bool) ``feasible`` is False and the ``disturbed_*``
+        entries (NaN: no disturbance study) are masked out, and left out where every env in ``idx``
+        terminated. Compiled (:func:`._numba_vector.scores_nb`) where available.
+        """
+        nk = len(self._SCORE_ORDER)
+        F, Bo, alive = (self._score_blocks if self.backend == "numba" else self._score_blocks_numpy)(idx, terminated)
+        rows = {**{k: F[j] for j, k in enumerate(self._SCORE_FLOATS)},
+                **{k: Bo[j] for j, k in enumerate(self._SCORE_BOOLS)}}
+        out = {}
+        for j, key in enumerate(self._SCORE_ORDER):
+            out[key], out["_" + key] = rows[key], Bo[4 + j]
+        if alive:
+            for j, key in enumerate(self._DISTURBED):
+                out[key], out["_" + key] = F[3 + j], Bo[4 + nk + j]
+        return out
+
+    def _score_blocks(self, idx, terminated):
+        """The blocks of :meth:`fast_scores_masked` (:func:`._numba_vector.scores_nb`): ``F, Bo, alive``."""
+        n, nd = self.n, len(self._DISTURBED)
+        F, Bo = np.empty((3 + nd, n)), np.empty((4 + len(self._SCORE_ORDER) + nd, n), dtype=bool)
+        alive = _nbv.scores_nb(idx, terminated, self.s_peak, self.s_kmin, self.s_ksum, self.s_count, self.s_stroke,
+                               self.s_speed, self.s_cross, self.s_reach, F, Bo)
+        return F, Bo, alive
+
+    def _score_blocks_numpy(self, idx, terminated):
+        """:meth:`_score_blocks` from :meth:`fast_scores_arrays` (numpy)."""
+        n, nk, nd = self.n, len(self._SCORE_ORDER), len(self._DISTURBED)
+        F, Bo = np.zeros((3 + nd, n)), np.zeros((4 + nk + nd, n), dtype=bool)
+        v = self.fast_scores_arrays(idx)
+        for j, key in enumerate(self._SCORE_FLOATS):
+            F[j, idx] = v[key]
+        for j, key in enumerate(self._SCORE_BOOLS):
+            Bo[j, idx] = v[key]
+        Bo[0] &= ~terminated
+        Bo[4:4 + nk, idx] = True
+        has = Bo[4] & ~terminated       # a terminated episode has no disturbance study (as the single env)
+        F[3:, has], Bo[4 + nk:] = math.nan, has
+        return F, Bo, int(has.sum())
 
     def motion(self, i: int):
         """The 1 ms record ``t, zeta, zetadot, zetaddot`` of env ``i``'s motion on ``task.sample_times()``."""

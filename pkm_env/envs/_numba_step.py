@@ -34,8 +34,10 @@ reward_nb = njit(cache=True, fastmath=FM, error_model="numpy", inline="always")(
 unpack_step = make_unpacker(_reward.StepConstants)
 
 #: envs per block: the sub-sample loop runs over the envs of a block with all per-env values in rows of
-#: one scratch vector ``W[row * B + j]`` (compile-time offsets: LLVM proves the rows disjoint and vectorises)
-B = 32
+#: one scratch vector ``W[row * B + j]`` (compile-time offsets: LLVM proves the rows disjoint and vectorises).
+#: 16 (W: 7.8 KiB) measured ~10 % faster than 32 at 1024 envs on a loaded 2-core machine (shared caches);
+#: the per-env arithmetic does not depend on B (bit-identical results)
+B = 16
 #: rows of W. Per env for the whole step: zeta, zetadot and zetaddot of the step (3 each), the task's start
 #: pose and its change (3 each), 6 effort-ratio maxima (RA0..RA0+5), then one row each (TS..SREACH: start
 #: time, 1 / duration, duration, u(alpha_ref), alpha_ref and the running maxima/minima/flags); per sub-sample:

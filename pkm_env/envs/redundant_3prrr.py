@@ -66,7 +66,8 @@ class TaskCache:
         """A ``random`` training task drawn with ``rng`` (from the first ``pool`` training seeds if given)."""
         if not self.bank_size:
             return self.get("random", draw_training_seed(rng, pool))
-        i = int(rng.random() * (self.bank_size if pool is None else pool))   # uniform; 3x cheaper than integers
+        # uniform; 3x cheaper than integers (the vector env draws the same: vector.UniformStreams.take_rows)
+        i = int(rng.random() * (self.bank_size if pool is None else pool))
         if i < self.bank_size and not self.lazy:
             return self.bank.task(i)
         return self.get("random", int(training_seeds(i)))

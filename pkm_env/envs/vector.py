@@ -20,6 +20,7 @@ from gymnasium.vector.utils import batch_space
 
 from ..errors import InvalidInputError
 from ..scores import score_motion
+from ..task_bank import training_seeds
 from . import _core
 from .redundant_3prrr import check_common, init_common, select_task, terminated_scores
 from .rendering import Renderer
@@ -27,6 +28,51 @@ from .rendering import Renderer
 __all__ = ["Redundant3PRRRVectorEnv"]
 
 _MODES = {"next_step": AutoresetMode.NEXT_STEP, "same_step": AutoresetMode.SAME_STEP}
+
+
+class UniformStreams:
+    """The ``rng.random()`` draws of each env's generator, drawn ahead in blocks (for the task draws).
+
+    ``take(idx)`` returns env i's next draw for each i in ``idx`` (m,) int: the values that successive
+    ``rngs[i].random()`` calls return (``Generator.random(k)`` fills from the same stream in order), at
+    the cost of a few numpy calls for all the envs instead of one generator call per env.
+
+    Parameters
+    ----------
+    rngs : list of numpy.random.Generator
+        One per env; advanced by ``block`` draws each time an env's drawn values run out.
+    block : int
+        Draws per refill.
+
+    """
+
+    def __init__(self, rngs, block: int = 32):
+        self.rngs, self.block = rngs, int(block)
+        self.values = np.empty((len(rngs), self.block))
+        self.next = np.full(len(rngs), self.block, dtype=np.int64)     # all empty: filled at the first take
+
+    def take(self, idx: np.ndarray) -> np.ndarray:
+        """The next draw (len(idx),) float64 in [0, 1) of each env ``idx`` (distinct ints)."""
+        self._refill(idx)
+        pos = self.next[idx]
+        self.next[idx] = pos + 1
+        return self.values[idx, pos]
+
+    def take_rows(self, idx: np.ndarray, scale: int, limit: int):
+        """``int(take(idx) * scale)`` (len(idx),) int64 and how many are ``>= limit`` (one compiled call)."""
+        if _core.numba_available():
+            out = np.empty(len(idx), dtype=np.int64)
+            beyond = _core._nbv.draw_nb(self.values, self.next, idx, scale, limit, out)
+            if beyond >= 0:
+                return out, beyond
+        out = (self.take(idx) * scale).astype(np.int64)
+        return out, int(np.count_nonzero(out >= limit))
+
+    def _refill(self, idx):
+        pos = self.next[idx]
+        for i in idx[pos >= self.block]:
+            self.values[i] = self.rngs[i].random(self.block)
+            self.next[i] = 0
 
 
 class Redundant3PRRRVectorEnv(VectorEnv):
@@ -83,6 +129,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._rngs = None
+        self._uniform = None
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
         self._renderers = None
         self._reasons = None
@@ -101,6 +148,8 @@ class Redundant3PRRRVectorEnv(VectorEnv):
             self._rngs = [seeding.np_random(s)[0] for s in seed]
         else:
             raise InvalidInputError(f"seed must be None, an int or a list of {n} ints, got {seed!r}")
+        if seed is not None or self._uniform is None:
+            self._uniform = UniformStreams(self._rngs)
         self._options = options
         self._reset_envs(np.arange(n), options)
         self._autoreset[:] = False
@@ -108,6 +157,21 @@ class Redundant3PRRRVectorEnv(VectorEnv):
 
     def _reset_envs(self, idx, options=None):
         spec = options.get("task", self.task_spec) if isinstance(options, dict) else self.task_spec
+        opts = options if isinstance(options, dict) else {}
+        plain = (spec == "random" and (options is None or isinstance(options, dict))
+                 and set(opts) <= {"task", "task_seed"} and opts.get("task_seed") is None)
+        cache = self._tasks
+        if plain and cache.bank_size and not cache.lazy:    # draws from the bank: one compiled reset of the rows
+            draws, beyond = self._uniform.take_rows(idx, cache.bank_size if self.task_pool is None else self.task_pool,
+                                                    cache.bank_size)
+            if beyond:                  # a task_pool larger than the bank: those tasks as Task objects
+                out = np.flatnonzero(draws >= cache.bank_size)
+                self._core.reset(idx[out], [cache.get("random", int(training_seeds(k))) for k in draws[out]])
+                inside = draws < cache.bank_size
+                idx, draws = idx[inside], draws[inside]
+            if idx.size:
+                self._core.reset_rows(idx, cache.bank, draws)
+            return
         if spec != "random":            # the same task for all (no draw from the envs' generators)
             tasks = [select_task(self.task_spec, options, self._rngs[idx[0]], self._tasks, self.task_pool)] * len(idx)
         else:                           # the first call checks the options; a plain draw needs no more
@@ -121,8 +185,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
 
     def _reset_info(self, mask):
         c = self._core
-        return {"task_id": np.array([t.task_id for t in c.tasks], dtype=object), "_task_id": mask,
-                "duration": c.T.copy(), "_duration": mask}
+        return {"task_id": c.tasks.task_ids(), "_task_id": mask, "duration": c.T.copy(), "_duration": mask}
 
     def step(self, actions):
         """Step every env with ``actions`` (num_envs, 3); autoreset as ``autoreset_mode`` says."""
@@ -136,20 +199,17 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         c = self._core
         next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
         pending = self._autoreset.copy() if next_step else np.zeros(self.num_envs, dtype=bool)
-        out = c.info_arrays(c.step(a))          # the pending envs' rows are discarded below
+        ip = np.flatnonzero(pending)    # as SyncVectorEnv: the envs reset now carry no step info (zeros, masked)
+        out = c.info_arrays(c.step(a), ip)
         keep = ~pending
         reward = out.pop("reward")
-        terminated, truncated = out.pop("terminated") & keep, out.pop("truncated") & keep
+        terminated, path_end = out.pop("terminated"), out.pop("truncated")     # path_end: the env's own truncation
         stroke, _ = out.pop("stroke_exit"), out.pop("unreachable")
+        truncated = path_end
         if self.max_episode_steps is not None:
-            truncated |= keep & ~terminated & (c.step_idx >= self.max_episode_steps)
+            truncated = path_end | (keep & ~terminated & (c.step_idx >= self.max_episode_steps))
         done = terminated | truncated
-        info = dict(out)
-        ip = np.flatnonzero(pending)
-        for key in out:
-            if ip.size:                 # as SyncVectorEnv: the reset envs carry no step info (zeros, masked)
-                info[key][ip] = 0       # (fresh arrays from info_arrays: in place)
-            info["_" + key] = keep
+        info = {**out, **{"_" + key: keep for key in out}}
         if terminated.any():
             if self._reasons is None:   # np.full of an object is slow: copy a template
                 self._reasons = np.full(self.num_envs, "unreachable", dtype=object)
@@ -157,15 +217,13 @@ class Redundant3PRRRVectorEnv(VectorEnv):
             reason[stroke] = "stroke"
             info["termination_reason"] = reason
             info["_termination_reason"] = terminated
-        scored = terminated | (truncated & (c.step_idx * c.dt >= c.T - 1e-9))
+        scored = terminated | path_end
         if self.episode_scores is not None and scored.any():
             info["episode_scores"] = self._scores(np.flatnonzero(scored), terminated)
             info["_episode_scores"] = scored
         if next_step:
-            idx = np.flatnonzero(pending)
-            if idx.size:
-                self._reset_envs(idx, self._options)
-                reward[idx] = 0.0
+            if ip.size:                 # their reward is 0 (info_arrays)
+                self._reset_envs(ip, self._options)
             self._autoreset = done
             obs = c.observation()
         else:
@@ -194,19 +252,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         mask = np.zeros(self.num_envs, dtype=bool)
         mask[idx] = True
         if self.episode_scores == "fast":
-            out = {}
-            for key, v in c.fast_scores_arrays(idx).items():
-                out[key] = np.zeros(self.num_envs, dtype=v.dtype)
-                out[key][idx] = v
-                out["_" + key] = mask.copy()
-            out["feasible"] &= ~terminated
-            has = mask & ~terminated    # a terminated episode has no disturbance study (as the single env)
-            for key in [k for k in out if k.startswith("disturbed_")]:
-                if has.any():
-                    out[key][~has], out["_" + key] = 0.0, has.copy()
-                else:
-                    del out[key], out["_" + key]
-            return out
+            return c.fast_scores_masked(idx, terminated)
         rows = {}
         for i in idx:
             if terminated[i]:

@@ -211,3 +211,66 @@ def test_vector_exact_scores_equal_fast_scores():
             continue
         np.testing.assert_allclose(infos["fast"][key].astype(float), v.astype(float), rtol=1e-7, atol=1e-8,
                                    err_msg=key)
+
+
+def _assert_info_equal(i1, i2, path="info"):
+    """Every entry of the info dicts ``i1`` and ``i2`` is equal, bit for bit (dtype included)."""
+    assert list(i1) == list(i2), path
+    for key, v2 in i2.items():
+        v1 = i1[key]
+        if isinstance(v2, dict):
+            _assert_info_equal(v1, v2, f"{path}[{key}]")
+        elif key == "final_obs":
+            for a, b in zip(v1, v2):
+                assert (a is None and b is None) or np.array_equal(a, b), f"{path}[{key}]"
+        else:
+            assert v1.dtype == v2.dtype, f"{path}[{key}]"
+            np.testing.assert_array_equal(v1, v2, err_msg=f"{path}[{key}]")
+
+
+@pytest.mark.parametrize("backend, mode", [("numba", "next_step"), ("numba", "same_step"), ("numpy", "next_step")])
+def test_bank_resets_equal_the_task_resets_bit_for_bit(backend, mode):
+    """The vector env resets its envs from the task bank's rows in one call (no Task objects), draws
+    their tasks from uniform draws taken ahead and gathers the episode scores in one call. Against the
+    same vector env resetting through the rows' Task objects one at a time (``Core.reset``, as the
+    single env) with the numpy scores: the same observations, rewards, flags and infos bit for bit over
+    many autoresets (uniform random actions: terminations as well as truncations). Against single envs
+    with the same seeds (SyncVectorEnv): the same task at every reset (their generators' draws)."""
+    from pkm_env.envs import numba_available
+
+    if backend == "numba" and not numba_available():
+        pytest.skip("numba backend not available")
+    n, steps = (40, 450) if backend == "numba" else (5, 260)
+    kw = dict(task="random", episode_scores="fast", autoreset_mode=mode)
+    native, ref = Redundant3PRRRVectorEnv(n, **kw), Redundant3PRRRVectorEnv(n, **kw)
+    rc = ref._core
+    rc.reset_rows = lambda idx, bank, rows: rc.reset(idx, [bank.task(int(r)) for r in rows])
+    rc._score_blocks = rc._score_blocks_numpy
+    if backend == "numpy":
+        native._core.backend = rc.backend = "numpy"
+    o1, i1 = native.reset(seed=11)
+    o2, i2 = ref.reset(seed=11)
+    np.testing.assert_array_equal(o1, o2)
+    _assert_info_equal(i1, i2)
+    seeds = [[t.seed] for t in native._core.tasks]           # each env's sequence of tasks
+    rng = np.random.default_rng(0)
+    terminations = 0
+    for k in range(steps):
+        a = rng.uniform(-1, 1, (n, 3)) if k % 4 == 0 else rng.uniform(-0.2, 0.2, (n, 3))
+        r1, r2 = native.step(a), ref.step(a)
+        for x, y in zip(r1[:4], r2[:4]):
+            np.testing.assert_array_equal(x, y)
+        _assert_info_equal(r1[4], r2[4])
+        for i in np.flatnonzero(native._core.step_idx == 0):  # reset in this step
+            seeds[i].append(native._core.tasks[i].seed)
+        terminations += int(r1[2].sum())
+    assert sum(len(s) - 1 for s in seeds) >= n and terminations >= 3
+    for i in range(0, n, 7):            # a single env with the same seed draws the same tasks
+        single = Redundant3PRRR(task="random")
+        got = [single.reset(seed=11 + i)[1]["task_seed"]] + [single.reset()[1]["task_seed"] for _ in seeds[i][1:]]
+        assert got == seeds[i]
+    i = int(np.flatnonzero(native._core.tasks.row >= 0)[0])       # a bank row: its Task built on request
+    t1, t2 = native._core.tasks[i], rc.tasks[i]
+    assert t1.seed == t2.seed
+    for f in ("duration", "X_start", "X_end", "start_zeta", "branch_sign", "branch_bound"):
+        np.testing.assert_array_equal(getattr(t1, f), getattr(t2, f))
