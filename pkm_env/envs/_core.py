@@ -65,11 +65,12 @@ _INFO_LAYOUT = [(k, 1, _BOOL_ROWS.tolist().index(j)) if v is bool else
 try:  # the optional compiled step (extra "fast"); PKM_ENV_BACKEND=numpy forces the numpy code
     if os.environ.get("PKM_ENV_BACKEND", "").lower() == "numpy":
         raise ImportError
+    from ..evaluator.interval_nb import interval_nb as _interval_nb
     from . import _numba_obs as _nbo
     from . import _numba_step as _nb
     from . import _numba_vector as _nbv
 except ImportError:
-    _nb = _nbo = _nbv = None
+    _nb = _nbo = _nbv = _interval_nb = None
 
 
 def numba_available() -> bool:
@@ -148,9 +149,9 @@ class Core:
         self.action_mode = check_action_mode(action_mode)
         self.accel = AccelerationMode(params, self.dt) if action_mode == "acceleration" else None
         self._acc, self._infeasible = np.zeros((n, 3)), np.zeros(n, bool)
-        if self.accel is not None:      # the constants of _numba_step.accel_nb
+        if self.accel is not None:      # the constants of evaluator.interval_nb.interval_nb (its AM_FIELDS)
             am = self.accel
-            self._am = np.concatenate([[am.decel, am.amax, am.zmax], am.fmax, am.viscous,
+            self._am = np.concatenate([[self.dt, am.vmax, am.decel, am.amax, am.zmax], am.fmax, am.viscous,
                                        [REACH_GUARD, KAPPA_GUARD]])
             self._kv_nf = np.array(robot_constants(am.params))      # the robot without friction
         self.offsets = np.arange(1, self.K + 1) * SUB_DT
@@ -289,8 +290,8 @@ class Core:
         if self.backend == "numba":
             acc_mode = self.accel is not None
             if acc_mode:                # stage 1 of the acceleration mode: the admissible interval
-                _nb.accel_nb(self._kv_nf, self._sv, self.offsets, action, self.zeta, self.zd, self.step_idx, self.X0,
-                             self.dX, self.T, self._am, self._acc, self._infeasible)
+                _interval_nb(self._kv_nf, self.offsets, action, self.zeta, self.zd, self.step_idx, self.X0, self.dX,
+                             self.T, self._am, self._acc, self._infeasible)
                 self._O[-1] = self._infeasible
             _nb.step_nb(self._kv, self._sv, self.offsets, action, self.zeta, self.zd, self.step_idx, self.X0,
                         self.dX, self.T, self.kappa, self.det,

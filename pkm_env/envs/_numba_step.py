@@ -26,7 +26,7 @@ from ..evaluator import RobotConstants, cache
 from ..evaluator.numba_backend import FM, make_unpacker, quintic_nb, rotate, sample, sgn, unpack_robot
 from . import _reward
 
-__all__ = ["step_nb", "rest_nb", "apply_action_nb", "reward_nb", "accel_nb"]
+__all__ = ["step_nb", "rest_nb", "apply_action_nb", "reward_nb"]
 
 #: the reward of :mod:`pkm_env.envs._reward`, compiled (inlined into :func:`step_nb`)
 reward_nb = njit(cache=True, fastmath=FM, error_model="numpy", inline="always")(_reward.reward_terms)
@@ -82,7 +82,8 @@ def apply_action_nb(sc, action, i, zeta, zd, X0, dX, W, j, acc_mode, acc_in):
 
     The command ``v1 = clip(action) vmax`` is reached linearly from ``v0`` (constant zetaddot
     ``(v1 - v0) / dt``); with ``acc_mode`` (``action_mode="acceleration"``) the zetaddot is ``acc_in[i]``
-    (from :func:`accel_nb`). Writes zeta, v0 and zetaddot (ZE0, V00, ACC0) and the task's start pose and
+    (from :func:`pkm_env.evaluator.interval_nb.interval_nb`).
+    Writes zeta, v0 and zetaddot (ZE0, V00, ACC0) and the task's start pose and
     change (XS0, DX0). Returns the number of clipped action entries.
     """
     clipped = 0
@@ -220,7 +221,8 @@ def step_nb(kv, sv, offsets, action, zeta, zd, step_idx, X0, dX, T, kappa_s, det
     """Advance all envs; writes the state in place and the step's outputs in ``O`` (22, n).
 
     ``acc_mode``: the zetaddot of the step is ``acc_in`` (n, 3) (``action_mode="acceleration"``, from
-    :func:`accel_nb`) instead of the velocity command's ramp; ``action`` still counts the clipping.
+    :func:`pkm_env.evaluator.interval_nb.interval_nb`) instead of the velocity command's ramp; ``action``
+    still counts the clipping.
 
     ``kv, sv``: ``np.array`` of the :class:`pkm_env.evaluator.RobotConstants` and of the
     :class:`pkm_env.envs._reward.StepConstants` (unpacked here into the named tuples ``kc, sc``).
@@ -316,137 +318,4 @@ def step_nb(kv, sv, offsets, action, zeta, zd, step_idx, X0, dX, T, kappa_s, det
                         record, zh, vh, O, acc_mode)
 
 
-# ------------------------------------------------------------------ action_mode="acceleration"
-@njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
-def _upper_stroke(z, v, dt, zmax, decel):
-    """``action_modes._upper_stroke`` for one axis."""
-    r = zmax - z - 0.5 * v * dt
-    if r >= 0.0:
-        half = 0.5 * decel * dt
-        return (-half + math.sqrt(half * half + 2.0 * decel * r) - v) / dt
-    return -v * v / (2.0 * max(zmax - z, 1e-300))
-
-
-@njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
-def _combine(plo, phi, slo, shi):
-    """``action_modes.combine`` for one axis."""
-    if slo > shi:
-        slo = shi = 0.5 * (slo + shi)
-    return min(max(slo, plo), phi), min(max(shi, plo), phi)
-
-
-@njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
-def _zeta_forces(kc, X0, dX, i, t, iT, ex, ey, zeta, zd, s, u0, u1, u2, rg, kg):
-    """The zeta forces of env ``i`` at ``s`` after the step's start ``t``, with ``u(alpha) = (ex, ey)``.
-
-    The zetaddot is ``(u0, u1, u2)`` (the state moving with it). Returns ``valid, guarded, F1, F2, F3``
-    (valid: reachable and not singular; guarded: also above the reach and rigidity guards).
-    """
-    sq, ds, dds = quintic_nb(min(max((t + s) * iT, 0.0), 1.0))
-    dsT, ddsT = ds * iT, dds * (iT * iT)
-    hs = 0.5 * s * s
-    reach, kap, _det, singular, _e0, _e1, _e2, f0, f1, f2, _t0, _t1, _t2, q0, q1, q2 = sample(
-        kc, X0[i, 0] + sq * dX[i, 0], X0[i, 1] + sq * dX[i, 1], ex, ey,
-        dsT * dX[i, 0], dsT * dX[i, 1], dsT * dX[i, 2], ddsT * dX[i, 0], ddsT * dX[i, 1], ddsT * dX[i, 2],
-        zeta[i, 0] + zd[i, 0] * s + u0 * hs, zeta[i, 1] + zd[i, 1] * s + u1 * hs, zeta[i, 2] + zd[i, 2] * s + u2 * hs,
-        zd[i, 0] + u0 * s, zd[i, 1] + u1 * s, zd[i, 2] + u2 * s, u0, u1, u2)
-    valid = reach and not singular
-    rmin, rmax = kc.reach_min, kc.reach_max
-    d0, d1, d2 = math.sqrt(q0), math.sqrt(q1), math.sqrt(q2)
-    mg = min(min(min(d0 - rmin, rmax - d0), min(d1 - rmin, rmax - d1)), min(d2 - rmin, rmax - d2))
-    return valid, valid and mg >= rg and kap >= kg, f0, f1, f2
-
-
-@njit(cache=True, fastmath=FM, error_model="numpy")
-def accel_nb(kv, sv, offsets, action, zeta, zd, step_idx, X0, dX, T, am, acc, infeasible):
-    """Stage 1 of ``action_mode="acceleration"``: ``action_modes.AccelerationMode.accelerations`` of every env.
-
-    The numpy code of :mod:`pkm_env.envs.action_modes`, same order. ``kv, sv`` as for :func:`step_nb`
-    (``kv`` of the robot without friction: ``action_modes.without_friction``); ``am``: ``decel, amax,
-    zmax, fmax (3), viscous (3), reach guard, kappa guard``. Writes ``acc`` (n, 3) [m/s^2] and
-    ``infeasible`` (n,) bool. The robot (:func:`sample`) is evaluated at zero zetaddot at the
-    step's start and its K sub-samples, and at the three unit zetaddots at the start and the end.
-    """
-    kc, sc = unpack_robot(kv), unpack_step(sv)
-    n, K = action.shape[0], offsets.shape[0]
-    P = K + 1
-    dt, vmax = sc.dt, sc.vmax
-    decel, amax, zmax, rg, kg = am[0], am[1], am[2], am[9], am[10]
-    inf = np.inf
-    t0, iT = np.empty(n), np.empty(n)
-    EX, EY = np.empty((P, n)), np.empty((P, n))
-    for i in range(n):                  # start times and u(alpha) at every sample
-        t0[i], iT[i] = step_idx[i] * dt, 1.0 / T[i]
-        a_ref = X0[i, 2] + quintic_nb(min(max(t0[i] * iT[i], 0.0), 1.0))[0] * dX[i, 2]
-        ex, ey = math.cos(a_ref), math.sin(a_ref)
-        EX[0, i], EY[0, i] = ex, ey
-        for p in range(1, P):
-            al = X0[i, 2] + quintic_nb(min(max((t0[i] + offsets[p - 1]) * iT[i], 0.0), 1.0))[0] * dX[i, 2]
-            if abs(al - a_ref) < 0.1:
-                EX[p, i], EY[p, i] = rotate(ex, ey, al - a_ref)
-            else:
-                EX[p, i], EY[p, i] = math.cos(al), math.sin(al)
-    F0 = np.empty((P, 3, n))
-    ok0 = np.empty((P, n), np.bool_)
-    Le = np.empty((2, 3, 3, n))         # [start/end, i, m]: dF_i per unit zetaddot_m
-    gd = np.ones(n, np.bool_)
-    lok = np.ones(n, np.bool_)
-    for p in range(P):
-        s = 0.0 if p == 0 else offsets[p - 1]
-        for i in range(n):              # zero zetaddot
-            ok, gi, f0, f1, f2 = _zeta_forces(kc, X0, dX, i, t0[i], iT[i], EX[p, i], EY[p, i], zeta, zd, s,
-                                              0.0, 0.0, 0.0, rg, kg)
-            F0[p, 0, i], F0[p, 1, i], F0[p, 2, i], ok0[p, i] = f0, f1, f2, ok
-            gd[i] = gd[i] and gi
-        if p == 0 or p == K:
-            q = 0 if p == 0 else 1
-            for e in range(3):
-                u0, u1, u2 = 1.0 if e == 0 else 0.0, 1.0 if e == 1 else 0.0, 1.0 if e == 2 else 0.0
-                for i in range(n):      # unit zetaddot e
-                    ok, gi, f0, f1, f2 = _zeta_forces(kc, X0, dX, i, t0[i], iT[i], EX[p, i], EY[p, i], zeta, zd,
-                                                      s, u0, u1, u2, rg, kg)
-                    gd[i] = gd[i] and gi
-                    lok[i] = lok[i] and ok and ok0[p, i]
-                    Le[q, 0, e, i], Le[q, 1, e, i] = f0 - F0[p, 0, i], f1 - F0[p, 1, i]
-                    Le[q, 2, e, i] = f2 - F0[p, 2, i]
-    klo, khi, flo, fhi, Lr = np.empty(3), np.empty(3), np.empty(3), np.empty(3), np.empty(3)
-    for i in range(n):                  # the intervals
-        for m in range(3):
-            z, v = zeta[i, m], zd[i, m]
-            lo, hi = -_upper_stroke(-z, -v, dt, zmax, decel), _upper_stroke(z, v, dt, zmax, decel)
-            lo, hi = _combine(lo, hi, (-vmax - v) / dt, (vmax - v) / dt)
-            klo[m], khi[m] = _combine(lo, hi, -amax, amax)
-            flo[m], fhi[m] = -inf, inf
-        for p in range(P):
-            if not (lok[i] and ok0[p, i]):
-                continue                # a singular or unreachable sample constrains nothing (numpy: non-finite)
-            s = 0.0 if p == 0 else offsets[p - 1]
-            w = s / offsets[K - 1]
-            for r in range(3):
-                for jj in range(3):
-                    Lr[jj] = Le[0, r, jj, i] + w * (Le[1, r, jj, i] - Le[0, r, jj, i])
-                Lr[r] += am[6 + r] * s
-                f_0 = F0[p, r, i] + am[6 + r] * zd[i, r]
-                dhi, dlo = 0.0, 0.0
-                for jj in range(3):
-                    if jj != r:
-                        x, y = Lr[jj] * klo[jj], Lr[jj] * khi[jj]
-                        dhi += max(x, y)
-                        dlo += min(x, y)
-                d = Lr[r]
-                clo, chi = -am[3 + r] - f_0 - dlo, am[3 + r] - f_0 - dhi
-                lo, hi = (clo / d, chi / d) if d > 0.0 else (chi / d, clo / d)
-                if d != 0.0 and abs(lo) < inf and abs(hi) < inf:
-                    flo[r], fhi[r] = max(flo[r], lo), min(fhi[r], hi)
-        meets = True
-        for r in range(3):
-            if not (flo[r] <= fhi[r] and flo[r] <= khi[r] and fhi[r] >= klo[r]):
-                meets = False
-            lo, hi = _combine(klo[r], khi[r], flo[r], fhi[r])
-            a = min(max(action[i, r], -1.0), 1.0)
-            pv = min(max(0.0, lo), hi)
-            acc[i, r] = pv + a * (hi - pv) if a >= 0.0 else pv + a * (pv - lo)
-        infeasible[i] = not (gd[i] and meets)
-
-
-cache.guard(__name__.rsplit(".", 1)[-1], [rest_nb, step_nb, accel_nb], depends=[_reward.__file__])
+cache.guard(__name__.rsplit(".", 1)[-1], [rest_nb, step_nb], depends=[_reward.__file__])

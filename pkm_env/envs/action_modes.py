@@ -24,7 +24,8 @@ accelerations at the step's first and last sample, the state moving with the acc
 The coupling of the axes (``dF_i / dzetaddot_j``, j != i, a few kg against ~433 kg on the diagonal) is
 bounded over the acceleration box of the other axes (interval arithmetic), so every axis gets its own
 interval and the three choices can be made independently. Cost: K + 7 robot evaluations per env-step
-on top of the step's K.
+on top of the step's K. The compiled copy of this module's rule (same order of operations, checked
+against it) is :func:`pkm_env.evaluator.interval_nb.interval_nb`.
 
 Shapes: every function broadcasts over leading batch axes ``(...)`` (the envs); chain quantities have a
 trailing axis of 3 (zeta_1..3).

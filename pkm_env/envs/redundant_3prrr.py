@@ -231,8 +231,9 @@ class Redundant3PRRR(gym.Env):
     (`tests/pkm_env/test_action_modes.py`, presets `prototype` and `with_friction`). The force bound
     relies on the reflected drive inertia: without it (`links_only`) the state moves too far within a
     step for the linear prediction, and the bound is not guaranteed. The observation is the same in both
-    modes. The interval costs K + 7 more robot evaluations per step (compiled: about 4-5x the CPU time of
-    a velocity-mode step at 1024 envs, measured on a loaded machine).
+    modes. The interval costs K + 7 more robot evaluations per step (compiled,
+    `pkm_env/evaluator/interval_nb.py`, vectorised over blocks of envs as the step: about 2x the CPU time
+    of a velocity-mode step at 1024 envs, measured on a loaded machine).
 
     ## Observation Space
     `Box(low, high, (32,), float32)`; each entry is scaled to O(1) and clipped to its bounds.

@@ -195,6 +195,36 @@ def test_numba_equals_numpy(action_mode, preset):
         np.testing.assert_array_equal(i1["action_infeasible"], i2["action_infeasible"])
 
 
+@pytest.mark.parametrize("dt, preset", [(0.01, "with_friction"), (0.1, "prototype")])
+def test_compiled_interval_equals_the_numpy_interval(dt, preset):
+    """The compiled interval kernel (blocks of envs, vectorised evaluations) against
+    ``AccelerationMode.accelerations`` on the states of random tasks: 37 envs (two full blocks and a
+    tail), every 3rd step of random motions; at dt = 0.1 s paths turn by more than 0.1 rad in a step."""
+    pytest.importorskip("numba")
+    from pkm_env.evaluator.interval_nb import B, interval_nb
+    from pkm_env.evaluator.numpy_backend import quintic_path
+
+    n = 2 * B + 5
+    env = Redundant3PRRRVectorEnv(n, task="random", robot_params=preset, action_mode="acceleration", dt=dt)
+    env.reset(seed=7)
+    c, rng = env._core, np.random.default_rng(1)
+    s = np.concatenate([[0.0], c.offsets])
+    compared = infeasible = 0
+    for k in range(60):
+        a = rng.uniform(-1.2, 1.2, (n, 3))
+        if k % 3 == 0:
+            acc, flag = np.empty((n, 3)), np.empty(n, bool)
+            interval_nb(c._kv_nf, c.offsets, a, c.zeta, c.zd, c.step_idx, c.X0, c.dX, c.T, c._am, acc, flag)
+            X, Xd, Xdd = quintic_path(c.X0, c.dX, c.T, (c.step_idx * c.dt)[:, None] + s)
+            ref, guaranteed = c.accel.accelerations(np.clip(a, -1, 1), c.zeta, c.zd, X, Xd, Xdd, s)
+            np.testing.assert_allclose(acc, ref, rtol=1e-7, atol=1e-9)
+            np.testing.assert_array_equal(flag, ~guaranteed)
+            compared += n
+            infeasible += int(flag.sum())
+        env.step(a)
+    assert compared >= 20 * n and infeasible < compared
+
+
 @pytest.mark.parametrize("action_mode", ["velocity", "acceleration"])
 def test_vector_env_equals_single_envs(action_mode):
     n, steps = 3, 250
