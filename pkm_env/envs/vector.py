@@ -2,8 +2,10 @@
 
 No per-env Python loop in ``step``: the whole batch is one call of the same code the single env runs
 (:mod:`pkm_env.envs._core`), so a native vector env equals a ``SyncVectorEnv`` of single envs with the
-same seeds step for step (tested). Per-env Python work happens only at resets (drawing the ``random``
-task of an env) and, with ``episode_scores="exact"``, when an episode completes.
+same seeds step for step (tested). The envs that finish are reset (on ``task="random"``: from the
+rows of the task bank, :meth:`pkm_env.envs._core.Core.reset_rows`) and scored in one compiled call each;
+per-env Python work happens only with ``episode_scores="exact"``, when an episode completes, and when a
+``Task`` object is asked for (built from its bank row at the first request).
 
 Registered as the ``vector_entry_point`` of ``pkm_env/Redundant3PRRR-v0``::
 
@@ -249,10 +251,10 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         Terminated envs get the running scores of their motion so far with ``feasible`` False.
         """
         c = self._core
-        mask = np.zeros(self.num_envs, dtype=bool)
-        mask[idx] = True
         if self.episode_scores == "fast":
             return c.fast_scores_masked(idx, terminated)
+        mask = np.zeros(self.num_envs, dtype=bool)
+        mask[idx] = True
         rows = {}
         for i in idx:
             if terminated[i]:

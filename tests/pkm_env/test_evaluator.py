@@ -198,17 +198,20 @@ def test_env_step_backends_agree_on_random_states(preset):
 
 
 def test_every_kernel_module_that_inlines_the_evaluator_is_guarded():
-    """The env step, the observation and the shield stamp their numba cache with the evaluator's sources."""
+    """The env step, the observation, the vector env's resets, the acceleration interval and the shield
+    stamp their numba cache with the evaluator's sources."""
     pytest.importorskip("numba")
     from baselines import _shield_nb
-    from pkm_env.envs import _numba_obs, _numba_step
+    from pkm_env.envs import _numba_obs, _numba_step, _numba_vector
+    from pkm_env.evaluator import interval_nb
 
     for mod, fn in ((_numba_step, _numba_step.step_nb), (_numba_obs, _numba_obs.observation_nb),
+                    (_numba_vector, _numba_vector.reset_rows_nb), (interval_nb, interval_nb.interval_nb),
                     (_shield_nb, _shield_nb.filter_nb)):
         index = cache._index_path(fn)
         if index is None or not os.access(index.parent, os.W_OK):
             pytest.skip("numba's cache directory is not writable here")
         stamp = index.parent / f"{mod.__name__.rsplit('.', 1)[-1]}.evaluator-stamp"
         assert stamp.is_file(), mod.__name__
-        assert not cache.guard(mod.__name__.rsplit(".", 1)[-1], [fn],
-                               depends=[] if mod is _shield_nb else [pkm_env.envs._reward.__file__]), mod.__name__
+        depends = [pkm_env.envs._reward.__file__] if mod in (_numba_step, _numba_obs) else []
+        assert not cache.guard(mod.__name__.rsplit(".", 1)[-1], [fn], depends=depends), mod.__name__

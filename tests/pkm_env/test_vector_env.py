@@ -243,6 +243,8 @@ def test_bank_resets_equal_the_task_resets_bit_for_bit(backend, mode):
     n, steps = (40, 450) if backend == "numba" else (5, 260)
     kw = dict(task="random", episode_scores="fast", autoreset_mode=mode)
     native, ref = Redundant3PRRRVectorEnv(n, **kw), Redundant3PRRRVectorEnv(n, **kw)
+    if native._tasks.lazy:
+        pytest.skip("no compiled task bank (no numba): every env resets through Task objects")
     rc = ref._core
     rc.reset_rows = lambda idx, bank, rows: rc.reset(idx, [bank.task(int(r)) for r in rows])
     rc._score_blocks = rc._score_blocks_numpy
