@@ -13,6 +13,16 @@ of a demonstrated task, with the state ``zeta_k`` and the previous command ``v0 
 where the reference ``zeta_ref, v_ref`` (and ``a_ref`` from its differences) is read from the clean
 demonstration's observations (the replayed plan, within 0.1 mm of it). On the reference the label is the
 demonstrated command. The env is deterministic, so re-running a task reproduces its path.
+
+In the env's ``action_mode="acceleration"`` the same law is the label's acceleration,
+``a = a_ref_k + 2 omega (v_ref_k - v0) + omega^2 (zeta_ref_k - zeta_k)`` (a feedback ``u + K (x - x_ref)``
+around the demonstration with the critically damped gain ``K = -[omega^2, 2 omega]`` per axis: free labels in
+a tube around each demonstration), and the label is the action that executes it
+(:class:`~baselines.acceleration_labels.AccelerationLabeler`, the inverse of the env's action map at the
+visited state, clipped to the admissible interval where the correction asks for more than the limits
+allow). The rollouts can add Gaussian noise to the executed actions (DART, ``noise_std``): in the
+acceleration mode any action keeps the force, speed and stroke limits, so the noise explores states
+around the learner's motion without leaving them.
 """
 
 from __future__ import annotations
@@ -21,6 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .acceleration_labels import AccelerationLabeler
 from .actors import NumpyActor
 from .behaviour_cloning import behaviour_cloning
 from .normalization import ObsNormalizer
@@ -51,6 +62,15 @@ class TrackingExpert:
     def __len__(self) -> int:
         return self.zeta_ref.shape[0] - 1
 
+    def acceleration(self, k: int, obs) -> np.ndarray:
+        """The tracking law's zeta acceleration (3,) [m/s^2] at step ``k`` for the observation ``obs`` (32,)."""
+        k0 = min(k, len(self) - 1)
+        zeta = np.asarray(obs[0:3], float) * self.zeta_max
+        v0 = np.asarray(obs[3:6], float) * self.v_max
+        a_ref = (self.v_ref[k0 + 1] - self.v_ref[k0]) / self.dt
+        w = 2.0 / self.tau
+        return a_ref + 2.0 * w * (self.v_ref[k0] - v0) + w * w * (self.zeta_ref[k0] - zeta)
+
     def label(self, k: int, obs) -> np.ndarray:
         """The expert action (3,) float32 at step ``k`` for the observation ``obs`` (32,).
 
@@ -60,17 +80,27 @@ class TrackingExpert:
         commanded velocity changes smoothly (a first-order law on position alone would demand a velocity
         jump, i.e. a large force on the 430 kg drive mass, whenever ``v0`` is off the reference).
         """
-        k0 = min(k, len(self) - 1)
+        v0 = np.asarray(obs[3:6], float) * self.v_max
+        return np.clip((v0 + self.dt * self.acceleration(k, obs)) / self.v_max, -1.0, 1.0).astype(np.float32)
+
+    def acceleration_label(self, labeler: AccelerationLabeler, task, k: int, obs):
+        """``action_mode="acceleration"``: the :class:`~baselines.acceleration_labels.Label` at step ``k``.
+
+        ``labeler`` is the env's (robot and ``dt``), ``task`` the episode's :class:`pkm_env.tasks.Task`.
+        """
         zeta = np.asarray(obs[0:3], float) * self.zeta_max
         v0 = np.asarray(obs[3:6], float) * self.v_max
-        a_ref = (self.v_ref[k0 + 1] - self.v_ref[k0]) / self.dt
-        w = 2.0 / self.tau
-        acc = a_ref + 2.0 * w * (self.v_ref[k0] - v0) + w * w * (self.zeta_ref[k0] - zeta)
-        return np.clip((v0 + self.dt * acc) / self.v_max, -1.0, 1.0).astype(np.float32)
+        return labeler.label(self.acceleration(k, obs), task, k, zeta, v0)
 
 
-def tracking_experts(transitions, *, dt: float, tau: float, zeta_max: float, v_max: float) -> dict:
-    """``{(task_id, seed): TrackingExpert}`` from the clean episodes of :class:`Transitions` (needs tasks)."""
+def tracking_experts(transitions, *, dt: float, tau: float, zeta_max: float, v_max: float,
+                     action_mode: str = "velocity") -> dict:
+    """``{(task_id, seed): TrackingExpert}`` from the clean episodes of :class:`Transitions` (needs tasks).
+
+    The reference's last state (not stored with the transitions) is extended from the last one by the
+    last command: in ``"velocity"`` mode the commanded speed, in ``"acceleration"`` mode the speed held
+    (the path ends at rest: the last step's acceleration is small).
+    """
     if transitions.tasks is None:
         raise ValueError("the dataset's episodes carry no task options; DAgger needs (task_id, seed) per episode")
     out = {}
@@ -83,8 +113,9 @@ def tracking_experts(transitions, *, dt: float, tau: float, zeta_max: float, v_m
         obs = transitions.observations[a:b]
         # the last observation is not stored with the transitions: extend by the final command
         last = obs[-1].copy()
-        last[0:3] += dt * 0.5 * (obs[-1, 3:6] + transitions.actions[b - 1]) * v_max / zeta_max
-        last[3:6] = transitions.actions[b - 1]
+        v_last = transitions.actions[b - 1] if action_mode == "velocity" else obs[-1, 3:6]
+        last[0:3] += dt * 0.5 * (obs[-1, 3:6] + v_last) * v_max / zeta_max
+        last[3:6] = v_last
         out[task] = TrackingExpert.from_observations(np.vstack([obs, last]), dt=dt, tau=tau, zeta_max=zeta_max,
                                                      v_max=v_max)
     return out
@@ -92,22 +123,31 @@ def tracking_experts(transitions, *, dt: float, tau: float, zeta_max: float, v_m
 
 @dataclass
 class DAggerResult:
-    """Per iteration: the share of rollouts that reached the end of the path, transitions added, BC losses."""
+    """Per iteration: the share of rollouts that reached the end of the path, transitions added, BC losses.
+
+    ``clip_share``: the share of the new labels' axes clipped to the admissible interval (acceleration
+    mode; 0 in velocity mode), ``action_mode`` and ``noise_std`` the settings of the rollouts.
+    """
 
     completed: list = field(default_factory=list)
     added: list = field(default_factory=list)
     train_loss: list = field(default_factory=list)
     validation_loss: list = field(default_factory=list)
+    clip_share: list = field(default_factory=list)
+    action_mode: str = "velocity"
+    noise_std: float = 0.0
 
     def as_dict(self) -> dict:
         """JSON-friendly copy."""
         return {"completed": self.completed, "added": self.added, "train_loss": self.train_loss,
-                "validation_loss": self.validation_loss}
+                "validation_loss": self.validation_loss, "clip_share": self.clip_share,
+                "action_mode": self.action_mode, "noise_std": self.noise_std}
 
 
 def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: int = 3, tau: float = 0.1,
            epochs: int = 10, beta: float = 0.0, batch_size: int = 256, learning_rate: float = 1e-3,
-           seed: int = 0, progress=None) -> DAggerResult:
+           noise_std: float = 0.0, weight_decay: float = 0.0, seed: int = 0, progress=None,
+           on_iteration=None) -> DAggerResult:
     """Run ``iterations`` DAgger rounds on the demonstrated tasks, refitting ``model`` (in place).
 
     Parameters
@@ -121,30 +161,50 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
         [s] time constant of the tracking expert.
     beta : float
         Probability per step of executing the expert's action instead of the clone's (0: pure clone).
-    batch_size, learning_rate, seed : BC settings.
+    batch_size, learning_rate, weight_decay, seed : BC settings.
+    noise_std : float
+        Std (action units) of Gaussian noise added to the executed actions of the rollouts (DART; >= 0);
+        the labels are the expert's at the states reached.
     progress : callable, optional
         ``progress(iteration, completed_share, n_transitions)``.
+    on_iteration : callable, optional
+        ``on_iteration(iteration)`` after each round's refit (e.g. a validation evaluation).
 
+    The env's ``action_mode`` decides the labels (see the module docstring); the demonstrations must
+    have been recorded in the same mode.
     """
+    if not (np.isfinite(noise_std) and noise_std >= 0):
+        raise ValueError(f"noise_std must be a finite number >= 0, got {noise_std!r}")
     base = env.unwrapped
     p = base.robot.params
-    experts = tracking_experts(transitions, dt=base.dt, tau=tau, zeta_max=p.zeta_max, v_max=p.zeta_speed_limit)
+    mode = getattr(base, "action_mode", "velocity")
+    labeler = AccelerationLabeler(p, base.dt) if mode == "acceleration" else None
+    experts = tracking_experts(transitions, dt=base.dt, tau=tau, zeta_max=p.zeta_max, v_max=p.zeta_speed_limit,
+                               action_mode=mode)
     obs_all, lab_all = [transitions.observations], [transitions.labels]
     rng = np.random.default_rng(seed)
     policy = SavedPolicy(model, normalizer, {"name": "dagger"}, ".")
-    result = DAggerResult()
+    result = DAggerResult(action_mode=mode, noise_std=float(noise_std))
+    low, high = env.action_space.low, env.action_space.high
     for it in range(iterations):
         policy.fast = None
         policy.fast = NumpyActor.build(model)
-        new_obs, new_lab, done = [], [], 0
+        new_obs, new_lab, done, clipped = [], [], 0, 0
         for (task_id, task_seed), expert in experts.items():
             options = {"task": task_id} | ({"task_seed": task_seed} if task_seed is not None else {})
             obs, _ = env.reset(seed=0, options=options)
             for k in range(len(expert)):
-                label = expert.label(k, obs)
+                if labeler is None:
+                    label = expert.label(k, obs)
+                else:
+                    lab = expert.acceleration_label(labeler, base.task, k, obs)
+                    label = lab.action.astype(np.float32)
+                    clipped += int(np.count_nonzero(lab.clipped))
                 new_obs.append(obs)
                 new_lab.append(label)
                 act = label if (beta > 0 and rng.random() < beta) else policy.predict(obs)[0]
+                if noise_std > 0:
+                    act = np.clip(act + rng.normal(0.0, noise_std, size=act.shape), low, high).astype(np.float32)
                 obs, _, terminated, truncated, _ = env.step(act)
                 if terminated:
                     break
@@ -155,10 +215,14 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
         lab_all.append(np.asarray(new_lab, np.float32))
         result.completed.append(done / max(len(experts), 1))
         result.added.append(len(new_obs))
+        result.clip_share.append(clipped / max(3 * len(new_obs), 1))
         res = behaviour_cloning(model, np.concatenate(obs_all), np.concatenate(lab_all), normalizer=normalizer,
-                                epochs=epochs, batch_size=batch_size, learning_rate=learning_rate, seed=seed + it + 1)
+                                epochs=epochs, batch_size=batch_size, learning_rate=learning_rate,
+                                weight_decay=weight_decay, seed=seed + it + 1)
         result.train_loss.append(res.train_loss[-1])
         result.validation_loss.append(res.validation_loss[-1])
         if progress is not None:
             progress(it, result.completed[-1], sum(len(o) for o in obs_all))
+        if on_iteration is not None:
+            on_iteration(it)
     return result

@@ -18,6 +18,7 @@ actions executed, noise included), ``rewards``/``terminations``/``truncations`` 
 from __future__ import annotations
 
 import contextlib
+import inspect
 import json
 import os
 import shutil
@@ -28,6 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from pkm_env.envs import register_envs
+from pkm_env.envs.action_modes import check_action_mode
+from pkm_env.envs.redundant_3prrr import Redundant3PRRR
 from pkm_env.errors import InvalidInputError
 from pkm_env.tasks import HELDOUT_SEEDS, TASK_IDS, make_task
 from planners import get_planner
@@ -39,7 +42,8 @@ from .planner_policy import PlannerPolicy
 from .policies import prepare_output_dir
 from .rollout import Episode
 
-__all__ = ["write_dataset", "find_dataset", "load_dataset", "load_transitions", "Transitions", "info_arrays"]
+__all__ = ["write_dataset", "find_dataset", "load_dataset", "load_transitions", "Transitions", "info_arrays",
+           "recording_kwargs", "recover_environment", "dataset_metadata"]
 
 
 @contextlib.contextmanager
@@ -94,8 +98,33 @@ def info_arrays(episode: Episode) -> dict:
     return out
 
 
+def recording_kwargs(task: str, env_kwargs: dict | None = None) -> dict:
+    """The env's keyword arguments of a recording: ``task``, ``action_mode`` and ``dt`` made explicit.
+
+    These go into the dataset's env spec (JSON), so the recovered env is the recording env. Keys of
+    ``env_kwargs`` that are not JSON values (e.g. ``robot_params``) raise :class:`DatasetError`.
+    """
+    defaults = inspect.signature(Redundant3PRRR.__init__).parameters
+    kw = ({"task": task, "action_mode": defaults["action_mode"].default, "dt": defaults["dt"].default}
+          | dict(env_kwargs or {}) | {"task": task})
+    try:
+        json.dumps(kw)
+    except TypeError as exc:
+        raise DatasetError(f"env_kwargs must be JSON values to go into the dataset's env spec: {exc}") from exc
+    return kw
+
+
+def recover_environment(path, **kwargs):
+    """The env the dataset at/under ``path`` was recorded in (Minari's ``recover_environment``).
+
+    ``kwargs`` (e.g. ``render_mode``) are passed on to Minari.
+    """
+    register_envs()
+    return load_dataset(path).recover_environment(**kwargs)
+
+
 def write_dataset(out_dir, episodes: list[Episode], *, dataset_name: str, env, algorithm_name: str,
-                  description: str = "", author: str = "pkm-env") -> Path:
+                  description: str = "", author: str = "pkm-env", metadata: dict | None = None) -> Path:
     """Write ``episodes`` as the Minari dataset ``pkm/<dataset_name>-v0`` under ``out_dir``.
 
     Parameters
@@ -106,8 +135,11 @@ def write_dataset(out_dir, episodes: list[Episode], *, dataset_name: str, env, a
     dataset_name : str
         e.g. ``"ddp-random"``.
     env : gymnasium.Env
-        The env that produced the episodes (its spec and spaces go into the metadata).
+        The env that produced the episodes (its spec, keyword arguments included, and spaces go into the
+        metadata: make it with :func:`recording_kwargs`).
     algorithm_name, description, author : str
+    metadata : dict, optional
+        Extra JSON keys for ``metadata.json`` (Minari's ``update_metadata``), e.g. ``pkm_expert``.
 
     Returns
     -------
@@ -137,7 +169,10 @@ def write_dataset(out_dir, episodes: list[Episode], *, dataset_name: str, env, a
             dataset_id, buffers, env=env, algorithm_name=algorithm_name, author=author,
             author_email="pkm-env@localhost", code_permalink="pkm-env", description=description or dataset_id,
             data_format="hdf5", observation_space=env.observation_space, action_space=env.action_space)
-    return out_dir / "pkm" / f"{dataset_name}-v0"
+    path = out_dir / "pkm" / f"{dataset_name}-v0"
+    if metadata:
+        minari.MinariDataset(path / "data").storage.update_metadata(dict(metadata))
+    return path
 
 
 def find_dataset(path) -> Path:
@@ -173,6 +208,23 @@ def load_dataset(path, *, env=None):
     if env is not None:
         check_dataset_spaces(ds, env.observation_space, env.action_space, where=str(data))
     return ds
+
+
+def dataset_metadata(path) -> dict:
+    """The ``metadata.json`` of the dataset at/under ``path``, plus ``action_mode`` (from its env spec).
+
+    ``action_mode`` is the env spec's keyword (``"velocity"``, the env's default, for datasets recorded
+    before the spec held the env's keyword arguments).
+    """
+    data = find_dataset(path)
+    try:
+        md = json.loads((data / "metadata.json").read_text())
+        spec = json.loads(md.get("env_spec") or "{}")
+    except (OSError, ValueError) as exc:
+        raise DatasetError(f"dataset {str(data)!r}: unreadable metadata.json: {exc}") from exc
+    kwargs = spec.get("kwargs") or {}
+    default = inspect.signature(Redundant3PRRR.__init__).parameters["action_mode"].default
+    return md | {"env_kwargs": kwargs, "action_mode": kwargs.get("action_mode", default)}
 
 
 def check_dataset_spaces(ds, observation_space, action_space, *, where: str = "") -> None:
@@ -281,8 +333,10 @@ def _worker_env_policy(expert: str, env_kwargs: dict, planner_options: dict):
     key = repr((expert, sorted(env_kwargs.items()), sorted(planner_options.items())))
     if key not in _WORKER_CACHE:
         register_envs()
-        _WORKER_CACHE[key] = (gym.make("pkm_env/Redundant3PRRR-v0", **env_kwargs),
-                              PlannerPolicy(expert, **planner_options))
+        env = gym.make("pkm_env/Redundant3PRRR-v0", **env_kwargs)
+        base = env.unwrapped
+        _WORKER_CACHE[key] = (env, PlannerPolicy(expert, robot=base.robot, dt=base.dt,
+                                                 action_mode=base.action_mode, **planner_options))
     return _WORKER_CACHE[key]
 
 
@@ -307,9 +361,11 @@ def demonstration_task(spec: dict) -> dict:
         if spec["only_feasible"] and noise == 0.0 and not (ep.final_info.get("episode_scores") or {}).get("feasible"):
             return {"episodes": [], "dropped": True, "failed": ""}
         ep.infos[0]["planning_time_s"] = policy.planning_time_s
-        for info in ep.infos[1:]:
+        clipped = list(policy.clipped_history) + [0] * len(ep.infos)
+        for info, c in zip(ep.infos[1:], clipped):
             info["planning_time_s"] = policy.planning_time_s
             info["noise_std"] = noise
+            info["expert_label_clipped"] = c     # axes (0-3) whose label was clipped to [-1, 1]
         ep.motion = None                                 # not part of the dataset: not shipped back
         episodes.append(ep)
     return {"episodes": episodes, "dropped": False, "failed": ""}
@@ -324,7 +380,7 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
                           noisy_copies: int = 0, only_feasible: bool = False, force: bool = False,
                           progress: bool = True, env_kwargs: dict | None = None,
                           planner_options: dict | None = None, workers: int = 1, ray_address: str | None = None,
-                          resume: bool = False) -> Path:
+                          resume: bool = False, action_mode: str | None = None) -> Path:
     """Roll the planner ``expert`` out on ``episodes`` tasks and write them as a Minari dataset under ``out``.
 
     Parameters
@@ -355,6 +411,16 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
     resume : bool
         Continue an interrupted run into ``out``: the tasks finished there (``out/.pkm-demos-tasks``) are
         kept, the others are run.
+    action_mode : {"velocity", "acceleration"}, optional
+        The env's action mode (default: ``env_kwargs``'s, else ``"velocity"``). In ``"acceleration"`` the
+        labels are the actions that reproduce the plan's accelerations (:mod:`baselines.acceleration_labels`),
+        clipped where the plan leaves the admissible interval: the per-step info ``expert_label_clipped``
+        counts the clipped axes and the metadata key ``pkm_label_clip_share`` their share.
+
+    The dataset's env spec holds the env's keyword arguments (``task``, ``action_mode``, ``dt`` and
+    ``env_kwargs``), so ``minari.load_dataset(...).recover_environment()`` (or
+    :func:`recover_environment`) rebuilds the env it was recorded in; the metadata also holds
+    ``pkm_expert``, ``pkm_planner_options``, ``pkm_action_mode`` and ``pkm_env_kwargs``.
 
     Returns
     -------
@@ -382,6 +448,9 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
         out = prepare_output_dir(out, force=force)
     register_envs()
     env_kwargs, planner_options = dict(env_kwargs or {}), dict(planner_options or {})
+    if action_mode is not None:
+        env_kwargs["action_mode"] = check_action_mode(action_mode)
+    env_kwargs.pop("task", None)                      # the task goes by the reset options (and the spec)
     noises = [0.0] + [noise_std] * noisy_copies if noise_std > 0 and noisy_copies > 0 else [noise_std]
     seeds = training_seeds(seed, episodes) if task == "random" else [None] * episodes
     specs = [{"expert": expert, "task": task, "seed": s, "noises": noises, "index": j, "noise_seed": int(seed),
@@ -395,13 +464,23 @@ def record_demonstrations(expert: str, task: str, episodes: int, out, *, seed: i
     if not recorded:
         raise InvalidInputError(f"the expert {expert!r} had no feasible episode among {episodes} tasks; nothing "
                                 "to write (run without --only-feasible to keep them all)")
-    env = gym.make("pkm_env/Redundant3PRRR-v0", **env_kwargs)
+    env = gym.make("pkm_env/Redundant3PRRR-v0", **recording_kwargs(task, env_kwargs))
+    mode = env.unwrapped.action_mode
+    steps = [c for ep in recorded for c in ep.infos[1:]]
+    clip_share = float(sum(i["expert_label_clipped"] for i in steps)) / max(3 * len(steps), 1)
     path = write_dataset(out, recorded, dataset_name=f"{expert}-{task}", env=env, algorithm_name=f"planner:{expert}",
                          description=f"{expert} planner (options {planner_options}) replayed through "
-                                     f"pkm_env/Redundant3PRRR-v0 on {task} tasks "
+                                     f"pkm_env/Redundant3PRRR-v0 (action_mode {mode!r}, env kwargs "
+                                     f"{env.spec.kwargs}) on {task} tasks "
                                      f"(first seed {seed}, noise std {noise_std}, {noisy_copies} noisy copies; "
                                      f"{dropped} of {episodes} tasks dropped as infeasible, {len(failed)} of them "
-                                     f"because the planner failed: {failed[:5]})")
+                                     f"because the planner failed: {failed[:5]}; labels clipped to the admissible "
+                                     f"interval on {100 * clip_share:.2f} % of the axis-steps)",
+                         metadata={"pkm_expert": expert, "pkm_planner_options": planner_options,
+                                   "pkm_action_mode": mode, "pkm_env_kwargs": dict(env.spec.kwargs),
+                                   "pkm_label_clip_share": clip_share, "pkm_noise_std": float(noise_std),
+                                   "pkm_noisy_copies": int(noisy_copies), "pkm_first_seed": int(seed),
+                                   "pkm_dropped_tasks": int(dropped)})
     env.close()
     shutil.rmtree(partial, ignore_errors=True)
     return path

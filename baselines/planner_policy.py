@@ -14,6 +14,13 @@ well above ``dt`` keeps the correction smooth: a velocity command that jumps bet
 the 430 kg drive mass per axis, hundreds of newtons. With noise added
 to the executed actions (``pkm demos --noise``) the clean action of this policy is the behaviour-cloning
 label: it steers back onto the plan (DART-style demonstrations).
+
+With ``action_mode="acceleration"`` (the env's limit-aware mode) the same target speed ``v`` (the plan's
+``zetadot_p(t_{k+1})``, plus the tracking term) is reached by the acceleration ``(v - zetadot_k) / dt``
+over the step, i.e. the very motion of the velocity-mode replay, and the action is the inverse of the
+env's action map at the observed state (:mod:`baselines.acceleration_labels`): clipped to [-1, 1] where
+the plan's acceleration lies outside the admissible interval. ``clipped_history`` holds, per step of the
+current episode, how many of the three axes were clipped (``label_clip_share`` their share).
 """
 
 from __future__ import annotations
@@ -21,7 +28,10 @@ from __future__ import annotations
 import numpy as np
 
 import pkm_env
+from pkm_env.envs.action_modes import check_action_mode
 from planners import get_planner, plan
+
+from .acceleration_labels import AccelerationLabeler
 
 __all__ = ["PlannerPolicy"]
 
@@ -43,6 +53,8 @@ class PlannerPolicy:
         [s] control period of the env (default 0.01).
     tracking_time_s : float or None
         [s] time constant of the tracking term (None: pure replay). Must exceed ``dt``.
+    action_mode : {"velocity", "acceleration"}
+        The env's action mode the commands are meant for (see the module docstring).
     **options
         Planner options, passed to :func:`planners.plan`.
 
@@ -53,11 +65,15 @@ class PlannerPolicy:
     planning_time_s : float
         Its planning time (0 before the first reset). The plan of the last task is kept: a reset onto the
         same task replays it without planning again (``planning_time_s`` still reports its planning time).
+    clipped_history : list of int
+        ``action_mode="acceleration"``: per step of the episode, the number of axes (0-3) whose planned
+        acceleration lay outside the admissible interval (always 0 in velocity mode: the speed clip there
+        is the plan exceeding the speed limit, not counted).
 
     """
 
     def __init__(self, planner: str, *, robot=None, dt: float = 0.01, tracking_time_s: float | None = None,
-                 **options):
+                 action_mode: str = "velocity", **options):
         get_planner(planner)                       # unknown names raise here, listing the valid ones
         if tracking_time_s is not None and not (np.isfinite(tracking_time_s) and tracking_time_s > dt):
             raise pkm_env.InvalidInputError(f"tracking_time_s must be None or a number > dt = {dt} s, "
@@ -68,6 +84,10 @@ class PlannerPolicy:
         self.dt = float(dt)
         self.tracking_time_s = tracking_time_s
         self.options = options
+        self.action_mode = check_action_mode(action_mode)
+        self._labeler = AccelerationLabeler(self.robot.params, self.dt) if action_mode == "acceleration" else None
+        self._task = None
+        self.clipped_history: list = []
         self.vmax = self.robot.params.zeta_speed_limit
         self.zmax = self.robot.params.zeta_max
         self.plan_result = None
@@ -82,7 +102,15 @@ class PlannerPolicy:
             self.plan_result = plan(self.planner, self.robot, task, **self.options)
             self._cache_key = key
         self.planning_time_s = self.plan_result.planning_time_s
+        self._task = task
         self._k = 0
+        self.clipped_history = []
+
+    @property
+    def label_clip_share(self) -> float:
+        """Share of the axis-steps of the current episode whose label was clipped (0 before any step)."""
+        n = len(self.clipped_history)
+        return float(sum(self.clipped_history)) / (3 * n) if n else 0.0
 
     def _at(self, t: float):
         p = self.plan_result
@@ -100,14 +128,21 @@ class PlannerPolicy:
         obs = np.asarray(obs, dtype=float)
         t1 = (self._k + 1) * self.dt
         zeta_p, zd_p = self._at(t1)
+        zeta_k = obs[OBS_ZETA] * self.zmax
+        zd_k = obs[OBS_ZETADOT] * self.vmax
         v = zd_p
         if self.tracking_time_s is not None:
-            zeta_k = obs[OBS_ZETA] * self.zmax
-            zd_k = obs[OBS_ZETADOT] * self.vmax
             pred = zeta_k + 0.5 * self.dt * (zd_k + zd_p)
             v = zd_p + (zeta_p - pred) / self.tracking_time_s
+        if self._labeler is not None:
+            label = self._labeler.label((v - zd_k) / self.dt, self._task, self._k, zeta_k, zd_k)
+            self.clipped_history.append(int(np.count_nonzero(label.clipped)))
+            self._k += 1
+            return label.action.astype(np.float32), None
+        self.clipped_history.append(0)
         self._k += 1
         return np.clip(v / self.vmax, -1.0, 1.0).astype(np.float32), None
 
     def __repr__(self) -> str:
-        return f"PlannerPolicy({self.planner!r}, tracking_time_s={self.tracking_time_s})"
+        return (f"PlannerPolicy({self.planner!r}, tracking_time_s={self.tracking_time_s}, "
+                f"action_mode={self.action_mode!r})")

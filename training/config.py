@@ -21,7 +21,8 @@ ENV_ID = "pkm_env/Redundant3PRRR-v0"
 OUR_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "eval_freq", "eval_episodes",
             "checkpoint_freq", "dataset", "bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_weight_decay",
             "bc_validation_fraction", "bc_value_coef", "bc_normalize", "bc_ignore_obs", "dagger_iterations",
-            "dagger_epochs", "dagger_tracking_time_s", "dagger_beta", "bc_ensemble")
+            "dagger_epochs", "dagger_tracking_time_s", "dagger_beta", "dagger_noise_std", "dagger_validate",
+            "bc_ensemble")
 
 
 def linear_schedule(initial: float):

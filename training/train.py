@@ -21,7 +21,7 @@ import numpy as np
 import pkm_env  # noqa: F401 - registers the env ids
 from baselines.behaviour_cloning import behaviour_cloning, discounted_returns
 from baselines.dagger import dagger
-from baselines.demonstrations import Transitions, find_dataset, load_transitions
+from baselines.demonstrations import Transitions, dataset_metadata, find_dataset, load_transitions
 from baselines.errors import require
 from baselines.normalization import ObsNormalizer
 from baselines.policies import SB3_CLASSES, prepare_output_dir, save_policy
@@ -30,7 +30,7 @@ from pkm_env.errors import InvalidInputError
 from .config import ENV_ID, OUR_KEYS, load_config
 from .validation import Evaluator
 
-__all__ = ["ALGOS", "train", "make_vec_env"]
+__all__ = ["ALGOS", "train", "make_vec_env", "check_dataset_action_mode"]
 
 ALGOS = ("bc", "ppo", "sac")
 
@@ -105,6 +105,21 @@ def _concat(parts):
                        n_episodes=offset)
 
 
+def check_dataset_action_mode(dataset, env_kwargs: dict) -> str:
+    """The action mode of every dataset in ``dataset``; :class:`InvalidInputError` unless it is the config's.
+
+    Labels are actions of one mode (a velocity command or an acceleration inside the admissible
+    interval): a clone trained on one and run in the other would be silently wrong.
+    """
+    wanted = env_kwargs.get("action_mode", "velocity")
+    for d in _dataset_list(dataset):
+        mode = dataset_metadata(d)["action_mode"]
+        if mode != wanted:
+            raise InvalidInputError(f"dataset {d!r} was recorded with action_mode={mode!r}, the config's env_kwargs "
+                                    f"ask for {wanted!r}: record it with pkm demos --action-mode {wanted}")
+    return wanted
+
+
 def _bc_stage(model, hp: dict, dataset, seed: int, out: Path, logger, progress: bool):
     parts = [load_transitions(d, observation_space=model.observation_space, action_space=model.action_space)
              for d in _dataset_list(dataset)]
@@ -168,7 +183,7 @@ def _bc_members(cls, hp: dict, venv, kwargs: dict, tr, normalizer, seed: int, pr
 
 
 def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwargs: dict, logger,
-                  progress: bool) -> dict:
+                  progress: bool, evaluator=None) -> dict:
     import gymnasium as gym
 
     env = gym.make(ENV_ID, **({k: v for k, v in env_kwargs.items() if k != "task"} | {"episode_scores": None}))
@@ -187,10 +202,15 @@ def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwa
             bar.set_postfix(completed=f"{completed:.2f}", transitions=n_transitions)
             bar.update(1)
 
+    def validate(it):                        # each round on the validation tasks: best/ keeps the best round
+        if evaluator is not None and hp.get("eval_episodes", 10) and hp.get("dagger_validate", True):
+            evaluator(model, normalizer, it + 1, logger)
+
     res = dagger(model, normalizer, tr, env, iterations=n, tau=float(hp.get("dagger_tracking_time_s", 0.1)),
                  epochs=int(hp.get("dagger_epochs", 8)), beta=float(hp.get("dagger_beta", 0.0)),
                  batch_size=int(hp.get("bc_batch_size", 256)), learning_rate=float(hp.get("bc_learning_rate", 1e-3)),
-                 seed=seed, progress=report)
+                 weight_decay=float(hp.get("bc_weight_decay", 0.0)),
+                 noise_std=float(hp.get("dagger_noise_std", 0.0)), seed=seed, progress=report, on_iteration=validate)
     if bar is not None:
         bar.close()
     env.close()
@@ -248,6 +268,7 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
             raise InvalidInputError("algo 'bc' needs a dataset: --dataset DIR or the config key 'dataset'")
         for d in _dataset_list(dataset):
             find_dataset(d)                      # fail before creating anything
+        check_dataset_action_mode(dataset, dict(hp.get("env_kwargs") or {}))
     out = prepare_output_dir(out, force=force)
     th.set_num_threads(threads)
     th.manual_seed(seed)
@@ -281,15 +302,22 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
         if members:
             evaluator.members = members
             meta["algo"] = f"bc-ensemble{1 + len(members)}"
-        if int(hp.get("dagger_iterations", 0) or 0) > 0 and not members:
-            meta["dagger"] = _dagger_stage(model, normalizer, tr, hp, seed, out, env_kwargs, logger, progress)
-            meta["algo"] = "bc+dagger" if total == 0 else "bc+dagger+ppo"
-        meta["dataset"] = {"path": str(dataset), "episodes": tr.n_episodes, "transitions": int(len(tr.actions))}
+        dagger_on = int(hp.get("dagger_iterations", 0) or 0) > 0 and not members
+        meta["dataset"] = {"path": str(dataset), "episodes": tr.n_episodes, "transitions": int(len(tr.actions)),
+                           "experts": sorted({str(dataset_metadata(d).get("pkm_expert") or
+                                                  dataset_metadata(d).get("algorithm_name", "")) for d in
+                                              _dataset_list(dataset)})}
         meta["bc"] = {"final_train_loss": bc_result.train_loss[-1], "final_validation_loss":
                       bc_result.validation_loss[-1], "epochs": bc_result.epochs}
+        if dagger_on and hp.get("eval_episodes", 10):
+            evaluator(model, normalizer, 0, logger)     # the clone before DAgger: round 0 of the selection
+        if dagger_on:
+            meta["dagger"] = _dagger_stage(model, normalizer, tr, hp, seed, out, env_kwargs, logger, progress,
+                                           evaluator=evaluator if total == 0 else None)
+            meta["algo"] = "bc+dagger" if total == 0 else "bc+dagger+ppo"
         normalizer.to_vecnormalize(venv)
         venv.training = False                   # keep the BC statistics during fine-tuning
-        if hp.get("eval_episodes", 10):
+        if hp.get("eval_episodes", 10) and not (dagger_on and total == 0 and hp.get("dagger_validate", True)):
             evaluator(model, normalizer, 0, logger)
     if rl:
         model.set_logger(configure(str(out / "tb" / algo), ["tensorboard", "csv"]))

@@ -6,10 +6,13 @@ import pytest
 pytest.importorskip("minari")
 
 from baselines.demonstrations import (  # noqa: E402
+    dataset_metadata,
     find_dataset,
     info_arrays,
     load_dataset,
     load_transitions,
+    recording_kwargs,
+    recover_environment,
     training_seeds,
     write_dataset,
 )
@@ -103,9 +106,53 @@ def test_pkm_demos_writes_a_dataset_and_refuses_to_overwrite(tmp_path, capsys):
     tr = load_transitions(out)
     assert tr.n_episodes == 1 and tr.observations.shape == (150, 32)
     meta = json.loads((find_dataset(out) / "metadata.json").read_text())
-    assert meta["algorithm_name"] == "planner:ddp-effort"
+    assert meta["algorithm_name"] == "planner:ddp-effort" and meta["pkm_expert"] == "ddp-effort"
+    assert meta["pkm_action_mode"] == "velocity" and meta["pkm_label_clip_share"] == 0.0
+    # the env spec holds the recording env's keyword arguments: the recovered env is that env
+    env = recover_environment(out)
+    assert env.spec.kwargs == {"task": "rotate-singular", "action_mode": "velocity", "dt": 0.01}
+    assert env.unwrapped.task_spec == "rotate-singular" and env.unwrapped.action_mode == "velocity"
+    env.close()
     assert main(["demos", "--expert", "ddp-effort", "--task", "rotate-singular", "--episodes", "1",
                  "--out", str(out), "--no-progress"]) == 2
     assert "--force" in capsys.readouterr().err
     assert main(["demos", "--expert", "nope", "--task", "random", "--episodes", "1", "--out",
                  str(tmp_path / "x")]) == 2
+
+
+@pytest.mark.parametrize("task,options", [("random", {"task": "random", "task_seed": 123}),
+                                          ("line-singular", {"task": "line-singular"})])
+def test_recovered_environment_is_the_recording_env(tmp_path, task, options):
+    """Minari's recover_environment gives the env of the recording: replaying the actions gives the observations."""
+    import gymnasium as gym
+    import minari
+
+    kwargs = recording_kwargs(task, {"action_mode": "acceleration", "dt": 0.02})
+    assert kwargs == {"task": task, "action_mode": "acceleration", "dt": 0.02}
+    env = gym.make("pkm_env/Redundant3PRRR-v0", **kwargs)
+    ep = run_episode(env, SineScript(0.5, 30), options["task"], options.get("task_seed"))
+    path = write_dataset(tmp_path / "ds", [ep], dataset_name="script-accel", env=env, algorithm_name="script",
+                         metadata={"pkm_expert": "script"})
+    env.close()
+    md = dataset_metadata(path)
+    assert md["action_mode"] == "acceleration" and md["env_kwargs"] == kwargs and md["pkm_expert"] == "script"
+    ds = minari.MinariDataset(find_dataset(path))
+    rec = ds.recover_environment()
+    assert rec.spec.kwargs == kwargs
+    base = rec.unwrapped
+    assert base.action_mode == "acceleration" and base.dt == 0.02 and base.task_spec == task
+    back = next(ds.iterate_episodes())
+    stored = ds.storage.get_episode_metadata([0])
+    obs, _ = rec.reset(seed=0, options=next(iter(stored))["options"])
+    np.testing.assert_array_equal(obs, back.observations[0])
+    for k, a in enumerate(back.actions):
+        obs, *_ = rec.step(a)
+        np.testing.assert_array_equal(obs, back.observations[k + 1])
+    rec.close()
+
+
+def test_recording_kwargs_must_be_json():
+    from pkm_env.params import RobotParams
+
+    with pytest.raises(DatasetError, match="JSON"):
+        recording_kwargs("random", {"robot_params": RobotParams.prototype()})

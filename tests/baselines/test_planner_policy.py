@@ -1,3 +1,5 @@
+import dataclasses
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -47,3 +49,53 @@ def test_bad_arguments():
         PlannerPolicy("ikr", tracking_time_s=0.001)
     with pytest.raises(RuntimeError, match="before reset"):
         PlannerPolicy("ikr").predict(np.zeros(32))
+
+
+def test_acceleration_mode_labels_replay_the_plan(robot, expert_episodes):
+    """In action_mode="acceleration" the labels reproduce the planner's motion (no label clipped here)."""
+    planned, _ = expert_episodes                  # the ddp-effort plan of rotate-singular (planned once)
+    env = gym.make("pkm_env/Redundant3PRRR-v0", task="rotate-singular", episode_scores="exact",
+                   action_mode="acceleration")
+    policy = PlannerPolicy("ddp-effort", action_mode="acceleration")
+    policy.plan_result, policy._cache_key = planned.plan_result, planned._cache_key   # no second planning
+    ep = run_episode(env, policy, "rotate-singular")
+    p = policy.plan_result
+    assert ep.truncations[-1] and not ep.terminations.any() and len(ep) == 150
+    assert len(policy.clipped_history) == 150 and policy.label_clip_share == 0.0
+    np.testing.assert_allclose(ep.motion["t"], p.t)
+    assert np.abs(ep.motion["zeta"] - p.zeta).max() < 1e-4                     # [m]: within 0.1 mm
+    # the same motion as the velocity-mode replay (the acceleration (v_plan(t_k+1) - v_k) / dt of its ramp)
+    venv = gym.make("pkm_env/Redundant3PRRR-v0", task="rotate-singular", episode_scores="exact")
+    vpol = PlannerPolicy("ddp-effort")
+    vpol.plan_result, vpol._cache_key = p, planned._cache_key
+    vep = run_episode(venv, vpol, "rotate-singular")
+    assert np.abs(ep.motion["zeta"] - vep.motion["zeta"]).max() < 1e-6
+    assert np.abs(ep.motion["zetadot"] - vep.motion["zetadot"]).max() < 1e-5
+    plan_scores = score_motion(robot, env.unwrapped.task, p.t, p.zeta, p.zetadot, p.zetaddot,
+                               disturbance=False).as_dict()
+    assert ep.final_info["episode_scores"]["feasible"] == plan_scores["feasible"]
+    assert ep.final_info["episode_scores"]["min_rigidity"] == pytest.approx(plan_scores["min_rigidity"], abs=0.01)
+    env.close()
+    venv.close()
+
+
+def test_acceleration_mode_clips_labels_beyond_the_interval(expert_episodes):
+    """A plan asking more than the interval allows: the label is the bound and the step is counted as clipped."""
+    planned, _ = expert_episodes
+    env = gym.make("pkm_env/Redundant3PRRR-v0", task="rotate-singular", episode_scores=None,
+                   action_mode="acceleration")
+    policy = PlannerPolicy("ddp-effort", action_mode="acceleration")
+    p = planned.plan_result
+    fast = dataclasses.replace(p, zetadot=p.zetadot + 0.05)      # 5 cm/s faster at once: 5 m/s^2
+    policy.plan_result, policy._cache_key = fast, planned._cache_key
+    obs, _ = env.reset(seed=0)
+    policy.reset(env.unwrapped.task)
+    action, _ = policy.predict(obs)
+    assert policy.clipped_history == [3]
+    np.testing.assert_array_equal(action, [1.0, 1.0, 1.0])
+    env.close()
+
+
+def test_bad_action_mode():
+    with pytest.raises(InvalidInputError, match="action_mode"):
+        PlannerPolicy("ikr", action_mode="torque")

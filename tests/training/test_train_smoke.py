@@ -81,3 +81,35 @@ def test_pkm_train_bc_smoke_and_bad_dataset(tmp_path, capsys):
                  "--out", str(tmp_path / "bc2"), "--no-progress"]) == 2
     assert "does not exist" in capsys.readouterr().err
     assert not (tmp_path / "bc2").exists()
+
+
+def test_pkm_train_dagger_in_acceleration_mode(tmp_path, capsys):
+    """bc + DAgger (acceleration mode, DART noise) through pkm train; a velocity config refuses the dataset."""
+    import yaml
+
+    data = tmp_path / "demos"
+    assert main(["demos", "--expert", "ddp-effort", "--task", "rotate-singular", "--episodes", "1",
+                 "--action-mode", "acceleration", "--out", str(data), "--no-progress"]) == 0
+    hp = {"n_envs": 1, "policy": "MlpPolicy", "policy_kwargs": "dict(net_arch=[16, 16])", "eval_episodes": 1,
+          "env_kwargs": "dict(task='random', action_mode='acceleration')", "n_timesteps": 0, "bc_epochs": 2,
+          "bc_batch_size": 64, "dagger_iterations": 1, "dagger_epochs": 1, "dagger_noise_std": 0.1}
+    cfg = tmp_path / "dagger.yaml"
+    cfg.write_text(yaml.safe_dump({ENV: hp}))
+    out = tmp_path / "dagger"
+    assert main(["train", "--algo", "bc", "--config", str(cfg), "--dataset", str(data), "--out", str(out),
+                 "--no-progress"]) == 0
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["algo"] == "bc+dagger" and meta["env_kwargs"]["action_mode"] == "acceleration"
+    assert meta["dagger"]["action_mode"] == "acceleration" and meta["dagger"]["noise_std"] == 0.1
+    assert meta["dataset"]["experts"] == ["ddp-effort"]
+    history = json.loads((out / "validation.json").read_text())
+    assert [h["step"] for h in history] == [0, 1]           # the clone, then the DAgger round
+    assert (out / "best" / "meta.json").is_file()
+    policy = load_policy(out)
+    assert policy.meta["env_kwargs"]["action_mode"] == "acceleration"
+    # labels of one action mode never train a policy of the other
+    cfg_v = tmp_path / "velocity.yaml"
+    cfg_v.write_text(yaml.safe_dump({ENV: hp | {"env_kwargs": "dict(task='random')", "dagger_iterations": 0}}))
+    assert main(["train", "--algo", "bc", "--config", str(cfg_v), "--dataset", str(data), "--out",
+                 str(tmp_path / "v"), "--no-progress"]) == 2
+    assert "action_mode='acceleration'" in capsys.readouterr().err and not (tmp_path / "v").exists()

@@ -22,6 +22,9 @@ def configure(parser) -> None:
                         help="keep only tasks where the expert's clean episode is feasible (filtered expert)")
     parser.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
                         help="planner option (repeatable), e.g. --option rho=0.85 (numbers parsed)")
+    parser.add_argument("--action-mode", choices=("velocity", "acceleration"), default="velocity",
+                        help="the env's action mode the labels are for (default velocity; acceleration: the "
+                             "inverse of the limit-aware action map, clipped to its admissible interval)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing output folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_fan_out_arguments(parser)
@@ -41,6 +44,7 @@ def run(args) -> int:
     path = record_demonstrations(args.expert, args.task, args.episodes, args.out, seed=args.seed,
                                  noise_std=args.noise, noisy_copies=args.noisy_copies,
                                  only_feasible=args.only_feasible, planner_options=options, force=args.force,
-                                 progress=not args.no_progress, **fan_out_options(args))
+                                 progress=not args.no_progress, action_mode=args.action_mode,
+                                 **fan_out_options(args))
     print(f"dataset written to {path}")
     return 0
