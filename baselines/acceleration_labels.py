@@ -93,12 +93,17 @@ class AccelerationLabeler:
         self.s = s                                   # (K+1,) [s] the step's start and its sub-samples
 
     def interval(self, task, k, zeta, zetadot) -> Interval:
-        """The admissible interval (3,) [m/s^2] of step ``k`` of ``task`` from the state ``zeta, zetadot`` (3,)."""
-        t = int(k) * self.dt + self.s
+        """The admissible interval of step(s) ``k`` of ``task`` from the state(s) ``zeta, zetadot``.
+
+        k : int or (...) int array, the step index; zeta, zetadot : (..., 3) [m], [m/s]. Returns
+        :class:`Interval` (..., 3) [m/s^2]; a batch (one episode's steps at once) equals the loop over it.
+        """
+        k = np.asarray(k)
+        t = k[..., None] * self.dt + self.s                                      # (..., K+1)
         X, Xd, Xdd = quintic_path(task.X_start, np.asarray(task.X_end) - np.asarray(task.X_start), task.duration, t)
         interval, _ = self.mode.interval(np.asarray(zeta, float), np.asarray(zetadot, float), X, Xd, Xdd, self.s)
         return interval
 
     def label(self, acc, task, k, zeta, zetadot) -> Label:
-        """The action that makes step ``k`` of ``task`` from ``zeta, zetadot`` execute ``acc`` (3,) [m/s^2]."""
+        """The action that makes step(s) ``k`` of ``task`` from ``zeta, zetadot`` execute ``acc`` (..., 3) [m/s^2]."""
         return inverse_map_action(acc, self.interval(task, k, zeta, zetadot))

@@ -62,11 +62,15 @@ class TrackingExpert:
     def __len__(self) -> int:
         return self.zeta_ref.shape[0] - 1
 
-    def acceleration(self, k: int, obs) -> np.ndarray:
-        """The tracking law's zeta acceleration (3,) [m/s^2] at step ``k`` for the observation ``obs`` (32,)."""
-        k0 = min(k, len(self) - 1)
-        zeta = np.asarray(obs[0:3], float) * self.zeta_max
-        v0 = np.asarray(obs[3:6], float) * self.v_max
+    def acceleration(self, k, obs) -> np.ndarray:
+        """The tracking law's zeta acceleration (..., 3) [m/s^2] at step(s) ``k`` for the observation(s) ``obs``.
+
+        k : int or (...) int array; obs : (..., 32).
+        """
+        k0 = np.minimum(np.asarray(k), len(self) - 1)
+        obs = np.asarray(obs, float)
+        zeta = obs[..., 0:3] * self.zeta_max
+        v0 = obs[..., 3:6] * self.v_max
         a_ref = (self.v_ref[k0 + 1] - self.v_ref[k0]) / self.dt
         w = 2.0 / self.tau
         return a_ref + 2.0 * w * (self.v_ref[k0] - v0) + w * w * (self.zeta_ref[k0] - zeta)
@@ -83,13 +87,15 @@ class TrackingExpert:
         v0 = np.asarray(obs[3:6], float) * self.v_max
         return np.clip((v0 + self.dt * self.acceleration(k, obs)) / self.v_max, -1.0, 1.0).astype(np.float32)
 
-    def acceleration_label(self, labeler: AccelerationLabeler, task, k: int, obs):
-        """``action_mode="acceleration"``: the :class:`~baselines.acceleration_labels.Label` at step ``k``.
+    def acceleration_label(self, labeler: AccelerationLabeler, task, k, obs):
+        """``action_mode="acceleration"``: the :class:`~baselines.acceleration_labels.Label` at step(s) ``k``.
 
-        ``labeler`` is the env's (robot and ``dt``), ``task`` the episode's :class:`pkm_env.tasks.Task`.
+        ``labeler`` is the env's (robot and ``dt``), ``task`` the episode's :class:`pkm_env.tasks.Task`;
+        ``k`` int or (...) int array, ``obs`` (..., 32) (one episode's steps at once: one batched call).
         """
-        zeta = np.asarray(obs[0:3], float) * self.zeta_max
-        v0 = np.asarray(obs[3:6], float) * self.v_max
+        obs = np.asarray(obs, float)
+        zeta = obs[..., 0:3] * self.zeta_max
+        v0 = obs[..., 3:6] * self.v_max
         return labeler.label(self.acceleration(k, obs), task, k, zeta, v0)
 
 
@@ -193,16 +199,16 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
         for (task_id, task_seed), expert in experts.items():
             options = {"task": task_id} | ({"task_seed": task_seed} if task_seed is not None else {})
             obs, _ = env.reset(seed=0, options=options)
+            ep_obs = []
             for k in range(len(expert)):
+                ep_obs.append(obs)
                 if labeler is None:
-                    label = expert.label(k, obs)
+                    new_lab.append(expert.label(k, obs))
+                if beta > 0 and rng.random() < beta:           # the expert's action: its label, now
+                    act = (expert.label(k, obs) if labeler is None else
+                           expert.acceleration_label(labeler, base.task, k, obs).action.astype(np.float32))
                 else:
-                    lab = expert.acceleration_label(labeler, base.task, k, obs)
-                    label = lab.action.astype(np.float32)
-                    clipped += int(np.count_nonzero(lab.clipped))
-                new_obs.append(obs)
-                new_lab.append(label)
-                act = label if (beta > 0 and rng.random() < beta) else policy.predict(obs)[0]
+                    act = policy.predict(obs)[0]
                 if noise_std > 0:
                     act = np.clip(act + rng.normal(0.0, noise_std, size=act.shape), low, high).astype(np.float32)
                 obs, _, terminated, truncated, _ = env.step(act)
@@ -211,6 +217,11 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
                 if truncated:
                     done += 1
                     break
+            new_obs.extend(ep_obs)
+            if labeler is not None:                           # the episode's labels in one batched call
+                lab = expert.acceleration_label(labeler, base.task, np.arange(len(ep_obs)), np.asarray(ep_obs))
+                new_lab.extend(lab.action.astype(np.float32))
+                clipped += int(np.count_nonzero(lab.clipped))
         obs_all.append(np.asarray(new_obs, np.float32))
         lab_all.append(np.asarray(new_lab, np.float32))
         result.completed.append(done / max(len(experts), 1))

@@ -70,3 +70,21 @@ def test_labeler_interval_is_the_envs(task):
         assert not (terminated or truncated)
         assert np.all(np.abs(obs[3:6] * p.zeta_speed_limit - state["zd"] - executed * base.dt) < 1e-6)
     env.close()
+
+
+def test_labeler_batch_equals_the_loop():
+    import pkm_env
+
+    robot = pkm_env.Robot()
+    labeler = AccelerationLabeler(robot.params, 0.01)
+    task = pkm_env.make_task("random", seed=5)
+    rng = np.random.default_rng(2)
+    k = np.array([0, 3, 40, 99])
+    zeta = np.asarray(task.start_zeta) + rng.normal(0.0, 0.01, (4, 3))
+    zd = rng.normal(0.0, 0.05, (4, 3))
+    acc = rng.normal(0.0, 1.0, (4, 3))
+    batch = labeler.label(acc, task, k, zeta, zd)
+    for i in range(4):
+        one = labeler.label(acc[i], task, int(k[i]), zeta[i], zd[i])
+        np.testing.assert_allclose(batch.action[i], one.action, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(batch.clipped[i], one.clipped)
