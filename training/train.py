@@ -309,12 +309,13 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
                                               _dataset_list(dataset)})}
         meta["bc"] = {"final_train_loss": bc_result.train_loss[-1], "final_validation_loss":
                       bc_result.validation_loss[-1], "epochs": bc_result.epochs}
-        if dagger_on and hp.get("eval_episodes", 10):
-            evaluator(model, normalizer, 0, logger)     # the clone before DAgger: round 0 of the selection
         if dagger_on:
+            meta["algo"] = "bc+dagger" if total == 0 else "bc+dagger+ppo"     # also in best/ (any round)
+            meta["dagger"] = {"iterations": int(hp["dagger_iterations"])}
+            if hp.get("eval_episodes", 10):
+                evaluator(model, normalizer, 0, logger)     # the clone before DAgger: round 0 of the selection
             meta["dagger"] = _dagger_stage(model, normalizer, tr, hp, seed, out, env_kwargs, logger, progress,
                                            evaluator=evaluator if total == 0 else None)
-            meta["algo"] = "bc+dagger" if total == 0 else "bc+dagger+ppo"
         normalizer.to_vecnormalize(venv)
         venv.training = False                   # keep the BC statistics during fine-tuning
         if hp.get("eval_episodes", 10) and not (dagger_on and total == 0 and hp.get("dagger_validate", True)):
