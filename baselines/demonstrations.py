@@ -10,7 +10,13 @@ actions executed, noise included), ``rewards``/``terminations``/``truncations`` 
   the reset info lacks it;
 - ``expert_action`` (N+1, 3): the expert's clean action at ``observations[i]`` (NaN at the last row): the
   behaviour-cloning label, which differs from ``actions`` when demonstrations were recorded with noise;
-- ``score_<key>`` (N+1,): the episode's SPEC scores from the final info, NaN except at the last row.
+- ``score_<key>`` (N+1,): the episode's SPEC scores from the final info, NaN except at the last row;
+- ``expert_label_clipped`` (N+1,) (from :func:`record_demonstrations`): the number of axes (0-3) whose
+  acceleration-mode label was clipped to the admissible interval (0 in velocity mode).
+
+The dataset's env spec holds the recording env's keyword arguments (:func:`recording_kwargs`: ``task``,
+``action_mode``, ``dt``, ...), so Minari's ``recover_environment()`` rebuilds that env; the metadata adds
+``pkm_expert``, ``pkm_action_mode``, ``pkm_label_clip_share`` and the recording settings (:func:`dataset_metadata`).
 
 :func:`load_transitions` reads a dataset back into flat arrays for learning and checks it.
 """
