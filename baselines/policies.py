@@ -6,7 +6,9 @@ A folder is one of three kinds:
   :class:`~baselines.sb3_policy.SavedPolicy` (extra ``train``), or its torch-free copy
   :class:`~baselines.numpy_policy.NumpyPolicy` when stable-baselines3 is missing and ``actor.npz`` is there;
 - a shield folder (``meta.json`` naming a base policy folder) -> :class:`~baselines.shield.LookaheadShield`
-  (:func:`load_shielded_policy`).
+  (:func:`load_shielded_policy`);
+- a verified-fallback folder (``meta.json`` with ``"kind": "verified_fallback"`` naming a base policy
+  folder) -> :class:`~baselines.verified_fallback.VerifiedFallback` (:func:`load_fallback_policy`).
 
 The module also re-exports the public names of the folder format, the actors and the SB3 policy, so
 ``from baselines.policies import save_policy, SavedPolicy, NumpyActor`` keeps working.
@@ -33,10 +35,11 @@ from .policy_folder import (
 )
 from .sb3_policy import SavedPolicy, load_sb3_policy
 from .shield import SHIELD_FORMAT, LookaheadShield, ShieldConfig
+from .verified_fallback import FALLBACK_KIND, FallbackConfig, VerifiedFallback
 
 __all__ = ["FORMAT", "SB3_CLASSES", "SavedPolicy", "NumpyActor", "StackedActors", "mean_actor_action",
            "single_action", "load_policy", "save_policy", "prepare_output_dir", "is_policy_dir", "check_spaces",
-           "checked_observation", "stroke_guard_from_meta", "load_shielded_policy"]
+           "checked_observation", "stroke_guard_from_meta", "load_shielded_policy", "load_fallback_policy"]
 
 
 def load_policy(path, *, env=None, device: str = "cpu") -> SavedPolicy:
@@ -67,6 +70,10 @@ def load_policy(path, *, env=None, device: str = "cpu") -> SavedPolicy:
     if not p.is_dir():
         raise CheckpointError(f"policy path {str(p)!r} is neither a policy folder nor its policy.zip")
     if (p / "meta.json").is_file() and not (p / "policy.zip").is_file():
+        if FALLBACK_KIND in (p / "meta.json").read_text():          # cheap test; load_fallback_policy checks it
+            meta = _read_json(p)
+            if isinstance(meta, dict) and meta.get("kind") == FALLBACK_KIND:
+                return load_fallback_policy(p, env=env, device=device)
         return load_shielded_policy(p, env=env, device=device)     # a shield folder: meta.json naming its base
     meta = read_policy_meta(p)
     try:
@@ -104,3 +111,34 @@ def load_shielded_policy(path, *, env=None, device: str = "cpu") -> LookaheadShi
     shield = LookaheadShield(base, config, dt=dt)
     shield.meta, shield.path, shield.name = meta, p, meta.get("name", p.name)
     return shield
+
+
+def _read_json(p: Path):
+    try:
+        return json.loads((p / "meta.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise CheckpointError(f"{str(p / 'meta.json')!r} is not valid JSON: {exc}") from exc
+
+
+def load_fallback_policy(path, *, env=None, device: str = "cpu") -> VerifiedFallback:
+    """Load a verified-fallback folder (:func:`baselines.verified_fallback.save_fallback_policy`).
+
+    Raises :class:`baselines.errors.CheckpointError` if ``meta.json`` is corrupt, its settings are invalid
+    or its base policy cannot be loaded.
+    """
+    p = Path(path)
+    meta = _read_json(p)
+    if not isinstance(meta, dict) or meta.get("kind") != FALLBACK_KIND or "base_policy" not in meta:
+        raise CheckpointError(f"policy folder {str(p)!r} is not a verified-fallback folder (meta.json with "
+                              f"kind {FALLBACK_KIND!r}, base_policy and fallback)")
+    try:
+        config = FallbackConfig(**(meta.get("fallback") or {}))
+    except (TypeError, ValueError) as exc:
+        raise CheckpointError(f"{str(p / 'meta.json')!r}: invalid fallback settings: {exc}") from exc
+    base_path = (p / meta["base_policy"]).resolve()
+    if base_path == p.resolve():
+        raise CheckpointError(f"{str(p / 'meta.json')!r}: base_policy names the fallback folder itself")
+    base = load_policy(base_path, env=env, device=device)
+    policy = VerifiedFallback(base, config, env_kwargs=meta.get("env_kwargs") or {})
+    policy.meta, policy.path, policy.name = meta, p, meta.get("name", p.name)
+    return policy

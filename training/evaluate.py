@@ -26,6 +26,7 @@ from baselines.planner_policy import PlannerPolicy
 from baselines.policies import load_policy
 from baselines.rollout import run_episode
 from baselines.shield import HoldPolicy, LookaheadShield
+from baselines.verified_fallback import FALLBACK_PREFIX, VerifiedFallback
 from pkm_env.envs import register_envs
 from pkm_env.errors import InvalidInputError
 from pkm_env.scores import score_motion
@@ -64,11 +65,21 @@ def make_eval_env(env_kwargs: dict | None = None):
 
 
 def resolve_policy(spec: str, *, env=None):
-    """A policy object from a planner name (``ddp``, ...), ``shield:hold`` or a saved policy folder."""
+    """A policy object from a planner name (``ddp``, ...), ``shield:hold``, a policy folder or ``fallback:FOLDER``.
+
+    ``fallback:FOLDER``: the folder's policy behind :class:`~baselines.verified_fallback.VerifiedFallback`;
+    ``fallback:hold`` the fallback around :class:`~baselines.shield.HoldPolicy` (the filter alone).
+    """
     if spec in PLANNERS:
         return PlannerPolicy(spec)
     if spec == "shield:hold":                 # the lookahead shield alone (the ablation of a shielded policy)
         return LookaheadShield(HoldPolicy())
+    if spec == FALLBACK_PREFIX + "hold":      # the verified fallback alone: proposals that hold the velocity
+        policy = VerifiedFallback(HoldPolicy())
+        policy.name = spec
+        return policy
+    if spec.startswith(FALLBACK_PREFIX):
+        return VerifiedFallback(load_policy(spec[len(FALLBACK_PREFIX):], env=env))
     return load_policy(spec, env=env)
 
 
@@ -102,6 +113,8 @@ def evaluate_task(env, policy, task_id: str, seed: int | None = None) -> dict:
            "inference_time_per_step_s": ep.inference_time_s / max(len(ep), 1), "reset_time_s": ep.reset_time_s,
            "episode_return": float(np.sum(ep.rewards))}
     out["success"] = bool(scores.get("feasible", False)) and not terminated
+    if callable(getattr(type(policy), "episode_report", None)):     # a filter's counters (the verified fallback)
+        out.update(policy.episode_report())
     return out
 
 
@@ -134,6 +147,11 @@ def summarise(entries: list) -> dict:
                   "median_peak_effort_ratio": float(np.median([e.get("peak_effort_ratio", math.inf) for e in es])),
                   "mean_compute_s_per_task": mean("compute_s"),
                   "mean_inference_time_per_step_s": mean("inference_time_per_step_s")}
+        if all("fallback_steps" in e for e in es):      # the verified fallback: the share of steps it acted
+            steps = max(sum(e["steps"] for e in es), 1)
+            out[g].update(fallback_share=float(sum(e["fallback_steps"] for e in es) / steps),
+                          unverified_share=float(sum(e["unverified_steps"] for e in es) / steps),
+                          mean_planner_calls=float(np.mean([e["planner_calls"] for e in es])))
     return out
 
 
@@ -236,7 +254,7 @@ def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturban
     A terminated episode (stroke exit or unreachable pose) is infeasible; its scores are those of the
     record up to the end of the path as the env extrapolates it.
     """
-    policy = load_policy(path)
+    policy = resolve_policy(str(path))          # a policy folder or fallback:FOLDER
     env_kwargs = {k: v for k, v in (policy.meta.get("env_kwargs") or {}).items() if k != "task"}
     env_kwargs.update(episode_scores="exact", disturbance=bool(disturbance))
     env = make_eval_env(env_kwargs)
@@ -259,8 +277,9 @@ def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturban
 def main(argv: list[str] | None = None) -> int:
     """Command line: evaluate a policy folder or planner name on a suite and write the JSON."""
     parser = argparse.ArgumentParser(prog="python -m training.evaluate", description=__doc__.splitlines()[0])
-    parser.add_argument("policy", help="saved policy folder, a planner name (truncated, ikr, ddp, ddp-effort) or "
-                        "shield:hold (the lookahead shield alone)")
+    parser.add_argument("policy", help="saved policy folder, a planner name (truncated, ikr, ddp, ddp-effort), "
+                        "shield:hold (the lookahead shield alone) or fallback:FOLDER (the folder's policy behind "
+                        "the verified fallback)")
     parser.add_argument("--suite", default="heldout", choices=SUITES)
     parser.add_argument("--n", type=int, default=None, help="only the first N random tasks of the suite")
     parser.add_argument("--out", default=None, help="write the JSON here (default: print the summary)")

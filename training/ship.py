@@ -10,7 +10,9 @@ tasks, seeds 10000-10099, and both benchmark tasks).
 
 With ``--shield`` the zoo folder holds only ``meta.json`` (the :class:`baselines.shield.LookaheadShield`
 settings, ``--shield-config`` JSON overriding the defaults, and the path of the base policy folder ``run``,
-which is not copied) and ``eval.json``.
+which is not copied) and ``eval.json``. ``--fallback`` does the same for the verified fallback
+(:class:`baselines.verified_fallback.VerifiedFallback`; ``--fallback-config`` JSON of its settings):
+``python -m training.ship training/zoo/bc-ensemble128-ddp-effort-mix --fallback --name NAME``.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from baselines.errors import require
 from baselines.numpy_policy import export_actor
 from baselines.policies import load_policy, prepare_output_dir
 from baselines.shield import save_shielded_policy
+from baselines.verified_fallback import save_fallback_policy
 
 from .evaluate import evaluate_policy, suite_tasks
 
@@ -41,9 +44,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--stroke-guard", action="store_true", help="ship with the stroke guard on")
     parser.add_argument("--shield", action="store_true", help="ship RUN (a policy folder) behind the lookahead shield")
     parser.add_argument("--shield-config", default="{}", help="JSON of ShieldConfig fields (with --shield)")
+    parser.add_argument("--fallback", action="store_true", help="ship RUN (a policy folder) behind the verified "
+                        "fallback")
+    parser.add_argument("--fallback-config", default="{}", help="JSON of FallbackConfig fields (with --fallback)")
     parser.add_argument("--force", action="store_true", help="replace an existing zoo folder")
     parser.add_argument("--zoo", default=str(ZOO), help="zoo root (default training/zoo)")
     args = parser.parse_args(argv)
+    if args.shield and args.fallback:
+        parser.error("--shield and --fallback: choose one filter")
     torch = require("torch", "train")
     torch.set_num_threads(1)
     src = Path(args.run)
@@ -51,6 +59,8 @@ def main(argv: list[str] | None = None) -> int:
     ship_command = "python -m training.ship " + " ".join(argv if argv is not None else sys.argv[1:])
     if args.shield:
         return _ship_shield(src, args, ship_command)
+    if args.fallback:
+        return _ship_fallback(src, args, ship_command)
     out = prepare_output_dir(Path(args.zoo) / args.name, force=args.force)
     for f in ["policy.zip", "obs_norm.npz"] + sorted(x.name for x in src.glob("policy_*.zip")):
         shutil.copy2(src / f, out / f)
@@ -98,6 +108,18 @@ def _ship_shield(src: Path, args, ship_command: str) -> int:
         raise SystemExit(f"--shield-config: not valid JSON: {exc}") from None
     out = prepare_output_dir(Path(args.zoo) / args.name, force=args.force)
     save_shielded_policy(src, out, config=config, name=args.name, command=ship_command)
+    _write_eval(out, args.name, json.loads((out / "meta.json").read_text()))
+    return 0
+
+
+def _ship_fallback(src: Path, args, ship_command: str) -> int:
+    """``--fallback``: a zoo folder with the verified fallback's ``meta.json`` (naming ``src``) and ``eval.json``."""
+    try:
+        config = json.loads(args.fallback_config)
+    except ValueError as exc:
+        raise SystemExit(f"--fallback-config: not valid JSON: {exc}") from None
+    out = prepare_output_dir(Path(args.zoo) / args.name, force=args.force)
+    save_fallback_policy(src, out, config=config, name=args.name, command=ship_command)
     _write_eval(out, args.name, json.loads((out / "meta.json").read_text()))
     return 0
 

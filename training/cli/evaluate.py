@@ -12,6 +12,7 @@ import os
 
 import planners
 from baselines.parallel import add_fan_out_arguments, fan_out_options
+from baselines.verified_fallback import FALLBACK_PREFIX
 from pkm_env import Robot
 from pkm_env.errors import InvalidInputError
 from pkm_env.scores import SCORE_KEYS, score_motion
@@ -24,7 +25,8 @@ from ._planning import add_option_argument, add_task_options, check_writable, pa
 def configure(parser) -> None:
     """Add the options of ``pkm evaluate``."""
     parser.add_argument("--planner", required=True,
-                        help="truncated, ikr, ddp, ddp-effort, or the path of a saved policy folder")
+                        help="truncated, ikr, ddp, ddp-effort, the path of a saved policy folder, or "
+                             "fallback:FOLDER (that policy behind the verified fallback)")
     add_task_options(parser, required=False)
     parser.add_argument("--suite", default=None, metavar="NAME",
                         help="instead of --task: a whole suite (heldout, validation, benchmarks), as python -m "
@@ -59,7 +61,7 @@ def run(args) -> int:
         out = dict(scores.as_dict(), planning_time_s=float(plan.planning_time_s))
         if args.save_plan:
             save_plan_npz(args.save_plan, task, plan)
-    elif os.path.isdir(args.planner):
+    elif os.path.isdir(args.planner) or args.planner.startswith(FALLBACK_PREFIX):
         make_task(args.task, seed=args.seed)          # validates the id and seed first
         res = policy_task_scores(args.planner, args.task, args.seed, disturbance=disturbance,
                                  save_plan=args.save_plan)
