@@ -218,7 +218,8 @@ def test_action_for_acceleration_inverts_map_action():
 
 
 @pytest.mark.parametrize("bad", [{"planners": ("nope",)}, {"accept_fraction": -1}, {"propose_every": 0},
-                                 {"effort_margin": 1.5}, {"propose_every": 2.5}])
+                                 {"effort_margin": 1.5}, {"propose_every": 2.5},
+                                 {"planner_options": {"optimal": 3}}])
 def test_config_errors_name_the_setting(bad):
     with pytest.raises(InvalidInputError, match=next(iter(bad))):
         FallbackConfig(**bad)
