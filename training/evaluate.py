@@ -248,8 +248,8 @@ def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturban
 
     Rolls the policy folder ``path`` out on the task through the env (its ``meta.json`` env kwargs, exact
     scores on the 1 ms record). Returns the SPEC section 6 keys, ``feasible``, ``terminated``,
-    ``planning_time_s`` (for a policy: the wall time of all its ``predict`` calls, the compute per task),
-    ``inference_time_per_step_s`` and ``steps``. ``save_plan``: write the motion performed
+    ``planning_time_s`` (for a policy: the wall time of its ``reset`` and all its ``predict`` calls, the
+    compute per task), ``inference_time_per_step_s`` and ``steps``. ``save_plan``: write the motion performed
     (``t, zeta, zetadot, zetaddot`` and the task's ``X, Xdot, Xddot`` at the same ``t``) to this .npz.
     A terminated episode (stroke exit or unreachable pose) is infeasible; its scores are those of the
     record up to the end of the path as the env extrapolates it.
@@ -266,7 +266,8 @@ def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturban
     env.close()
     out = {**scores, "terminated": terminated,
            "termination_reason": ep.final_info.get("termination_reason", "") if terminated else "",
-           "planning_time_s": ep.inference_time_s, "inference_time_per_step_s": ep.inference_time_s / max(len(ep), 1),
+           "planning_time_s": ep.inference_time_s + ep.reset_time_s,
+           "inference_time_per_step_s": ep.inference_time_s / max(len(ep), 1),
            "steps": len(ep), "planner": str(path), "task_id": task_id, "seed": seed}
     if save_plan is not None:
         X, Xd, Xdd = task.pose(m["t"])

@@ -252,6 +252,10 @@ def test_cli_and_evaluation_report_the_fallback(capsys):
                  "--no-disturbance"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["feasible"] and out["planning_time_s"] > 0
+    assert main(["evaluate", "--planner", "fallback:hold", "--task", "line-singular", "--json",
+                 "--no-disturbance"]) == 0                        # the filter alone: a planner call in reset
+    out = json.loads(capsys.readouterr().out)
+    assert out["feasible"] and out["planning_time_s"] > 0
     res = evaluate_policy(resolve_policy("fallback:" + ZOO_CLONE), [("rotate-singular", None)])
     (entry,) = res["tasks"]
     summary = res["summary"]["rotate-singular"]
