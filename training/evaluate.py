@@ -27,6 +27,7 @@ from baselines.planner_policy import PlannerPolicy
 from baselines.policies import load_policy
 from baselines.rollout import run_episode
 from baselines.shield import HoldPolicy, LookaheadShield
+from baselines.verified_fallback import FALLBACK_PREFIX, VerifiedFallback
 from pkm_env.envs import register_envs
 from pkm_env.errors import InvalidInputError
 from pkm_env.scores import score_motion
@@ -66,12 +67,26 @@ def make_eval_env(env_kwargs: dict | None = None):
     return gym.make("pkm_env/Redundant3PRRR-v0", **kw)
 
 
-def resolve_policy(spec: str, *, env=None):
-    """A policy object from a planner name (``ddp``, ...), ``shield:hold`` or a saved policy folder."""
+def resolve_policy(spec: str, *, env=None, env_kwargs: dict | None = None):
+    """A policy object from a planner name (``ddp``, ...), ``shield:hold``, a policy folder or ``fallback:FOLDER``.
+
+    ``env_kwargs``: the settings of the env the policy will run in; a planner's commands follow their
+    ``action_mode`` and ``dt`` (default: the env's defaults, velocity mode at 10 ms).
+
+    ``fallback:FOLDER``: the folder's policy behind :class:`~baselines.verified_fallback.VerifiedFallback`;
+    ``fallback:hold`` the fallback around :class:`~baselines.shield.HoldPolicy` (the filter alone).
+    """
     if spec in PLANNERS:
-        return PlannerPolicy(spec)
+        kw = env_kwargs or {}
+        return PlannerPolicy(spec, action_mode=kw.get("action_mode", "velocity"), dt=float(kw.get("dt", 0.01)))
     if spec == "shield:hold":                 # the lookahead shield alone (the ablation of a shielded policy)
         return LookaheadShield(HoldPolicy())
+    if spec == FALLBACK_PREFIX + "hold":      # the verified fallback alone: proposals that hold the velocity
+        policy = VerifiedFallback(HoldPolicy())
+        policy.name = spec
+        return policy
+    if spec.startswith(FALLBACK_PREFIX):
+        return VerifiedFallback(load_policy(spec[len(FALLBACK_PREFIX):], env=env))
     return load_policy(spec, env=env)
 
 
@@ -140,6 +155,8 @@ def evaluate_task(env, policy, task_id: str, seed: int | None = None) -> dict:
         out["override_rate"] = n_over / n_steps if n_steps > 0 else math.nan
         if isinstance(replaced_before, int):       # the lookahead shield: steps where it intervened at all
             out["filter_interventions"] = int(getattr(policy, "replaced") - replaced_before)
+    if callable(getattr(type(policy), "episode_report", None)):     # a filter's counters (the verified fallback)
+        out.update(policy.episode_report())
     return out
 
 
@@ -177,6 +194,11 @@ def summarise(entries: list) -> dict:
             steps = sum(e["steps"] for e in es if "filter_overrides" in e)
             out[g]["override_rate"] = (sum(e["filter_overrides"] for e in es if "filter_overrides" in e) / steps
                                        if steps else math.nan)
+        if all("fallback_steps" in e for e in es):      # the verified fallback: the share of steps it acted
+            steps = max(sum(e["steps"] for e in es), 1)
+            out[g].update(fallback_share=float(sum(e["fallback_steps"] for e in es) / steps),
+                          unverified_share=float(sum(e["unverified_steps"] for e in es) / steps),
+                          mean_planner_calls=float(np.mean([e["planner_calls"] for e in es])))
     return out
 
 
@@ -192,7 +214,7 @@ def evaluation_task(spec: dict) -> dict:
     """
     key = repr((spec["policy"], sorted(spec["env_kwargs"].items())))
     if key not in _WORKER_CACHE:
-        _WORKER_CACHE[key] = (resolve_policy(spec["policy"]), make_eval_env(spec["env_kwargs"]))
+        _WORKER_CACHE[key] = (resolve_policy(spec["policy"], env_kwargs=spec["env_kwargs"]), make_eval_env(spec["env_kwargs"]))
     policy, env = _WORKER_CACHE[key]
     e = evaluate_task(env, policy, spec["task_id"], spec["seed"])
     e["compute_s"] = e["inference_time_s"] + e["reset_time_s"]
@@ -293,7 +315,7 @@ def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturban
     A terminated episode (stroke exit or unreachable pose) is infeasible; its scores are those of the
     record up to the end of the path as the env extrapolates it.
     """
-    policy = load_policy(path)
+    policy = resolve_policy(str(path))          # a policy folder or fallback:FOLDER
     env_kwargs = {k: v for k, v in (policy.meta.get("env_kwargs") or {}).items() if k != "task"}
     env_kwargs.update(episode_scores="exact", disturbance=bool(disturbance))
     env = make_eval_env(env_kwargs)
@@ -317,8 +339,9 @@ def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturban
 def main(argv: list[str] | None = None) -> int:
     """Command line: evaluate a policy folder or planner name on a suite and write the JSON."""
     parser = argparse.ArgumentParser(prog="python -m training.evaluate", description=__doc__.splitlines()[0])
-    parser.add_argument("policy", help="saved policy folder, a planner name (truncated, ikr, ddp, ddp-effort) or "
-                        "shield:hold (the lookahead shield alone)")
+    parser.add_argument("policy", help="saved policy folder, a planner name (truncated, ikr, ddp, ddp-effort), "
+                        "shield:hold (the lookahead shield alone) or fallback:FOLDER (the folder's policy behind "
+                        "the verified fallback)")
     parser.add_argument("--suite", default="heldout", choices=SUITES)
     parser.add_argument("--n", type=int, default=None, help="only the first N random tasks of the suite")
     parser.add_argument("--out", default=None, help="write the JSON here (default: print the summary)")

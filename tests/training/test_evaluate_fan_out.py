@@ -85,3 +85,13 @@ def test_a_saved_policy_folder_on_ray_gives_the_serial_entries(tmp_path, ray_loc
     serial = evaluate.evaluate_policy(folder, tasks, env_kwargs=kw)
     on_ray = evaluate.evaluate_policy(folder, tasks, env_kwargs=kw, ray_address="local")
     assert json.dumps(_strip(on_ray["tasks"])) == json.dumps(_strip(serial["tasks"]))     # NaN as written
+
+
+def test_a_planner_follows_the_action_mode_of_the_env_kwargs():
+    """A planner spec commands in the env's action mode: in acceleration mode its replay is still feasible."""
+    policy = evaluate.resolve_policy("ddp-effort", env_kwargs={"action_mode": "acceleration"})
+    assert policy.action_mode == "acceleration"
+    assert evaluate.resolve_policy("ddp-effort").action_mode == "velocity"
+    res = evaluate.evaluate_policy("ddp-effort", [("rotate-singular", None)], env_kwargs={"action_mode": "acceleration"})
+    entry = res["tasks"][0]
+    assert entry["success"] and not entry["terminated"]
