@@ -5,7 +5,9 @@ value to 0), and strings holding ``dict(...)`` (``policy_kwargs``, ``normalize``
 only ``dict`` and ``torch.nn`` in scope. Keys that are not the SB3 class's constructor arguments are
 ours: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``, ``env_kwargs``, ``eval_freq``,
 ``eval_episodes``, ``checkpoint_freq``, the ``bc_*`` / ``dataset`` keys of behaviour cloning and the
-``dagger_*`` keys of its DAgger rounds.
+``dagger_*`` keys of its DAgger rounds, and ``init_policy`` (``ppo`` only: a saved PPO policy folder
+whose weights and observation statistics the training starts from, PPO fine-tuning instead of
+rl-zoo3's run from scratch; :func:`training.train.train`).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from pkm_env.errors import InvalidInputError
 __all__ = ["ENV_ID", "load_config", "linear_schedule", "eval_dict", "OUR_KEYS"]
 
 ENV_ID = "pkm_env/Redundant3PRRR-v0"
-OUR_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "eval_freq", "eval_episodes",
+OUR_KEYS = ("n_envs", "n_timesteps", "init_policy", "policy", "normalize", "env_kwargs", "eval_freq", "eval_episodes",
             "checkpoint_freq", "dataset", "bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_weight_decay",
             "bc_validation_fraction", "bc_value_coef", "bc_normalize", "bc_ignore_obs", "dagger_iterations",
             "dagger_epochs", "dagger_tracking_time_s", "dagger_beta", "dagger_noise_std", "dagger_validate",

@@ -214,7 +214,8 @@ def evaluation_task(spec: dict) -> dict:
     """
     key = repr((spec["policy"], sorted(spec["env_kwargs"].items())))
     if key not in _WORKER_CACHE:
-        _WORKER_CACHE[key] = (resolve_policy(spec["policy"], env_kwargs=spec["env_kwargs"]), make_eval_env(spec["env_kwargs"]))
+        _WORKER_CACHE[key] = (resolve_policy(spec["policy"], env_kwargs=spec["env_kwargs"]),
+                              make_eval_env(spec["env_kwargs"]))
     policy, env = _WORKER_CACHE[key]
     e = evaluate_task(env, policy, spec["task_id"], spec["seed"])
     e["compute_s"] = e["inference_time_s"] + e["reset_time_s"]

@@ -33,6 +33,8 @@ from .validation import Evaluator
 __all__ = ["ALGOS", "train", "make_vec_env", "check_dataset_action_mode"]
 
 ALGOS = ("bc", "ppo", "sac", "tqc")
+#: env kwargs that define what a policy's observations and actions mean: equal for a fine-tuned policy
+SPACE_KEYS = ("action_mode", "observation", "dt", "robot_params")
 
 
 def make_vec_env(n_envs: int, env_kwargs: dict, seed: int):
@@ -218,6 +220,30 @@ def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwa
     return res.as_dict()
 
 
+def _load_init_policy(model, folder, env_kwargs: dict) -> ObsNormalizer:
+    """Copy the weights of the saved PPO policy ``folder`` into ``model``; returns its observation normaliser.
+
+    The folder must be a PPO policy folder trained with the same :data:`SPACE_KEYS` env settings (the
+    reward settings may differ) and the same network (``policy_kwargs``); otherwise a clear error.
+    """
+    from baselines.policies import load_policy
+
+    saved = load_policy(folder)
+    if getattr(saved, "model", None) is None or type(saved.model).__name__ != "PPO":
+        raise InvalidInputError(f"init_policy: {str(folder)!r} is not a saved PPO policy folder")
+    theirs, ours = saved.meta.get("env_kwargs") or {}, env_kwargs
+    for key in SPACE_KEYS:                      # what the observations and actions mean (the reward may change)
+        if theirs.get(key) != ours.get(key):
+            raise InvalidInputError(f"init_policy: {str(folder)!r} was trained with {key}={theirs.get(key)!r}, "
+                                    f"the config's env_kwargs have {key}={ours.get(key)!r}; these must agree")
+    try:
+        model.policy.load_state_dict(saved.model.policy.state_dict())
+    except RuntimeError as exc:
+        raise InvalidInputError(f"init_policy: the network of {str(folder)!r} differs from the config's "
+                                f"policy_kwargs: {exc}") from exc
+    return saved.normalizer
+
+
 def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset=None,
           n_timesteps: int | None = None, progress: bool = True, command: str = "", threads: int = 1) -> Path:
     """Train ``algo`` with the hyperparameters of ``config`` and save the policy folder ``out``.
@@ -250,7 +276,8 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     """
     if algo not in ALGOS:
         raise InvalidInputError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
-    if algo != "bc":                             # RL from scratch: rl-zoo3's experiment manager
+    init_policy = load_config(config).get("init_policy") if algo == "ppo" else None
+    if algo != "bc" and not init_policy:         # RL from scratch: rl-zoo3's experiment manager
         rl_zoo = require("training.rl_zoo", "zoo")   # imports stable-baselines3 at its top
 
         return rl_zoo.train_rl(algo, config, seed=seed, out=out, force=force, n_timesteps=n_timesteps,
@@ -290,8 +317,13 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
                         clip_obs=10.0, gamma=hp.get("gamma", 0.99))
     model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,
                 tensorboard_log=str(out / "tb"), **kwargs)
+    if init_policy:                             # PPO fine-tuning of a saved policy: its weights and statistics
+        normalizer = _load_init_policy(model, init_policy, env_kwargs)
+        normalizer.to_vecnormalize(venv)
+        venv.training = False                   # keep the policy's observation statistics
     logger = configure(str(out / "tb" / f"{algo}_setup"), ["tensorboard", "csv"])
     meta = {"name": out.name, "algo": algo if algo != "bc" or total == 0 else "bc+ppo", "env_id": ENV_ID,
+            **({"init_policy": str(init_policy)} if init_policy else {}),
             "env_kwargs": env_kwargs, "seed": seed, "command": command, "config": str(config),
             "hyperparameters": {k: (v if isinstance(v, (int, float, str, bool, list, dict, type(None))) else repr(v))
                                 for k, v in hp.items()}}
@@ -321,6 +353,8 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
         venv.training = False                   # keep the BC statistics during fine-tuning
         if hp.get("eval_episodes", 10) and not (dagger_on and total == 0 and hp.get("dagger_validate", True)):
             evaluator(model, normalizer, 0, logger)
+    if init_policy and hp.get("eval_episodes", 10):
+        evaluator(model, ObsNormalizer.from_vecnormalize(venv), 0, logger)     # the start: round 0 of best/
     if rl:
         model.set_logger(configure(str(out / "tb" / algo), ["tensorboard", "csv"]))
         cb = _callback(evaluator, venv, int(hp.get("eval_freq", 0) or 0), int(hp.get("checkpoint_freq", 0) or 0),

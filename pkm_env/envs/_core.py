@@ -49,7 +49,7 @@ PREVIEW_TIMES = (0.05, 0.1, 0.2, 0.4)
 EFFORT_RATIO_CAP = 10.0
 #: weights of the reward terms (see the env's docstring)
 DEFAULT_REWARD_WEIGHTS = {"rigidity": 1.0, "low_rigidity": 1.0, "effort": 1.0, "effort_shaping": 0.1,
-                          "stroke": 1.0, "speed": 0.5, "smoothness": 0.1, "termination": 20.0}
+                          "stroke": 1.0, "speed": 0.5, "smoothness": 0.1, "termination": 20.0, "min_rigidity": 0.0}
 #: scales of the observation (documented in the env's table)
 POSE_SCALE = np.array([0.15, 0.15, math.pi / 3])
 PREVIEW_SCALE = np.array([0.1, 0.1, 0.5])
@@ -347,6 +347,7 @@ class Core:
         """The step in numpy (the reference for the numba backend): the four stages."""
         ramp = self.apply_action(action)
         sub = self.evaluate_substeps(ramp)
+        kmin_before = self.s_kmin.copy()
         self.accumulate_scores(sub)
         stroke_exit = (np.abs(sub.zeta) > self.params.zeta_max).any(axis=(1, 2))
         unreachable = ~sub.reach.all(-1)
@@ -366,7 +367,7 @@ class Core:
         truncated = ~terminated & (self.step_idx * self.dt >= self.T - _T_EPS)
         out = {"terminated": terminated, "truncated": truncated, "stroke_exit": stroke_exit,
                "unreachable": unreachable}
-        out.update(self.reward(ramp, sub, terminated))
+        out.update(self.reward(ramp, sub, terminated, kmin_before - self.s_kmin))
         out.update({"action_clipped": ramp.clipped, "action_clipped_total": self.clipped_total.copy(),
                     "t": self.step_idx * self.dt, "action_infeasible": self._infeasible.copy()})
         return out
@@ -440,8 +441,11 @@ class Core:
         self.s_cross |= (valid & sub.crossing).any(-1)
         self.s_reach &= ~(valid & ~sub.reach).any(-1)
 
-    def reward(self, ramp: ActionRamp, sub: SubSamples, terminated: np.ndarray) -> dict:
-        """Stage 4: the reward, its terms, the cost and the step's diagnostics (:func:`_reward.reward_terms`)."""
+    def reward(self, ramp: ActionRamp, sub: SubSamples, terminated: np.ndarray, kmin_drop: np.ndarray) -> dict:
+        """Stage 4: the reward, its terms, the cost and the step's diagnostics (:func:`_reward.reward_terms`).
+
+        ``kmin_drop`` (n,): the fall of the episode's running minimum rigidity in this step (>= 0).
+        """
         peak = np.minimum(sub.ratio_act.max(-1), EFFORT_RATIO_CAP)
         crossing = sub.crossing.any(-1)
         kmin = np.where(crossing, 0.0, sub.kappa.min(-1))
@@ -450,7 +454,7 @@ class Core:
                                np.nan_to_num(sub.theta_ratio, nan=1.0).max(axis=(1, 2)))
         dv = (ramp.v1 - ramp.v0) / self.vmax
         values = _reward.reward_terms(self.sc, kmin, peak, stroke_use, speed_use, (dv * dv).mean(-1),
-                                      terminated.astype(float))
+                                      terminated.astype(float), kmin_drop)
         out = dict(zip(_reward.REWARD_OUTPUTS, values))
         out.update({"peak_effort_ratio": peak, "min_rigidity": kmin, "singularity_crossed": crossing})
         return out

@@ -170,6 +170,7 @@ def _finish_env(kc, sc, i, j, W, action, zeta, zd, step_idx, T, kappa_s, det_s, 
     """The new state of env ``i``, stage 4 (the reward, :data:`reward_nb`) and its outputs in ``O[:, i]``."""
     vmax, dt, cap = sc.vmax, sc.dt, sc.cap
     s_peak[i] = max(s_peak[i], W[VPEAK * B + j])
+    kmin_drop = s_kmin[i] - W[SKMIN * B + j]
     s_kmin[i], s_ksum[i] = W[SKMIN * B + j], W[SKSUM * B + j]
     s_count[i] += int(W[SCOUNT * B + j])
     s_stroke[i], s_speed[i] = W[SSTROKE * B + j] != 0.0, W[SSPEED * B + j] != 0.0
@@ -203,22 +204,22 @@ def _finish_env(kc, sc, i, j, W, action, zeta, zd, step_idx, T, kappa_s, det_s, 
     terminated = stroke_exit or unreachable
     truncated = (not terminated) and step_idx[i] * dt >= T[i] - 1e-9
     kmin = 0.0 if crossing else W[KMIN * B + j]
-    rw, t0, t1, t2, t3, t4, t5, t6, t7, cost, excess, low = reward_nb(
-        sc, kmin, peak, W[ZUSE * B + j], W[SUSE * B + j], dv2 / 3.0, 1.0 if terminated else 0.0)
+    rw, t0, t1, t2, t3, t4, t5, t6, t7, t8, cost, excess, low = reward_nb(
+        sc, kmin, peak, W[ZUSE * B + j], W[SUSE * B + j], dv2 / 3.0, 1.0 if terminated else 0.0, kmin_drop)
     O[0, i] = rw
     O[1, i], O[2, i], O[3, i], O[4, i] = terminated, truncated, stroke_exit, unreachable
     O[5, i], O[6, i], O[7, i], O[8, i] = t0, t1, t2, t3
-    O[9, i], O[10, i], O[11, i], O[12, i] = t4, t5, t6, t7
-    O[13, i], O[14, i], O[15, i] = cost, excess, low
-    O[16, i], O[17, i], O[18, i] = peak, kmin, crossing
-    O[20, i], O[21, i] = clipped_total[i], step_idx[i] * dt
+    O[9, i], O[10, i], O[11, i], O[12, i], O[13, i] = t4, t5, t6, t7, t8
+    O[14, i], O[15, i], O[16, i] = cost, excess, low
+    O[17, i], O[18, i], O[19, i] = peak, kmin, crossing
+    O[21, i], O[22, i] = clipped_total[i], step_idx[i] * dt
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
 def step_nb(kv, sv, offsets, action, zeta, zd, step_idx, X0, dX, T, kappa_s, det_s, margin, ratio_s, L0,
             clipped_total, s_peak, s_kmin, s_ksum, s_count, s_stroke, s_speed, s_cross, s_reach, record, zh, vh, O,
             acc_mode, acc_in):
-    """Advance all envs; writes the state in place and the step's outputs in ``O`` (22, n).
+    """Advance all envs; writes the state in place and the step's outputs in ``O`` (24, n), rows as ``STEP_KEYS``.
 
     ``acc_mode``: the zetaddot of the step is ``acc_in`` (n, 3) (``action_mode="acceleration"``, from
     :func:`pkm_env.evaluator.interval_nb.interval_nb`) instead of the velocity command's ramp; ``action``
@@ -247,7 +248,7 @@ def step_nb(kv, sv, offsets, action, zeta, zd, step_idx, X0, dX, T, kappa_s, det
             i = b0 + j
             clipped = apply_action_nb(sc, action, i, zeta, zd, X0, dX, W, j, acc_mode, acc_in)
             clipped_total[i] += clipped
-            O[19, i] = clipped
+            O[20, i] = clipped
             if _begin_scores(sc, i, j, W, step_idx, T, dX, X0, offsets, det_s, L0, kv, s_kmin, s_ksum, s_stroke,
                              s_speed, s_cross, s_reach):
                 big = True

@@ -298,6 +298,11 @@ class Redundant3PRRR(gym.Env):
     | `reward_speed` | `-w * clip((max joint speed / limit - 0.9) / 0.1, 0, 2)` over all six joints | 1 | 0.5 |
     | `reward_smoothness` | `-w * mean(((v_new - v_old) / speed limit)**2)` | 1 | 0.1 |
     | `reward_termination` | `-w` on termination | 1 | 20.0 |
+    | `reward_min_rigidity` | `-w * (m_before - m_after)`, m: running min kappa_inv (score `min_rigidity`) | 1 | 0.0 |
+
+    `reward_min_rigidity` is the SPEC score itself as a shaped reward: the running minimum starts at
+    kappa_inv of the start pose, so its sum over an episode is `-w * (kappa_inv(0) - min_rigidity)`, paid
+    in the steps where the minimum falls (off by default: the default reward is unchanged).
 
     ## Cost
     `info["cost"] = info["cost_effort"] + info["cost_rigidity"]` (>= 0, per step) for constrained RL;

@@ -92,6 +92,7 @@ def test_a_planner_follows_the_action_mode_of_the_env_kwargs():
     policy = evaluate.resolve_policy("ddp-effort", env_kwargs={"action_mode": "acceleration"})
     assert policy.action_mode == "acceleration"
     assert evaluate.resolve_policy("ddp-effort").action_mode == "velocity"
-    res = evaluate.evaluate_policy("ddp-effort", [("rotate-singular", None)], env_kwargs={"action_mode": "acceleration"})
+    res = evaluate.evaluate_policy("ddp-effort", [("rotate-singular", None)],
+                                   env_kwargs={"action_mode": "acceleration"})
     entry = res["tasks"][0]
     assert entry["success"] and not entry["terminated"]

@@ -113,3 +113,46 @@ def test_pkm_train_dagger_in_acceleration_mode(tmp_path, capsys):
     assert main(["train", "--algo", "bc", "--config", str(cfg_v), "--dataset", str(data), "--out",
                  str(tmp_path / "v"), "--no-progress"]) == 2
     assert "action_mode='acceleration'" in capsys.readouterr().err and not (tmp_path / "v").exists()
+
+
+def _finetune_config(tmp_path, **env):
+    import yaml
+
+    meta = json.loads(open("training/zoo/ppo-accel/meta.json").read())
+    env_kwargs = dict(meta["env_kwargs"]) | env
+    cfg = {"init_policy": "training/zoo/ppo-accel", "n_envs": 2, "n_timesteps": 128, "policy": "MlpPolicy",
+           "env_kwargs": env_kwargs, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "learning_rate": 1e-4,
+           "eval_episodes": 1, "eval_freq": 0, "checkpoint_freq": 0,
+           "policy_kwargs": "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-1.0)"}
+    path = tmp_path / "ft.yaml"
+    path.write_text(yaml.safe_dump({ENV: cfg}))
+    return str(path)
+
+
+def test_ppo_fine_tuning_starts_from_the_saved_policy(tmp_path):
+    """init_policy: round 0 of the validation is the saved policy itself; its spaces must agree."""
+    out = tmp_path / "ft"
+    args = ["train", "--algo", "ppo", "--config", _finetune_config(tmp_path, rigidity_threshold=0.7), "--seed", "1",
+            "--out", str(out), "--no-progress"]
+    assert main(args) == 0
+    meta = json.loads((out / "meta.json").read_text())
+    assert meta["init_policy"] == "training/zoo/ppo-accel" and meta["env_kwargs"]["rigidity_threshold"] == 0.7
+    from training.evaluate import evaluate_policy
+
+    saved = load_policy("training/zoo/ppo-accel")
+    round0 = json.loads((out / "validation.json").read_text())[0]        # before any update: the saved policy
+    ref = evaluate_policy(saved, [("random", 9000)], env_kwargs={"action_mode": "acceleration",
+                                                                 "observation": "lookahead"})["summary"]["random"]
+    assert round0["step"] == 0
+    for k in ("success_rate", "mean_min_rigidity", "mean_peak_effort_ratio"):
+        assert round0[k] == pytest.approx(ref[k], rel=1e-12), k
+    tuned = load_policy(out)
+    np.testing.assert_array_equal(tuned.normalizer.mean, saved.normalizer.mean)   # statistics kept
+    w0 = np.concatenate([p.detach().numpy().ravel() for p in saved.model.policy.parameters()])
+    w1 = np.concatenate([p.detach().numpy().ravel() for p in tuned.model.policy.parameters()])
+    assert w0.shape == w1.shape and not np.array_equal(w0, w1)          # and PPO updated the weights
+    bad = _finetune_config(tmp_path, action_mode="velocity")
+    with pytest.raises(Exception, match="action_mode"):
+        from training.train import train
+
+        train("ppo", bad, out=tmp_path / "bad", progress=False)
