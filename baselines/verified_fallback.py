@@ -73,7 +73,7 @@ __all__ = ["FallbackConfig", "Plan", "VerifiedFallback", "EnvMismatchError", "ac
            "save_fallback_policy", "FALLBACK_KIND", "FALLBACK_PREFIX"]
 
 #: env keyword arguments the model takes from the policy's ``env_kwargs`` (the rest only score or render)
-_MODEL_KWARGS = ("robot_params", "dt", "rigidity_threshold", "reward_weights", "action_mode")
+_MODEL_KWARGS = ("robot_params", "dt", "rigidity_threshold", "reward_weights", "action_mode", "observation")
 #: the running scores of the env state, at their neutral values (a rollout judges its own steps only)
 _NEUTRAL = {"s_peak": 0.0, "s_kmin": math.inf, "s_ksum": 0.0, "s_count": 0, "s_stroke": True, "s_speed": True,
             "s_cross": False, "s_reach": True}
@@ -90,7 +90,7 @@ class VerifiedFallback:
     config : FallbackConfig or dict, optional
     env_kwargs : dict, optional
         The env settings the policy runs in (default: ``policy.meta["env_kwargs"]``); the model uses
-        ``robot_params``, ``dt``, ``rigidity_threshold``, ``reward_weights`` and ``action_mode``.
+        ``robot_params``, ``dt``, ``rigidity_threshold``, ``reward_weights``, ``action_mode`` and ``observation``.
 
     Attributes
     ----------

@@ -3,9 +3,10 @@
 python benchmarks/bench_policies.py [N]     (the first N held-out random tasks, default 20; run by hand)
 
 For each task: the wall time of ``planners.plan("ddp-effort", ...)`` and, for each policy, the summed wall
-time of its ``predict`` calls (and ``reset(task)``, for the shield) over one episode in the env
-(``episode_scores=None``), interleaved so that both see the same machine load. Prints per-task rows and
-the mean ratio. ``shield:hold`` is the lookahead shield alone (see ``baselines/shield.py``).
+time of its ``predict`` calls (and ``reset(task)``, for the filters) over one episode in the env it was
+trained for (its ``meta.json`` env kwargs: action mode, observation set; ``episode_scores=None``),
+interleaved so that both see the same machine load. Prints per-task rows and the mean ratio.
+``shield:hold`` is the lookahead shield alone (see ``baselines/shield.py``).
 """
 
 import sys
@@ -18,19 +19,19 @@ import pkm_env
 import planners
 from baselines.rollout import run_episode
 from pkm_env.tasks import HELDOUT_SEEDS, make_task
-from training.evaluate import make_eval_env, resolve_policy
+from training.evaluate import make_eval_env, policy_env_kwargs, resolve_policy
 
-POLICIES = ["bc-ensemble128-ddp-effort-mix-shield", "shield:hold", "bc-ensemble128-ddp-effort-mix",
-            "bc-ensemble-ddp-effort", "bc-ddp-effort"]
+POLICIES = ["ppo-accel-minrig", "ppo-accel", "dagger-accel", "ppo-accel-minrig-fallback",
+            "bc-ensemble128-ddp-effort-mix-shield", "shield:hold", "bc-ensemble128-ddp-effort-mix"]
 
 
 def main(n: int = 20) -> None:
     torch.set_num_threads(1)
     robot = pkm_env.Robot()
     pols = {name: resolve_policy(name if ":" in name else f"training/zoo/{name}") for name in POLICIES}
-    env = make_eval_env({"episode_scores": None})
-    for policy in pols.values():               # warm-up: numba compilation (or its cache load) is not timed
-        run_episode(env, policy, "rotate-singular")
+    envs = {name: make_eval_env({**policy_env_kwargs(policy), "episode_scores": None}) for name, policy in pols.items()}
+    for name, policy in pols.items():          # warm-up: numba compilation (or its cache load) is not timed
+        run_episode(envs[name], policy, "rotate-singular")
     rows = []
     for seed in list(HELDOUT_SEEDS)[:n]:
         task = make_task("random", seed=seed)
@@ -38,7 +39,7 @@ def main(n: int = 20) -> None:
         planners.plan("ddp-effort", robot, task)
         row = {"seed": seed, "ddp-effort": time.perf_counter() - t0}
         for name, policy in pols.items():
-            ep = run_episode(env, policy, "random", seed)
+            ep = run_episode(envs[name], policy, "random", seed)
             row[name] = ep.inference_time_s + ep.reset_time_s
         rows.append(row)
         print(" ".join(f"{k}={v:.4f}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items()), flush=True)

@@ -367,7 +367,9 @@ class Core:
         truncated = ~terminated & (self.step_idx * self.dt >= self.T - _T_EPS)
         out = {"terminated": terminated, "truncated": truncated, "stroke_exit": stroke_exit,
                "unreachable": unreachable}
-        out.update(self.reward(ramp, sub, terminated, kmin_before - self.s_kmin))
+        with np.errstate(invalid="ignore"):
+            drop = kmin_before - self.s_kmin
+        out.update(self.reward(ramp, sub, terminated, np.where(np.abs(drop) < np.inf, drop, 0.0)))
         out.update({"action_clipped": ramp.clipped, "action_clipped_total": self.clipped_total.copy(),
                     "t": self.step_idx * self.dt, "action_infeasible": self._infeasible.copy()})
         return out

@@ -171,6 +171,7 @@ def _finish_env(kc, sc, i, j, W, action, zeta, zd, step_idx, T, kappa_s, det_s, 
     vmax, dt, cap = sc.vmax, sc.dt, sc.cap
     s_peak[i] = max(s_peak[i], W[VPEAK * B + j])
     kmin_drop = s_kmin[i] - W[SKMIN * B + j]
+    kmin_drop = kmin_drop if abs(kmin_drop) < np.inf else 0.0     # NaN or inf: a running minimum still at inf
     s_kmin[i], s_ksum[i] = W[SKMIN * B + j], W[SKSUM * B + j]
     s_count[i] += int(W[SCOUNT * B + j])
     s_stroke[i], s_speed[i] = W[SSTROKE * B + j] != 0.0, W[SSPEED * B + j] != 0.0
