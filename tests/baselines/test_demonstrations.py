@@ -120,6 +120,20 @@ def test_pkm_demos_writes_a_dataset_and_refuses_to_overwrite(tmp_path, capsys):
                  str(tmp_path / "x")]) == 2
 
 
+def test_the_default_expert_is_the_optimal_planner_and_the_dataset_says_so(tmp_path):
+    """pkm demos without --expert records the `optimal` planner (issue 13), named in the metadata."""
+    pytest.importorskip("casadi")
+    from training.cli import main
+
+    out = tmp_path / "demos"
+    assert main(["demos", "--task", "line-singular", "--episodes", "1", "--out", str(out), "--no-progress"]) == 0
+    meta = json.loads((find_dataset(out) / "metadata.json").read_text())
+    assert meta["pkm_expert"] == "optimal" and meta["algorithm_name"] == "planner:optimal"
+    tr = load_transitions(out)
+    assert tr.n_episodes == 1 and tr.scores[0]["feasible"]          # the replayed plan is feasible in the env
+    assert tr.scores[0]["min_rigidity"] > 0.72                          # above ddp-effort's 0.713 on this task
+
+
 @pytest.mark.parametrize("task,options", [("random", {"task": "random", "task_seed": 123}),
                                           ("line-singular", {"task": "line-singular"})])
 def test_recovered_environment_is_the_recording_env(tmp_path, task, options):

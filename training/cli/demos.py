@@ -9,7 +9,9 @@ from pkm_env.errors import InvalidInputError
 
 def configure(parser) -> None:
     """Add the options of ``pkm demos``."""
-    parser.add_argument("--expert", default="ddp", help="planner: truncated, ikr, ddp, ddp-effort (default ddp)")
+    parser.add_argument("--expert", default="optimal",
+                        help="planner: truncated, ikr, ddp, ddp-effort, optimal (default optimal: the most rigid "
+                             "feasible planner, max-min rigidity under hard limits; needs casadi, extra data)")
     parser.add_argument("--task", default="random", help="task id (random: seeds from --seed on)")
     parser.add_argument("--episodes", type=int, default=10, help="number of episodes (>= 1)")
     parser.add_argument("--out", required=True, help="dataset root folder (MINARI_DATASETS_PATH)")
