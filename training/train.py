@@ -24,7 +24,7 @@ from baselines.dagger import dagger
 from baselines.demonstrations import Transitions, dataset_metadata, find_dataset, load_transitions
 from baselines.errors import require
 from baselines.normalization import ObsNormalizer
-from baselines.policies import SB3_CLASSES, prepare_output_dir, save_policy
+from baselines.policies import SB3_CLASSES, load_policy, prepare_output_dir, save_policy
 from pkm_env.errors import InvalidInputError
 
 from .config import ENV_ID, OUR_KEYS, load_config
@@ -226,8 +226,6 @@ def _load_init_policy(model, folder, env_kwargs: dict) -> ObsNormalizer:
     The folder must be a PPO policy folder trained with the same :data:`SPACE_KEYS` env settings (the
     reward settings may differ) and the same network (``policy_kwargs``); otherwise a clear error.
     """
-    from baselines.policies import load_policy
-
     saved = load_policy(folder)
     if getattr(saved, "model", None) is None or type(saved.model).__name__ != "PPO":
         raise InvalidInputError(f"init_policy: {str(folder)!r} is not a saved PPO policy folder")

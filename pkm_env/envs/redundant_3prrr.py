@@ -359,7 +359,9 @@ class Redundant3PRRR(gym.Env):
     | `observation` | `"basic"` | - | `"basic"` (the 32 entries above) or `"lookahead"` (+11, below) |
 
     ## Version History
-    - v0: initial version.
+    - v0: initial version. Added since, each off by default so that the default env is unchanged:
+      `action_mode="acceleration"`, `observation="lookahead"`, `task="random"` from the task bank, the
+      reward term `min_rigidity` (weight 0; `info` has one more key, `reward_min_rigidity`).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}

@@ -53,5 +53,5 @@ def test_acceleration_config_trains_and_round_trips(tmp_path, name, algo, steps,
     # loading it into an env of the other mode is a clear error
     with pytest.raises(CheckpointError, match="action_mode"):
         load_policy(out, env=make_eval_env({"action_mode": "velocity"}))
-    a, _ = policy.predict(np.zeros(32, np.float32))
+    a, _ = policy.predict(np.zeros(policy.observation_space.shape, np.float32))     # 43: the lookahead set
     assert a.shape == (3,) and np.all(np.abs(a) <= 1)
