@@ -71,10 +71,9 @@ def load_policy(path, *, env=None, device: str = "cpu") -> SavedPolicy:
     if not p.is_dir():
         raise CheckpointError(f"policy path {str(p)!r} is neither a policy folder nor its policy.zip")
     if (p / "meta.json").is_file() and not (p / "policy.zip").is_file():
-        if FALLBACK_KIND in (p / "meta.json").read_text():          # cheap test; load_fallback_policy checks it
-            meta = _read_json(p)
-            if isinstance(meta, dict) and meta.get("kind") == FALLBACK_KIND:
-                return load_fallback_policy(p, env=env, device=device)
+        meta = _read_json(p)
+        if isinstance(meta, dict) and meta.get("kind") == FALLBACK_KIND:
+            return load_fallback_policy(p, env=env, device=device)
         return load_shielded_policy(p, env=env, device=device)     # a shield folder: meta.json naming its base
     meta = read_policy_meta(p)
     try:
@@ -93,10 +92,7 @@ def load_shielded_policy(path, *, env=None, device: str = "cpu") -> LookaheadShi
     its settings are invalid or its base policy cannot be loaded.
     """
     p = Path(path)
-    try:
-        meta = json.loads((p / "meta.json").read_text())
-    except (OSError, ValueError) as exc:
-        raise CheckpointError(f"{str(p / 'meta.json')!r} is not valid JSON: {exc}") from exc
+    meta = _read_json(p)
     if not isinstance(meta, dict) or meta.get("format") != SHIELD_FORMAT or "base_policy" not in meta:
         raise CheckpointError(f"policy folder {str(p)!r} lacks policy.zip and is not a shield folder "
                               "(meta.json with format, base_policy and shield)")

@@ -60,9 +60,9 @@ def main(argv: list[str] | None = None) -> int:
     load_policy(src)                                   # refuse a broken folder before copying
     ship_command = "python -m training.ship " + " ".join(argv if argv is not None else sys.argv[1:])
     if args.shield:
-        return _ship_shield(src, args, ship_command)
+        return _ship_filter(src, args, ship_command, "shield", args.shield_config, save_shielded_policy)
     if args.fallback:
-        return _ship_fallback(src, args, ship_command)
+        return _ship_filter(src, args, ship_command, "fallback", args.fallback_config, save_fallback_policy)
     out = prepare_output_dir(Path(args.zoo) / args.name, force=args.force)
     for f in ["policy.zip", "obs_norm.npz"] + sorted(x.name for x in src.glob("policy_*.zip")):
         shutil.copy2(src / f, out / f)
@@ -106,26 +106,18 @@ def _write_eval(out: Path, name: str, meta: dict) -> None:
     print(json.dumps(result["summary"], indent=2, default=float))
 
 
-def _ship_shield(src: Path, args, ship_command: str) -> int:
-    """``--shield``: a zoo folder with the shield's ``meta.json`` (naming ``src``) and ``eval.json``."""
-    try:
-        config = json.loads(args.shield_config)
-    except ValueError as exc:
-        raise SystemExit(f"--shield-config: not valid JSON: {exc}") from None
-    out = prepare_output_dir(Path(args.zoo) / args.name, force=args.force)
-    save_shielded_policy(src, out, config=config, name=args.name, command=ship_command)
-    _write_eval(out, args.name, json.loads((out / "meta.json").read_text()))
-    return 0
+def _ship_filter(src: Path, args, ship_command: str, option: str, config_json: str, save) -> int:
+    """``--shield`` / ``--fallback``: a zoo folder with the filter's ``meta.json`` (naming ``src``) and ``eval.json``.
 
-
-def _ship_fallback(src: Path, args, ship_command: str) -> int:
-    """``--fallback``: a zoo folder with the verified fallback's ``meta.json`` (naming ``src``) and ``eval.json``."""
+    ``option``: the flag's name for errors; ``config_json``: its ``--*-config`` JSON; ``save``:
+    :func:`baselines.shield.save_shielded_policy` or :func:`baselines.verified_fallback.save_fallback_policy`.
+    """
     try:
-        config = json.loads(args.fallback_config)
+        config = json.loads(config_json)
     except ValueError as exc:
-        raise SystemExit(f"--fallback-config: not valid JSON: {exc}") from None
+        raise SystemExit(f"--{option}-config: not valid JSON: {exc}") from None
     out = prepare_output_dir(Path(args.zoo) / args.name, force=args.force)
-    save_fallback_policy(src, out, config=config, name=args.name, command=ship_command)
+    save(src, out, config=config, name=args.name, command=ship_command)
     _write_eval(out, args.name, json.loads((out / "meta.json").read_text()))
     return 0
 
