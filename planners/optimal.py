@@ -17,8 +17,10 @@ Method (:mod:`planners.optimal_nlp` holds the NLP):
    agree with the model (``linear_tol``). The CasADi solver is built once per robot and grid size and cached
    for the process.
 3. Certification: :func:`pkm_env.scores.score_motion` at 1 ms. If a limit fails between the check points,
-   repair: the fraction of that limit used by the NLP is lowered by the excess (plus ``repair_margin``) and
-   the problem re-solved from the last motion, at most ``max_repair`` times. If no certified plan results,
+   repair: the fraction of that limit used by the NLP is lowered by the excess (plus ``repair_margin``, and
+   never below :data:`REPAIR_FLOOR`: a motion far over a limit, e.g. through a singularity, would otherwise
+   ask for a negative fraction, an ill-posed NLP) and the problem re-solved from the last motion, at most
+   ``max_repair`` times. If no certified plan results,
    ``success`` is False and the last motion is returned.
 
 Start: the motion holding ``start_zeta`` (no warm start from another planner is needed).
@@ -53,6 +55,19 @@ OPTIMAL_DEFAULTS = {"n_intervals": 30, "rho_effort": 0.995, "rho_speed": 0.999, 
 
 
 _SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+#: the smallest fraction of a limit (effort, speed, stroke) a repair asks of the NLP
+REPAIR_FLOOR = 0.05
+
+
+def repaired_fraction(rho: float, excess: float, repair_margin: float) -> float:
+    """The fraction of a limit for the next solve after the 1 ms check found ``excess`` x that limit.
+
+    ``rho / excess - repair_margin`` (an excess below 1 leaves ``rho`` less the margin), not below
+    :data:`REPAIR_FLOOR`; a non-finite excess also gives the floor.
+    """
+    if not np.isfinite(excess):
+        return REPAIR_FLOOR
+    return max(float(rho) / max(float(excess), 1.0) - float(repair_margin), REPAIR_FLOOR)
 
 
 def interval_grid(n_samples: int, n_intervals: int, sample_dt: float):
@@ -360,12 +375,12 @@ def plan_optimal(robot, task, *, n_intervals: int = OPTIMAL_DEFAULTS["n_interval
                 break
             # repair: lower the fraction of each failing limit by its excess at 1 ms
             if scores.peak_effort_ratio > 1.0 and np.isfinite(scores.peak_effort_ratio):
-                rho["effort"] = rho["effort"] / scores.peak_effort_ratio - float(repair_margin)
+                rho["effort"] = repaired_fraction(rho["effort"], scores.peak_effort_ratio, repair_margin)
             if not scores.speed_ok:
-                excess = float(np.max(np.abs(zetadot)) / p.zeta_speed_limit)
-                rho["speed"] = rho["speed"] / max(excess, 1.0) - float(repair_margin)
+                rho["speed"] = repaired_fraction(rho["speed"], np.max(np.abs(zetadot)) / p.zeta_speed_limit,
+                                                 repair_margin)
             if not scores.stroke_ok:
-                rho["stroke"] = rho["stroke"] * p.zeta_max / float(np.max(np.abs(zeta))) - float(repair_margin)
+                rho["stroke"] = repaired_fraction(rho["stroke"], np.max(np.abs(zeta)) / p.zeta_max, repair_margin)
             if not scores.reachable or scores.singularity_crossing:
                 rho["margin"] = 2.0 * rho["margin"]
         return dict(zeta=zeta, zetadot=zetadot, zetaddot=zetaddot, scores=scores, log=log, nit=nit,

@@ -295,7 +295,10 @@ class MaxMinNLP:
         return w[:a].reshape(N + 1, 6), w[a:b].reshape(N, 3), w[b:b + self.n_points], float(w[-1])
 
     def bounds(self, x0, *, rho_effort, rho_speed, rho_stroke, margin, terminal_rest):
-        """``lbx, ubx, lbg, ubg`` for a start ``x0`` (6,)."""
+        """``lbx, ubx, lbg, ubg`` for a start ``x0`` (6,); the fractions ``rho_*`` must be in (0, 1]."""
+        for name, rho in (("rho_effort", rho_effort), ("rho_speed", rho_speed), ("rho_stroke", rho_stroke)):
+            if not 0.0 < rho <= 1.0:
+                raise ValueError(f"{name} = {rho!r}: the fraction of the limit must be in (0, 1]")
         N, P = self.N, self.n_points
         p = self.params
         zeta_max, v_max = p.zeta_max, p.zeta_speed_limit

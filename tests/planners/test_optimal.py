@@ -201,6 +201,26 @@ def test_unknown_option_and_bad_values_raise(robot):
         planners.plan("optimal", robot, task, rho_effort=-1.0)
 
 
+def test_repairs_never_ask_for_a_negative_fraction_of_a_limit():
+    """Held-out task 10097 once crashed IPOPT: a repair after a 1 ms peak effort of ~500 x the limit asked
+    for rho_effort = 0.995 / 500 - 0.002 < 0, so the NLP's bounds had lb > ub. The repair now stops at the
+    floor, and the NLP refuses a fraction outside (0, 1] by name."""
+    from planners.optimal import REPAIR_FLOOR, repaired_fraction
+    from planners.optimal_nlp import MaxMinNLP
+
+    assert repaired_fraction(0.995, 1.2, 2e-3) == pytest.approx(0.995 / 1.2 - 2e-3)
+    assert repaired_fraction(0.995, 0.9, 2e-3) == pytest.approx(0.993)          # below the limit: the margin only
+    assert repaired_fraction(0.995, 500.0, 2e-3) == REPAIR_FLOOR
+    assert repaired_fraction(0.5, np.inf, 2e-3) == REPAIR_FLOOR
+    nlp = MaxMinNLP(pkm_env.Robot().params, 3, effort_model="linear")
+    kw = dict(rho_effort=0.9, rho_speed=0.9, rho_stroke=0.9, margin=1e-3, terminal_rest=False)
+    lbx, ubx, lbg, ubg = nlp.bounds(np.zeros(6), **kw)
+    assert np.all(lbg <= ubg) and np.all(lbx <= ubx)
+    for name in ("rho_effort", "rho_speed", "rho_stroke"):
+        with pytest.raises(ValueError, match=name):
+            nlp.bounds(np.zeros(6), **{**kw, name: -0.0019})
+
+
 @pytest.mark.parametrize("model", ["linear", "exact"])
 def test_nlp_assembly_matches_the_numpy_model(robot, model):
     """The NLP's constraint vector at a consistent motion: dynamics defects 0, efforts = the numpy ratios at
