@@ -8,10 +8,7 @@ acceleration) and :func:`save_fallback_policy` (a folder with ``"kind": "verifie
 
 from __future__ import annotations
 
-import json
 import math
-import os
-import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -20,7 +17,7 @@ import numpy as np
 from pkm_env.errors import InvalidInputError
 from planners import PLANNERS
 
-from .errors import CheckpointError
+from .policy_folder import write_filter_folder
 
 __all__ = ["FallbackConfig", "Plan", "EnvMismatchError", "action_for_acceleration", "save_fallback_policy",
            "FALLBACK_KIND", "FALLBACK_PREFIX"]
@@ -167,20 +164,9 @@ def save_fallback_policy(base, out, *, config: FallbackConfig | dict | None = No
 
     As :func:`baselines.shield.save_shielded_policy`: the base files are not copied, ``base_policy`` is its
     path relative to ``out`` and ``meta.json`` has ``"kind": "verified_fallback"`` and ``"fallback"`` (the
-    :class:`FallbackConfig` fields). ``out`` must exist. Returns ``out``.
+    :class:`FallbackConfig` fields), written by :func:`baselines.policy_folder.write_filter_folder`; either
+    action mode. ``out`` must exist. Returns ``out``.
     """
-    base, out = Path(base).resolve(), Path(out)
-    base_meta_file = base / "meta.json"
-    if not base_meta_file.is_file() or not (base / "policy.zip").is_file():
-        raise CheckpointError(f"base policy {str(base)!r} is not a policy folder (needs meta.json and policy.zip)")
-    base_meta = json.loads(base_meta_file.read_text())
     cfg = config if isinstance(config, FallbackConfig) else FallbackConfig(**(config or {}))
-    meta = {k: base_meta[k] for k in ("format", "sb3_class", "observation_shape", "action_shape", "observation_space",
-                                      "action_space", "env_id", "env_kwargs", "action_mode") if k in base_meta}
-    meta.update({"name": name or out.name, "kind": FALLBACK_KIND, "algo": f"{base_meta.get('algo', '?')}+fallback",
-                 "base_policy": os.path.relpath(base, out.resolve()), "fallback": cfg.as_dict(),
-                 "base_command": base_meta.get("command", ""), "seed": base_meta.get("seed"),
-                 "training_time_s": base_meta.get("training_time_s"), "command": command,
-                 "saved_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
-    (out / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
-    return out
+    return write_filter_folder(base, out, kind="fallback", settings=cfg.as_dict(), name=name, command=command,
+                               extra={"kind": FALLBACK_KIND})

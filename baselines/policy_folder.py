@@ -20,6 +20,7 @@ This module writes folders (:func:`prepare_output_dir`, :func:`save_policy`), re
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import time
 from pathlib import Path
@@ -133,6 +134,49 @@ def read_policy_meta(p: Path) -> dict:
     if cls_name not in KNOWN_SB3_CLASSES:
         raise CheckpointError(f"{str(p / 'meta.json')!r}: unknown sb3_class {cls_name!r}")
     return meta
+
+
+#: the keys a filter folder (shield, verified fallback) copies from its base policy's ``meta.json``
+FILTER_COPIED_KEYS = ("format", "sb3_class", "observation_shape", "action_shape", "observation_space",
+                      "action_space", "env_id", "env_kwargs", "action_mode")
+
+
+def write_filter_folder(base, out, *, kind: str, settings: dict, name: str | None = None, command: str = "",
+                        action_modes: tuple = ("velocity", "acceleration"), extra: dict | None = None) -> Path:
+    """Write the ``meta.json`` of a filter folder ``out`` around the policy folder ``base``; returns ``out``.
+
+    A filter folder holds no copy of the base's files: ``base_policy`` is the base's path relative to
+    ``out``, the base's spaces, env and action mode (:data:`FILTER_COPIED_KEYS`) are copied, ``algo`` is
+    ``"<base algo>+<kind>"`` and ``settings`` goes under the key ``kind`` (``"shield"``, ``"fallback"``),
+    beside the base's command, seed and training time, ``command`` and the time saved. ``extra`` adds keys.
+
+    Raises
+    ------
+    CheckpointError
+        If ``base`` is not a policy folder (``meta.json`` and ``policy.zip``), or its action mode is not one
+        of ``action_modes`` (the filter's model would predict another action than the env executes).
+
+    """
+    base, out = Path(base).resolve(), Path(out)
+    base_meta_file = base / "meta.json"
+    if not base_meta_file.is_file() or not (base / "policy.zip").is_file():
+        raise CheckpointError(f"base policy {str(base)!r} is not a policy folder (needs meta.json and policy.zip)")
+    try:
+        base_meta = json.loads(base_meta_file.read_text())
+    except ValueError as exc:
+        raise CheckpointError(f"{str(base_meta_file)!r} is not valid JSON: {exc}") from exc
+    mode = base_meta.get("action_mode", (base_meta.get("env_kwargs") or {}).get("action_mode", "velocity"))
+    if mode not in action_modes:
+        raise CheckpointError(f"base policy {str(base)!r} was trained with action_mode={mode!r}; the {kind} "
+                              f"supports action_mode in {list(action_modes)}")
+    meta = {k: base_meta[k] for k in FILTER_COPIED_KEYS if k in base_meta}
+    meta.update({"name": name or out.name, **(extra or {}), "algo": f"{base_meta.get('algo', '?')}+{kind}",
+                 "base_policy": os.path.relpath(base, out.resolve()), kind: settings,
+                 "base_command": base_meta.get("command", ""), "seed": base_meta.get("seed"),
+                 "training_time_s": base_meta.get("training_time_s"), "command": command,
+                 "saved_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+    (out / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
+    return out
 
 
 def stroke_guard_from_meta(meta: dict):

@@ -29,9 +29,6 @@ compute is counted in the policy's ``predict`` time. Its settings are saved in a
 from __future__ import annotations
 
 import itertools
-import json
-import os
-import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -41,7 +38,7 @@ from pkm_env.envs import numba_available
 from pkm_env.evaluator import evaluate, quintic_path, robot_constants
 from pkm_env.params import RobotParams
 
-from .errors import CheckpointError
+from .policy_folder import write_filter_folder
 
 try:  # the compiled filter (extra "fast"); PKM_ENV_BACKEND=numpy forces numpy here as in the env
     if not numba_available():
@@ -284,20 +281,10 @@ def save_shielded_policy(base, out, *, config: ShieldConfig | dict | None = None
 
     The base policy's files are not copied: ``base_policy`` holds its path relative to ``out`` (so a zoo
     entry can shield a sibling). ``out`` must exist and be empty or hold only a previous shield folder's
-    files (see :func:`baselines.policies.prepare_output_dir`). Returns ``out``.
+    files (see :func:`baselines.policies.prepare_output_dir`). The shield predicts velocity commands, so a
+    base trained with ``action_mode="acceleration"`` is refused (``CheckpointError``; the verified fallback
+    takes either mode). Written by :func:`baselines.policy_folder.write_filter_folder`. Returns ``out``.
     """
-    base, out = Path(base).resolve(), Path(out)
-    base_meta_file = base / "meta.json"
-    if not base_meta_file.is_file() or not (base / "policy.zip").is_file():
-        raise CheckpointError(f"base policy {str(base)!r} is not a policy folder (needs meta.json and policy.zip)")
-    base_meta = json.loads(base_meta_file.read_text())
     cfg = config if isinstance(config, ShieldConfig) else ShieldConfig(**(config or {}))
-    meta = {k: base_meta[k] for k in ("format", "sb3_class", "observation_shape", "action_shape", "observation_space",
-                                      "action_space", "env_id", "env_kwargs") if k in base_meta}
-    meta.update({"name": name or out.name, "algo": f"{base_meta.get('algo', '?')}+shield",
-                 "base_policy": os.path.relpath(base, out.resolve()), "shield": cfg.as_dict(),
-                 "base_command": base_meta.get("command", ""), "seed": base_meta.get("seed"),
-                 "training_time_s": base_meta.get("training_time_s"), "command": command,
-                 "saved_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
-    (out / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
-    return out
+    return write_filter_folder(base, out, kind="shield", settings=cfg.as_dict(), name=name, command=command,
+                               action_modes=("velocity",))

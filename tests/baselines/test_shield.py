@@ -1,6 +1,7 @@
 """The lookahead shield: its prediction against the robot model, its filter, backends and folders."""
 
 import json
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -203,4 +204,7 @@ def test_shield_folder_round_trip_and_bad_folders(tmp_path):
         load_policy(out)
     with pytest.raises(CheckpointError, match="not a policy folder"):
         shield_mod.save_shielded_policy(tmp_path / "nowhere", out)
+    accel_base = Path(__file__).resolve().parents[2] / "training" / "zoo" / "ppo-accel"
+    with pytest.raises(CheckpointError, match="action_mode='acceleration'"):
+        shield_mod.save_shielded_policy(accel_base, prepare_output_dir(tmp_path / "accel-shield"))
     env.close()
