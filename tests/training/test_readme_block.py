@@ -81,6 +81,9 @@ def test_block_differences_ignore_time_and_round_off_and_catch_the_rest():
     assert block_differences(BLOCK, BLOCK.replace("0.4295", "0.4296")) == []                 # printed precision
     assert block_differences(BLOCK, BLOCK.replace("47.49", "61.2")) == []                    # near-singular row
     assert block_differences(BLOCK, BLOCK.replace("0.916.", "0.917.")) == []                 # 3 digits in prose
+    tiny = BLOCK.replace("| 0.9904 |", "| 0.9904 | 2.727e-13 |").replace("| min rigidity |", "| min rigidity | err |")
+    assert block_differences(tiny, tiny.replace("2.727e-13", "1.479e-12")) == []             # round-off at ~0
+    assert block_differences(tiny, tiny.replace("2.727e-13", "2.1e-09"))                     # beyond ROUND_OFF
     for changed in (BLOCK.replace("0.4295", "0.45"), BLOCK.replace("| no | 0.4295", "| yes | 0.4295"),
                     BLOCK.replace("a clone", "another clone"), BLOCK.replace("**reproduces**", "**partly**"),
                     BLOCK.replace("0.0002816", "0.05"), BLOCK.replace("**Planners**", "**Learned**"),

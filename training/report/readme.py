@@ -32,6 +32,9 @@ END = "<!-- report-summary:end -->"
 README = Path(__file__).resolve().parents[2] / "README.md"
 #: a row whose peak effort / limit is above this is near-singular: only feasibility and rigidity compared
 ILL_CONDITIONED_PEAK = 2.0
+#: numbers closer than this (in their printed unit) are equal: the disturbed final errors of exact plans
+#: are round-off, ~1e-13 mm, and differ by several times between CPUs (seen: 2.7e-13 vs 1.5e-12 mm)
+ROUND_OFF = 1e-9
 
 
 class ReadmeBlockError(InvalidInputError):
@@ -122,7 +125,7 @@ def _close(a: str, b: str, rel: float) -> bool:
         return False
     if math.isinf(x) or math.isinf(y) or math.isnan(x) or math.isnan(y):
         return False
-    return abs(x - y) <= rel * max(abs(x), abs(y)) + 1e-12 or (a.endswith("%") and abs(x - y) <= 0.11)
+    return abs(x - y) <= rel * max(abs(x), abs(y)) + ROUND_OFF or (a.endswith("%") and abs(x - y) <= 0.11)
 
 
 def _close_text(a: str, b: str, rel: float) -> bool:
