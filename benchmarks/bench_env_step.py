@@ -6,6 +6,8 @@ Run by hand (never as a test), on one core:
     taskset -c 0 python benchmarks/bench_env_step.py --tasks rotate-singular random \
         [--action-mode velocity acceleration]
     taskset -c 0 python benchmarks/bench_env_step.py --task random --task-pool 64
+    taskset -c 1 python benchmarks/bench_env_step.py --action-mode velocity acceleration \
+        --out benchmarks/results/env_step.json        # the figures docs/environment.md quotes
 
 By default the rows of the fixed task ``rotate-singular`` and of ``task="random"`` (tasks drawn from the
 task bank, built before timing) come from the same run, each key prefixed by its task (and action mode,
@@ -110,6 +112,42 @@ def bench_rows(task, s, kw):
     return res
 
 
+def machine_record(argv) -> dict:
+    """Where and how the figures were measured: CPU model, cores, date (UTC), commit, versions, command."""
+    import platform
+
+    import numba
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((line.split(":", 1)[1].strip() for line in f if line.startswith("model name")), cpu)
+    except OSError:
+        pass
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                cwd=os.path.dirname(os.path.abspath(__file__))).stdout.strip() or None
+    except OSError:
+        commit = None
+    return {"cpu": cpu, "cpu_count": os.cpu_count(), "affinity": sorted(os.sched_getaffinity(0)),
+            "load_average_1min": os.getloadavg()[0],
+            "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "commit": commit,
+            "python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__,
+            "command": "python benchmarks/bench_env_step.py " + " ".join(sys.argv[1:] if argv is None else argv)}
+
+
+def write_results(path: str, figures: dict, argv) -> None:
+    """Write ``{"machine": machine_record(...), "figures": figures}`` to ``path`` atomically."""
+    record = {"machine": machine_record(argv), "figures": figures}
+    directory = os.path.dirname(os.path.abspath(path))
+    os.makedirs(directory, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=directory, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(record, f, indent=1)
+        f.write("\n")
+    os.replace(tmp, path)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=3.0, help="timing window per figure [s]")
@@ -121,9 +159,15 @@ def main(argv=None):
                     help="with --task random: draw from this many training seeds, built before timing")
     ap.add_argument("--no-first-make", action="store_true", help="skip the empty-cache gym.make figure")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--out", default=None,
+                    help="also write the figures with the machine, date, commit and command to this JSON file "
+                         "(refused if it exists, unless --force)")
+    ap.add_argument("--force", action="store_true", help="with --out: replace an existing file")
     ap.add_argument("--cpu-time", action="store_true",
                     help="divide by this process's CPU time instead of wall time (on a shared machine)")
     args = ap.parse_args(argv)
+    if args.out and os.path.exists(args.out) and not args.force:
+        ap.error(f"--out {args.out} exists; pass --force to replace it")
     global CLOCK
     CLOCK = time.process_time if args.cpu_time else time.perf_counter
     s = args.seconds
@@ -147,6 +191,8 @@ def main(argv=None):
             pre = "" if mode is None else f"/{mode}"
             res[f"random_over_{fixed[0]}{pre}/native_1024"] = (res[f"random{pre}/native_1024"]
                                                             / res[f"{fixed[0]}{pre}/native_1024"])
+    if args.out:
+        write_results(args.out, res, argv)
     if args.json:
         print(json.dumps(res, indent=1))
     else:
