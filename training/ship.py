@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import shutil
 import sys
 from pathlib import Path
@@ -58,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     src = Path(args.run)
     load_policy(src)                                   # refuse a broken folder before copying
-    ship_command = "python -m training.ship " + " ".join(argv if argv is not None else sys.argv[1:])
+    ship_command = "python -m training.ship " + shlex.join(argv if argv is not None else sys.argv[1:])   # shell-quoted
     if args.shield:
         return _ship_filter(src, args, ship_command, "shield", args.shield_config, save_shielded_policy)
     if args.fallback:
