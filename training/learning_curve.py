@@ -16,7 +16,7 @@ from pathlib import Path
 from baselines.errors import require
 from pkm_env.errors import InvalidInputError
 
-__all__ = ["read_history", "plot_learning_curve", "find_history", "main"]
+__all__ = ["read_history", "plot_learning_curve", "find_history", "x_label_for", "main"]
 
 
 def find_history(run) -> Path | None:
@@ -41,10 +41,17 @@ def read_history(path) -> list:
     return history
 
 
-def plot_learning_curve(history: list, path, *, title: str = "", reference: dict | None = None) -> Path:
-    """Write the PNG ``path``: success rate and mean min kappa_inv (validation tasks) against env steps.
+def x_label_for(algo: str) -> str:
+    """The x axis of a run's curve: DAgger runs count rounds (``step`` = round), the others env steps."""
+    return "DAgger round (0: the behaviour clone)" if "dagger" in str(algo) else "env steps"
 
-    ``reference``: optional ``{"label", "success_rate", "mean_min_rigidity"}`` drawn as horizontal dashed lines.
+
+def plot_learning_curve(history: list, path, *, title: str = "", reference: dict | None = None,
+                        x_label: str = "env steps") -> Path:
+    """Write the PNG ``path``: success rate and mean min kappa_inv (validation tasks) against ``step``.
+
+    ``reference``: optional ``{"label", "success_rate", "mean_min_rigidity"}`` drawn as horizontal dashed lines;
+    ``x_label``: what ``step`` counts (env steps; DAgger rounds, see :func:`x_label_for`).
     """
     plt = require("matplotlib.pyplot", "report")
     steps = [h["step"] for h in history]
@@ -55,7 +62,7 @@ def plot_learning_curve(history: list, path, *, title: str = "", reference: dict
         if reference is not None and key in reference:
             ax.axhline(reference[key], ls="--", color="grey", label=reference.get("label", "reference"))
             ax.legend(fontsize=8, loc="lower right")
-        ax.set_xlabel("env steps")
+        ax.set_xlabel(x_label)
         ax.set_ylabel(label)
         ax.set_ylim(0, 1)
         ax.grid(alpha=0.3)
@@ -74,13 +81,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("run", help="training run folder (holding validation.json)")
     parser.add_argument("--out", default=None, help="PNG path (default RUN/learning_curve.png)")
     parser.add_argument("--title", default=None)
+    parser.add_argument("--x-label", default=None,
+                        help="x axis label (default: DAgger rounds for a DAgger run's meta.json, else env steps)")
     args = parser.parse_args(argv)
     hist = find_history(args.run)
     if hist is None:
         print(f"error: no validation.json in {args.run!r} or its parents", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else Path(args.run) / "learning_curve.png"
-    plot_learning_curve(read_history(hist), out, title=args.title or Path(args.run).name)
+    meta_file = hist.parent / "meta.json"
+    algo = json.loads(meta_file.read_text()).get("algo", "") if meta_file.is_file() else ""
+    plot_learning_curve(read_history(hist), out, title=args.title or Path(args.run).name,
+                        x_label=args.x_label or x_label_for(algo))
     print(out)
     return 0
 

@@ -33,7 +33,7 @@ from baselines.shield import save_shielded_policy
 from baselines.verified_fallback import save_fallback_policy
 
 from .evaluate import evaluate_policy, suite_tasks
-from .learning_curve import find_history, plot_learning_curve, read_history
+from .learning_curve import find_history, plot_learning_curve, read_history, x_label_for
 
 ZOO = Path(__file__).resolve().parent / "zoo"
 GUARD = {"zeta_max": 0.30, "v_max": 0.17, "dt": 0.01, "margin_m": 0.001, "brake_acc": 0.3}
@@ -89,7 +89,8 @@ def main(argv: list[str] | None = None) -> int:
     history = find_history(src)
     if history is not None:                 # the learning curve of the run, next to the policy
         shutil.copy2(history, out / "validation.json")
-        plot_learning_curve(read_history(history), out / "learning_curve.png", title=args.name)
+        plot_learning_curve(read_history(history), out / "learning_curve.png", title=args.name,
+                            x_label=x_label_for(meta.get("algo", "")))
     _write_eval(out, args.name, meta)
     export_actor(load_policy(out))                     # the torch-free copy (actor.npz) for the core install
     return 0

@@ -31,3 +31,10 @@ def test_learning_curve_rejects_a_corrupt_history(tmp_path, capsys):
     empty = tmp_path / "a" / "b" / "c" / "run"
     empty.mkdir(parents=True)
     assert main([str(empty)]) == 2 and "no validation.json" in capsys.readouterr().err
+
+
+def test_dagger_curves_count_rounds_and_rl_curves_env_steps():
+    from training.learning_curve import x_label_for
+
+    assert x_label_for("bc+dagger").startswith("DAgger round")
+    assert x_label_for("ppo") == x_label_for("tqc") == x_label_for("") == "env steps"
