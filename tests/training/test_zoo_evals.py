@@ -6,6 +6,18 @@ from pathlib import Path
 import pytest
 
 ZOO = Path(__file__).resolve().parents[2] / "training" / "zoo"
+#: relative tolerance of an entry that is infeasible or close to a singularity (min kappa_inv < 0.05): the
+#: float32 networks' actions differ by round-off between CPUs (AVX-512 vs AVX2 kernels), which an effort
+#: spike over the limit or a near-singular pose amplifies (seen: 2.6e-4 on a peak effort ratio of 1.17,
+#: 4e-5 on a min rigidity of 0.013, an eval.json of a Xeon re-run on an AMD EPYC); feasible, well-conditioned
+#: entries agree to 1e-5
+SENSITIVE_REL = 1e-3
+
+
+def _rel(want: dict) -> float:
+    return SENSITIVE_REL if (not want["feasible"] or want["min_rigidity"] < 0.05) else 1e-5
+
+
 FOLDERS = sorted(p for p in ZOO.iterdir() if (p / "meta.json").is_file() and (p / "eval.json").is_file()) \
     if ZOO.is_dir() else []
 
@@ -30,7 +42,7 @@ def test_eval_json_benchmark_entries_are_reproduced(folder):
             assert got["mean_rigidity"] == pytest.approx(want["mean_rigidity"], rel=1e-3)
             continue
         for key in ("peak_effort_ratio", "min_rigidity", "mean_rigidity"):
-            assert got[key] == pytest.approx(want[key], rel=1e-5, abs=1e-9), (task_id, key)
+            assert got[key] == pytest.approx(want[key], rel=_rel(want), abs=1e-9), (task_id, key)
     env.close()
 
 
@@ -52,5 +64,5 @@ def test_eval_json_heldout_entries_are_reproduced(folder):
             assert got["min_rigidity"] == pytest.approx(want["min_rigidity"], abs=1e-2), want["seed"]
             continue
         for key in ("peak_effort_ratio", "min_rigidity", "mean_rigidity"):
-            assert got[key] == pytest.approx(want[key], rel=1e-5, abs=1e-9), (want["seed"], key)
+            assert got[key] == pytest.approx(want[key], rel=_rel(want), abs=1e-9), (want["seed"], key)
     env.close()
