@@ -17,7 +17,6 @@ The module also re-exports the public names of the folder format, the actors and
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from .actors import NumpyActor, StackedActors, mean_actor_action, single_action
@@ -30,6 +29,7 @@ from .policy_folder import (
     checked_observation,
     is_policy_dir,
     prepare_output_dir,
+    read_meta_json,
     read_policy_meta,
     save_policy,
     stroke_guard_from_meta,
@@ -71,7 +71,7 @@ def load_policy(path, *, env=None, device: str = "cpu") -> SavedPolicy:
     if not p.is_dir():
         raise CheckpointError(f"policy path {str(p)!r} is neither a policy folder nor its policy.zip")
     if (p / "meta.json").is_file() and not (p / "policy.zip").is_file():
-        meta = _read_json(p)
+        meta = read_meta_json(p)
         if isinstance(meta, dict) and meta.get("kind") == FALLBACK_KIND:
             return load_fallback_policy(p, env=env, device=device)
         return load_shielded_policy(p, env=env, device=device)     # a shield folder: meta.json naming its base
@@ -92,7 +92,7 @@ def load_shielded_policy(path, *, env=None, device: str = "cpu") -> LookaheadShi
     its settings are invalid or its base policy cannot be loaded.
     """
     p = Path(path)
-    meta = _read_json(p)
+    meta = read_meta_json(p)
     if not isinstance(meta, dict) or meta.get("format") != SHIELD_FORMAT or "base_policy" not in meta:
         raise CheckpointError(f"policy folder {str(p)!r} lacks policy.zip and is not a shield folder "
                               "(meta.json with format, base_policy and shield)")
@@ -116,13 +116,6 @@ def load_shielded_policy(path, *, env=None, device: str = "cpu") -> LookaheadShi
     return shield
 
 
-def _read_json(p: Path):
-    try:
-        return json.loads((p / "meta.json").read_text())
-    except (OSError, ValueError) as exc:
-        raise CheckpointError(f"{str(p / 'meta.json')!r} is not valid JSON: {exc}") from exc
-
-
 def load_fallback_policy(path, *, env=None, device: str = "cpu") -> VerifiedFallback:
     """Load a verified-fallback folder (:func:`baselines.verified_fallback.save_fallback_policy`).
 
@@ -130,7 +123,7 @@ def load_fallback_policy(path, *, env=None, device: str = "cpu") -> VerifiedFall
     or its base policy cannot be loaded.
     """
     p = Path(path)
-    meta = _read_json(p)
+    meta = read_meta_json(p)
     if not isinstance(meta, dict) or meta.get("kind") != FALLBACK_KIND or "base_policy" not in meta:
         raise CheckpointError(f"policy folder {str(p)!r} is not a verified-fallback folder (meta.json with "
                               f"kind {FALLBACK_KIND!r}, base_policy and fallback)")

@@ -32,7 +32,8 @@ from .normalization import ObsNormalizer
 from .safety import StrokeGuard
 
 __all__ = ["FORMAT", "SB3_CLASSES", "REQUIRED_FILES", "is_policy_dir", "prepare_output_dir", "save_policy",
-           "read_policy_meta", "check_spaces", "checked_observation", "stroke_guard_from_meta"]
+           "read_meta_json", "read_policy_meta", "FILTER_COPIED_KEYS", "write_filter_folder", "check_spaces",
+           "checked_observation", "stroke_guard_from_meta"]
 
 #: the format tag written into ``meta.json``
 FORMAT = "pkm-policy-1"
@@ -109,6 +110,18 @@ def _json_default(x):
     return str(x)
 
 
+def read_meta_json(folder) -> object:
+    """The parsed ``meta.json`` of ``folder`` (any JSON value: the callers check its shape).
+
+    Raises :class:`~baselines.errors.CheckpointError` naming the file if it cannot be read or is not JSON.
+    """
+    path = Path(folder) / "meta.json"
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise CheckpointError(f"{str(path)!r} is not valid JSON: {exc}") from exc
+
+
 def read_policy_meta(p: Path) -> dict:
     """The checked ``meta.json`` of the policy folder ``p`` (which holds every file of :data:`REQUIRED_FILES`).
 
@@ -123,10 +136,7 @@ def read_policy_meta(p: Path) -> dict:
     if missing:
         raise CheckpointError(f"policy folder {str(p)!r} lacks {', '.join(missing)} "
                               f"(expected {', '.join(REQUIRED_FILES)})")
-    try:
-        meta = json.loads((p / "meta.json").read_text())
-    except (OSError, ValueError) as exc:
-        raise CheckpointError(f"{str(p / 'meta.json')!r} is not valid JSON: {exc}") from exc
+    meta = read_meta_json(p)
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise CheckpointError(f"{str(p / 'meta.json')!r} is not a {FORMAT} policy description "
                               f"(format {meta.get('format') if isinstance(meta, dict) else None!r})")
@@ -161,10 +171,7 @@ def write_filter_folder(base, out, *, kind: str, settings: dict, name: str | Non
     base_meta_file = base / "meta.json"
     if not base_meta_file.is_file() or not (base / "policy.zip").is_file():
         raise CheckpointError(f"base policy {str(base)!r} is not a policy folder (needs meta.json and policy.zip)")
-    try:
-        base_meta = json.loads(base_meta_file.read_text())
-    except ValueError as exc:
-        raise CheckpointError(f"{str(base_meta_file)!r} is not valid JSON: {exc}") from exc
+    base_meta = read_meta_json(base)
     mode = base_meta.get("action_mode", (base_meta.get("env_kwargs") or {}).get("action_mode", "velocity"))
     if mode not in action_modes:
         raise CheckpointError(f"base policy {str(base)!r} was trained with action_mode={mode!r}; the {kind} "

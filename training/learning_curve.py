@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 from baselines.errors import require
+from baselines.policy_folder import read_meta_json
 from pkm_env.errors import InvalidInputError
 
 __all__ = ["read_history", "plot_learning_curve", "find_history", "x_label_for", "main"]
@@ -89,8 +90,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: no validation.json in {args.run!r} or its parents", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else Path(args.run) / "learning_curve.png"
-    meta_file = hist.parent / "meta.json"
-    algo = json.loads(meta_file.read_text()).get("algo", "") if meta_file.is_file() else ""
+    meta = read_meta_json(hist.parent) if (hist.parent / "meta.json").is_file() else {}
+    algo = meta.get("algo", "") if isinstance(meta, dict) else ""
     plot_learning_curve(read_history(hist), out, title=args.title or Path(args.run).name,
                         x_label=args.x_label or x_label_for(algo))
     print(out)
