@@ -180,7 +180,10 @@ def test_forces_at_the_sub_samples_by_inverse_dynamics():
 @pytest.mark.parametrize("action_mode", ["velocity", "acceleration"])
 @pytest.mark.parametrize("preset", ["prototype", "with_friction"])
 def test_numba_equals_numpy(action_mode, preset):
-    pytest.importorskip("numba")
+    from pkm_env.envs import numba_available
+
+    if not numba_available():                 # not installed, or PKM_ENV_BACKEND=numpy (no compiled kernels loaded)
+        pytest.skip("numba backend not available")
     runs = []
     for backend in ("numba", "numpy"):
         env = Redundant3PRRRVectorEnv(32, task="random", task_pool=4, robot_params=preset, action_mode=action_mode)

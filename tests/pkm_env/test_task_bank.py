@@ -187,6 +187,8 @@ def test_command_line_builds_a_bank(tmp_path, capsys):
 def test_random_resets_draw_from_the_bank_deterministically(tmp_path):
     env = Redundant3PRRR(task="random", task_bank=32, task_bank_dir=tmp_path)
     env.reset(seed=4)
+    if env._tasks.lazy:            # PKM_ENV_BACKEND=numpy: the same draws, built one by one (the test below)
+        pytest.skip("no compiled task bank (no numba): every task is built at its draw")
     bank = env._tasks.bank
     seen = []
     for _ in range(20):
