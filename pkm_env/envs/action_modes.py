@@ -46,7 +46,7 @@ from ..params import RobotParams
 __all__ = ["ACTION_MODES", "DEFAULT_ACTION_MODE", "check_action_mode", "AccelerationMode", "Interval",
            "ForceMap", "without_friction", "stroke_interval", "speed_interval", "combine", "zeta_force_map",
            "force_interval", "map_action", "FORCE_MARGIN", "BRAKE_FRACTION", "ACCEL_BOX_FACTOR", "REACH_GUARD",
-           "KAPPA_GUARD"]
+           "KAPPA_GUARD", "TURN_FACTOR"]
 
 ACTION_MODES = ("velocity", "acceleration")
 DEFAULT_ACTION_MODE = "velocity"
@@ -61,6 +61,8 @@ ACCEL_BOX_FACTOR = 2.0
 #: grow like 1 / sqrt(margin) at the reach limit, the efforts like 1 / kappa_inv at a type II singularity)
 REACH_GUARD = 1e-3
 KAPPA_GUARD = 1e-3
+#: the strongest braking the stroke rule asks for, in units of its deceleration D: the acceleration box
+TURN_FACTOR = ACCEL_BOX_FACTOR / BRAKE_FRACTION
 
 
 def check_action_mode(action_mode) -> str:
@@ -86,7 +88,10 @@ def _upper_stroke(zeta, zd, dt, zmax, decel):
         u = -half + np.sqrt(half * half + 2.0 * decel * np.maximum(r, 0.0))  # largest end speed (>= 0)
         a_end = (u - zd) / dt                            # end speed u: z1 + u^2 / (2 D) = zmax
         gap = np.maximum(zmax - zeta, 1e-300)
-        a_turn = -zd * zd / (2.0 * gap)                  # turning within the step: peak at zmax
+        # turning within the step: peak at zmax; at most the acceleration box, since round-off can leave a
+        # carriage at zmax with a speed of ~1e-9 m/s, where the exact rule asks for ~1e280 m/s^2 (the
+        # overshoot of the box's braking is then v^2 / (8 D) ~ 1e-18 m, far inside the env's 1e-9 zmax margin)
+        a_turn = np.maximum(-zd * zd / (2.0 * gap), -TURN_FACTOR * decel)
     return np.where(r >= 0.0, a_end, a_turn)
 
 

@@ -41,6 +41,8 @@ PX, PY, PEX, PEY, PXD0, PXDD0 = 19, 20, 21, 22, 23, 26
 #: disjoint from their loads and vectorises them; copied per sample into the arrays Fs and Ls
 CF, UF = 29, 33
 NROWS = 42
+#: ``action_modes.TURN_FACTOR`` (the strongest braking of the stroke rule in units of its deceleration; tested equal)
+TURN_FACTOR = 4.0
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
@@ -50,7 +52,7 @@ def _upper_stroke(z, v, dt, zmax, decel):
     if r >= 0.0:
         half = 0.5 * decel * dt
         return (-half + math.sqrt(half * half + 2.0 * decel * r) - v) / dt
-    return -v * v / (2.0 * max(zmax - z, 1e-300))
+    return max(-v * v / (2.0 * max(zmax - z, 1e-300)), -TURN_FACTOR * decel)
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy", inline="always")

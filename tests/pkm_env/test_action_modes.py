@@ -273,3 +273,44 @@ def test_docs_page_repeats_the_acceleration_section():
     rows = [ln for ln in section(doc).splitlines() if ln.startswith("| ") and ln[2].isdigit()]
     assert len(rows) == Redundant3PRRR(action_mode="acceleration").action_space.shape[0]
     assert all(r.rstrip(" |").endswith("| -1 | 1") for r in rows)
+
+
+def test_stroke_rule_at_the_stroke_end_stays_finite():
+    """Round-off can leave a carriage at (or 1e-12 m beyond) the rule's zmax with a speed of ~1e-9 m/s
+    outward: the exact turning bound -v^2 / (2 gap) is then ~1e280 m/s^2 (it drove a training run's
+    reward to NaN). The bound is capped at the acceleration box, and a step at it keeps the stroke to
+    the env's 1e-9 margin; the compiled rule equals it."""
+    zmax, D = 0.3, 0.58
+    z = np.array([zmax, zmax + 1e-12, zmax - 1e-15, -zmax, -zmax - 1e-12])
+    v = np.array([6e-9, 1e-8, 3e-9, -6e-9, -1e-8])
+    lo, hi = am.stroke_interval(z, v, DT, zmax, D)
+    assert np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo <= hi)
+    assert np.all(hi[:3] >= -am.TURN_FACTOR * D) and np.all(hi[:3] < 0)        # brakes, within the box
+    assert np.all(lo[3:] <= am.TURN_FACTOR * D) and np.all(lo[3:] > 0)
+    s = np.linspace(0.0, DT, 401)[:, None]
+    for sel, a in ((slice(0, 3), hi[:3]), (slice(3, 5), lo[3:])):
+        zs = z[sel] + v[sel] * s + 0.5 * a * s * s
+        assert np.all(np.abs(zs) <= zmax * (1 + 1e-9))
+    assert am.TURN_FACTOR == am.ACCEL_BOX_FACTOR / am.BRAKE_FRACTION
+    numba = pytest.importorskip("numba")
+    del numba
+    from pkm_env.evaluator import interval_nb
+
+    assert interval_nb.TURN_FACTOR == am.TURN_FACTOR
+    for zi, vi, hii, loi in zip(z, v, hi, lo):
+        assert interval_nb._upper_stroke.py_func(zi, vi, DT, zmax, D) == pytest.approx(hii, rel=1e-12, abs=1e-12)
+        assert -interval_nb._upper_stroke.py_func(-zi, -vi, DT, zmax, D) == pytest.approx(loi, rel=1e-12, abs=1e-12)
+
+
+def test_env_step_from_the_stroke_end_stays_finite():
+    """The env's step from a carriage at its stroke end with a tiny outward speed (both backends' kernel):
+    no termination, finite reward and observation, for every action."""
+    env = Redundant3PRRR(task="rotate-singular", action_mode="acceleration")
+    for action in ([1.0, 1.0, 1.0], [-1.0, 0.0, 1.0], [0.0, 0.0, 0.0]):
+        env.reset(seed=0)
+        c = env._core
+        c.zeta[0, 0] = env.robot.params.zeta_max * (1.0 - 1e-9)
+        c.zd[0, 0] = 6e-9
+        obs, reward, terminated, truncated, info = env.step(np.array(action, np.float32))
+        assert np.isfinite(reward) and np.all(np.isfinite(obs)), (action, reward)
+        assert info.get("termination_reason") != "stroke", action
