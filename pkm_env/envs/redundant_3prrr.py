@@ -12,8 +12,8 @@ from .. import start_search
 from ..errors import InvalidInputError
 from ..robot import Robot
 from ..scores import score_motion
+from ..task_bank import COLUMNS, EXCLUDED_SEEDS, get_bank, training_seeds
 from ..task_bank import DEFAULT_SIZE as DEFAULT_BANK_SIZE
-from ..task_bank import EXCLUDED_SEEDS, get_bank, training_seeds
 from ..tasks import TASK_IDS, Task, make_task
 from . import _core
 from ._crosscheck import PymunkCrossCheck
@@ -22,7 +22,7 @@ from .observations import check_observation
 from .rendering import Renderer
 
 __all__ = ["Redundant3PRRR", "draw_training_seed", "select_task", "TaskCache", "check_common", "init_common",
-           "terminated_scores"]
+           "terminated_scores", "check_task_sampling", "sampled_rows"]
 
 EPISODE_SCORE_MODES = ("exact", "fast", None)
 CROSSCHECK_MODES = (None, "pymunk")
@@ -38,6 +38,46 @@ def draw_training_seed(rng: np.random.Generator, pool: int | None = None) -> int
     return int(training_seeds(int(rng.integers(0, 2**31 - 1 - excluded if pool is None else pool))))
 
 
+def check_task_sampling(task_sampling, task_pool, task_bank: int):
+    """Validate ``task_sampling`` (None or ``{"bound_below": b, "share": s}``); returns None or ``(b, s)``.
+
+    ``b`` in (0, 1]: a task is *hard* when its ``branch_bound`` (the SPEC section 5 bound on the minimum
+    rigidity its start branch allows) is below ``b``; ``s`` in [0, 1]: the share of ``random`` draws that
+    come from the hard tasks of the bank. Needs the task bank (``task_bank`` > 0) and no ``task_pool``.
+    """
+    if task_sampling is None:
+        return None
+    if not isinstance(task_sampling, dict) or set(task_sampling) != {"bound_below", "share"}:
+        raise InvalidInputError("task_sampling must be None or a dict with exactly the keys 'bound_below' and "
+                                f"'share', got {task_sampling!r}")
+    b, s = task_sampling["bound_below"], task_sampling["share"]
+    for key, v, ok, allowed in (("bound_below", b, lambda x: 0.0 < x <= 1.0, "(0, 1]"),
+                                ("share", s, lambda x: 0.0 <= x <= 1.0, "[0, 1]")):
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)) or not ok(float(v)):
+            raise InvalidInputError(f"task_sampling[{key!r}] must be a number in {allowed}, got {v!r}")
+    if task_pool is not None:
+        raise InvalidInputError("task_sampling draws from the task bank: it cannot be combined with task_pool "
+                                f"(got task_pool={task_pool!r})")
+    if not task_bank:
+        raise InvalidInputError("task_sampling needs the task bank (task_bank >= 1), got task_bank=0")
+    return float(b), float(s)
+
+
+def sampled_rows(u: np.ndarray, share: float, hard_rows: np.ndarray, n_rows: int) -> np.ndarray:
+    """Bank rows (m,) int64 of the uniform draws ``u`` (m,) in [0, 1) under a ``task_sampling``.
+
+    ``u < share``: the hard row ``hard_rows[int(u / share * len(hard_rows))]``; else the row
+    ``int((u - share) / (1 - share) * n_rows)`` of all ``n_rows``: one draw per task, as without sampling.
+    """
+    u = np.asarray(u, dtype=np.float64)
+    hard = u < share
+    k = np.minimum((np.where(hard, u, 0.0) / (share if share > 0.0 else 1.0) * len(hard_rows)).astype(np.int64),
+                   len(hard_rows) - 1)
+    rest = np.minimum((np.where(hard, 0.0, u - share) / (1.0 - share if share < 1.0 else 1.0)
+                       * n_rows).astype(np.int64), n_rows - 1)
+    return np.where(hard, hard_rows[k], rest).astype(np.int64)
+
+
 class TaskCache:
     """The env's task source: the task bank for ``random`` draws, and tasks built so far, by (id, seed).
 
@@ -49,12 +89,32 @@ class TaskCache:
     built in one batch: the same seeds are drawn the same way and each task is built at its first draw.
     """
 
-    def __init__(self, robot: Robot, size: int, bank_size: int = DEFAULT_BANK_SIZE, bank_dir=None):
+    def __init__(self, robot: Robot, size: int, bank_size: int = DEFAULT_BANK_SIZE, bank_dir=None, sampling=None):
         self.robot, self.size, self.tasks = robot, size, {}
         self.bank_size, self.bank_dir, self._bank = bank_size, bank_dir, None
         self.lazy = bool(bank_size) and start_search.BACKEND != "numba"
         if self.lazy:
             self.size = max(size, bank_size)
+        if sampling is not None and self.lazy:
+            raise InvalidInputError("task_sampling needs the compiled task bank (numba, the 'fast' extra; "
+                                    "PKM_ENV_BACKEND=numpy builds the tasks one at a time)")
+        self.sampling, self._hard_rows = sampling, None
+
+    @property
+    def hard_rows(self) -> np.ndarray:
+        """(h,) int64 bank rows whose ``branch_bound`` is below ``task_sampling["bound_below"]``."""
+        if self._hard_rows is None:
+            bound = np.asarray(self.bank.array[:, COLUMNS.index("branch_bound")])
+            rows = np.flatnonzero(bound < self.sampling[0]).astype(np.int64)
+            if rows.size == 0:
+                raise InvalidInputError(f"task_sampling: no task of the bank ({self.bank_size} seeds) has a "
+                                        f"branch_bound below bound_below={self.sampling[0]}; raise it")
+            self._hard_rows = rows
+        return self._hard_rows
+
+    def draw_rows(self, u: np.ndarray) -> np.ndarray:
+        """Bank rows (m,) int64 of the uniform draws ``u`` (m,) under the ``task_sampling``."""
+        return sampled_rows(u, self.sampling[1], self.hard_rows, self.bank_size)
 
     @property
     def bank(self):
@@ -67,6 +127,8 @@ class TaskCache:
         """A ``random`` training task drawn with ``rng`` (from the first ``pool`` training seeds if given)."""
         if not self.bank_size:
             return self.get("random", draw_training_seed(rng, pool))
+        if self.sampling is not None:          # the vector env maps the same draws (vector.UniformStreams.take)
+            return self.bank.task(int(self.draw_rows(np.array([rng.random()]))[0]))
         # uniform; 3x cheaper than integers (the vector env draws the same: vector.UniformStreams.take_rows)
         i = int(rng.random() * (self.bank_size if pool is None else pool))
         if i < self.bank_size and not self.lazy:
@@ -132,16 +194,18 @@ def terminated_scores(fast: dict) -> dict:
 
 def init_common(env, n, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores, disturbance,
                 task_pool, render_mode, action_mode="velocity", *, task_bank=DEFAULT_BANK_SIZE, task_bank_dir=None,
-                observation="basic"):
+                observation="basic", task_sampling=None):
     """Set the attributes shared by the single (``n = 1``) and the vector env, after :func:`check_common`.
 
-    ``task_pool``, ``task_bank``, ``robot``, the task cache, ``task_spec``, ``episode_scores``,
+    ``task_pool``, ``task_bank``, ``task_sampling``, ``robot``, the task cache, ``task_spec``, ``episode_scores``,
     ``disturbance``, ``render_mode``, ``action_mode``, ``observation``, the batched core of ``n`` envs and ``dt``.
     """
     env.task_pool = check_pool(task_pool)
     env.task_bank, env.task_bank_dir = check_bank(task_bank, task_bank_dir)
+    sampling = check_task_sampling(task_sampling, env.task_pool, env.task_bank)
+    env.task_sampling = None if sampling is None else dict(task_sampling)
     env.robot = Robot(robot_params)
-    env._tasks = TaskCache(env.robot, env.task_pool or 4, env.task_bank, env.task_bank_dir)
+    env._tasks = TaskCache(env.robot, env.task_pool or 4, env.task_bank, env.task_bank_dir, sampling)
     env.task_spec = task
     env.episode_scores = episode_scores
     env.disturbance = bool(disturbance)
@@ -323,8 +387,11 @@ class Redundant3PRRR(gym.Env):
     `$PKM_ENV_CACHE_DIR` or `~/.cache/pkm-env`), so a reset costs microseconds. `task_pool=N` draws from
     the first N training seeds instead (those beyond the bank are built at their first draw by the fast
     start search, under 1 ms each, then kept); `task_bank=0` draws from all 2**31 training seeds, each
-    built at its draw. `reset(options={"task": id_or_Task, "task_seed": s})` picks the task of one
-    episode (a seed outside the bank, e.g. a held-out one, is built by the same search).
+    built at its draw. `task_sampling={"bound_below": b, "share": s}` (a training curriculum) draws a share
+    `s` of the `random` tasks from the bank's *hard* ones, those whose `branch_bound` (the SPEC section 5
+    bound on the minimum rigidity the start branch allows) is below `b`, and the rest from all of it,
+    with one uniform draw per task as without it. `reset(options={"task": id_or_Task, "task_seed": s})`
+    picks the task of one episode (a seed outside the bank, e.g. a held-out one, is built by the same search).
 
     ## Episode End
     - Termination: a zeta leaves the stroke (`info["termination_reason"] == "stroke"`) or a chain cannot
@@ -359,22 +426,24 @@ class Redundant3PRRR(gym.Env):
     | `render_mode` | `None` | - | `"rgb_array"` or `"human"` |
     | `action_mode` | `"velocity"` | - | `"velocity"` (zeta speed command) or `"acceleration"` (limit-aware, above) |
     | `observation` | `"basic"` | - | `"basic"` (the 32 entries above) or `"lookahead"` (+11, below) |
+    | `task_sampling` | `None` | - | `{"bound_below": b, "share": s}`: share s of draws with `branch_bound` < b |
 
     ## Version History
     - v0: initial version. Added since, each off by default so that the default env is unchanged:
       `action_mode="acceleration"`, `observation="lookahead"`, `task="random"` from the task bank, the
-      reward term `min_rigidity` (weight 0; `info` has one more key, `reward_min_rigidity`).
+      reward term `min_rigidity` (weight 0; `info` has one more key, `reward_min_rigidity`), `task_sampling`.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
 
     def __init__(self, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
                  reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None, task_bank=4096,
-                 task_bank_dir=None, crosscheck=None, render_mode=None, action_mode="velocity", observation="basic"):
+                 task_bank_dir=None, crosscheck=None, render_mode=None, action_mode="velocity", observation="basic",
+                 task_sampling=None):
         check_common(task, episode_scores, crosscheck, rigidity_threshold, render_mode, self.metadata)
         init_common(self, 1, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores, disturbance,
                     task_pool, render_mode, action_mode, task_bank=task_bank, task_bank_dir=task_bank_dir,
-                    observation=observation)
+                    observation=observation, task_sampling=task_sampling)
         self.crosscheck = crosscheck
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         lo, hi = _core.observation_bounds(observation)

@@ -85,8 +85,8 @@ class Redundant3PRRRVectorEnv(VectorEnv):
     num_envs : int
         Number of environments (>= 1).
     task, robot_params, dt, rigidity_threshold, reward_weights, disturbance, task_pool, task_bank, task_bank_dir
-        As for the single env (same defaults): ``task="random"`` draws each env's tasks from the cached
-        task bank with that env's generator, so an autoreset costs microseconds.
+        As for the single env (same defaults; also ``task_sampling``): ``task="random"`` draws each env's
+        tasks from the cached task bank with that env's generator, so an autoreset costs microseconds.
     episode_scores : {"fast", "exact", None}
         As for the single env: ``"fast"`` (default) takes the SPEC scores from running maxima/minima over
         the sub-samples the env evaluates anyway (equal to ``score_motion`` on the same motion, tested);
@@ -111,7 +111,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
     def __init__(self, num_envs=1, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
                  reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None, task_bank=4096,
                  task_bank_dir=None, autoreset_mode="next_step", max_episode_steps=None, render_mode=None,
-                 action_mode="velocity", observation="basic"):
+                 action_mode="velocity", observation="basic", task_sampling=None):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise InvalidInputError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         check_common(task, episode_scores, None, rigidity_threshold, render_mode, self.metadata)
@@ -124,7 +124,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         init_common(self, self.num_envs, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores,
                     disturbance, task_pool, render_mode, action_mode, task_bank=task_bank, task_bank_dir=task_bank_dir,
-                    observation=observation)
+                    observation=observation, task_sampling=task_sampling)
         self.autoreset_mode = mode
         self.max_episode_steps = max_episode_steps
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}
@@ -166,6 +166,9 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         plain = (spec == "random" and (options is None or isinstance(options, dict))
                  and set(opts) <= {"task", "task_seed"} and opts.get("task_seed") is None)
         cache = self._tasks
+        if plain and cache.sampling is not None:            # task_sampling: the same draws, mapped
+            self._core.reset_rows(idx, cache.bank, cache.draw_rows(self._uniform.take(idx)))
+            return
         if plain and cache.bank_size and not cache.lazy:    # draws from the bank: one compiled reset of the rows
             draws, beyond = self._uniform.take_rows(idx, cache.bank_size if self.task_pool is None else self.task_pool,
                                                     cache.bank_size)
