@@ -20,6 +20,7 @@ import numpy as np
 
 from pkm_env.errors import InvalidInputError
 from pkm_env.task_bank import COLUMNS, get_bank
+from training.evaluate import evaluate_policy, resolve_policy, trained_env_kwargs
 
 __all__ = ["BINS", "training_sample", "difficulty_table", "main"]
 
@@ -59,8 +60,6 @@ def difficulty_table(entries: list, bound: np.ndarray, bins=BINS) -> list:
 
 def main(argv: list[str] | None = None) -> int:
     """Command line: print the table (and write it as JSON with ``--out``)."""
-    from training.evaluate import evaluate_policy, resolve_policy, trained_env_kwargs
-
     parser = argparse.ArgumentParser(prog="python -m training.task_difficulty", description=__doc__.splitlines()[0])
     parser.add_argument("policy", help="saved policy folder or planner name (as for training.evaluate)")
     parser.add_argument("--n", type=int, default=400, help="training tasks (default 400)")
