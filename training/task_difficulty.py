@@ -64,7 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("policy", help="saved policy folder or planner name (as for training.evaluate)")
     parser.add_argument("--n", type=int, default=400, help="training tasks (default 400)")
     parser.add_argument("--seed", type=int, default=0, help="seed of the task sample (default 0)")
-    parser.add_argument("--out", default=None, help="also write the rows as JSON here")
+    parser.add_argument("--out", default=None, help="also write the rows and per-task results as JSON here "
+                        "(an existing file is never replaced)")
     args = parser.parse_args(argv)
     try:
         seeds, bound = training_sample(args.n, args.seed)
@@ -83,9 +84,13 @@ def main(argv: list[str] | None = None) -> int:
     s = result["summary"]["random"]
     print(f"all                {args.n:5d}  {s['success_rate']:7.2f}  {s['mean_min_rigidity']:.3f}")
     if args.out:
+        tasks = [{"seed": int(seed), "branch_bound": float(b), "success": bool(e["success"]),
+                  "terminated": bool(e["terminated"]), "min_rigidity": float(e["min_rigidity"])}
+                 for seed, b, e in zip(seeds, bound, result["tasks"])]
+        command = "python -m training.task_difficulty " + " ".join(argv if argv is not None else sys.argv[1:])
         with open(args.out, "x") as f:          # never overwrites
-            json.dump({"policy": args.policy, "n": args.n, "seed": args.seed, "rows": rows,
-                       "summary": s}, f, indent=1)
+            json.dump({"policy": args.policy, "n": args.n, "seed": args.seed, "command": command, "rows": rows,
+                       "summary": s, "tasks": tasks}, f, indent=1)
     return 0
 
 

@@ -1,12 +1,15 @@
 """``training.task_difficulty``: training tasks only, and the table against a direct count."""
 
+import json
 import pathlib
 
 import numpy as np
 import pytest
 
+from baselines.policies import load_policy
 from pkm_env import start_search, tasks
 from pkm_env.errors import InvalidInputError
+from training.evaluate import evaluate_policy, trained_env_kwargs
 from training.task_difficulty import BINS, difficulty_table, main, training_sample
 
 POLICY = str(pathlib.Path(__file__).resolve().parents[2] / "training" / "zoo" / "ppo-accel-minrig")
@@ -47,3 +50,49 @@ def test_command_line(tmp_path, capsys):
     assert main([POLICY, "--n", "4", "--out", str(out)]) == 0
     assert "branch_bound bin" in capsys.readouterr().out and out.exists()
     assert main([POLICY, "--n", "0"]) == 2
+
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+RESULT = ROOT / "training" / "evaluations" / "task-difficulty-ppo-accel-minrig.json"
+DOC = ROOT / "docs" / "learning.md"
+
+
+def _saved():
+    return json.loads(RESULT.read_text())
+
+
+def test_saved_table_is_its_tasks_and_the_docs_quote_it():
+    """The committed table of docs/learning.md ("Hard paths first") = its JSON's rows = a recount of its tasks."""
+    saved = _saved()
+    entries = [{"success": t["success"], "terminated": t["terminated"], "min_rigidity": t["min_rigidity"]}
+               for t in saved["tasks"]]
+    rows = difficulty_table(entries, np.array([t["branch_bound"] for t in saved["tasks"]]))
+    assert rows == saved["rows"]
+    text = DOC.read_text()
+    start = text.index("| `branch_bound` | tasks | success | mean min rigidity |")
+    table = [line for line in text[start:].splitlines()[2:8]]
+    for line, row in zip(table, rows + [None]):
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        n, success, rig = (int(cells[1]), cells[2], cells[3])
+        if row is None:                                        # the "all" row: the summary
+            row = {"n": saved["n"], "success_rate": saved["summary"]["success_rate"],
+                   "mean_min_rigidity": saved["summary"]["mean_min_rigidity"]}
+        assert n == row["n"] and success == f"{100 * row['success_rate']:.0f} %", line
+        assert rig == f"{row['mean_min_rigidity']:.3f}", line
+
+
+def test_saved_tasks_are_reproduced():
+    """Eight of the saved training tasks, run again (the policy in its meta.json's env settings)."""
+    if start_search.BACKEND != "numba":
+        pytest.skip("the task bank is built lazily without numba")
+    saved = _saved()
+    seeds, bound = training_sample(saved["n"], saved["seed"])
+    assert seeds.tolist() == [t["seed"] for t in saved["tasks"]]
+    policy = load_policy(POLICY)
+    picks = saved["tasks"][:8]
+    got = evaluate_policy(policy, [("random", t["seed"]) for t in picks],
+                          env_kwargs=trained_env_kwargs(policy.meta))["tasks"]
+    for g, want in zip(got, picks):
+        assert g["success"] == want["success"] and g["terminated"] == want["terminated"], want["seed"]
+        tol = 1e-2 if (not want["success"] or want["min_rigidity"] < 0.05) else 1e-5
+        assert g["min_rigidity"] == pytest.approx(want["min_rigidity"], rel=tol, abs=1e-9), want["seed"]
