@@ -120,6 +120,27 @@ def test_pkm_demos_writes_a_dataset_and_refuses_to_overwrite(tmp_path, capsys):
                  str(tmp_path / "x")]) == 2
 
 
+def test_pkm_demos_records_the_lookahead_observation(tmp_path):
+    """--observation lookahead: the dataset's observations are the 43-entry set, equal to the env's own on
+    a replay of the recorded actions, and the recovered env has that observation set."""
+    from training.cli import main
+
+    out = tmp_path / "demos"
+    assert main(["demos", "--expert", "ddp-effort", "--task", "rotate-singular", "--episodes", "1",
+                 "--action-mode", "acceleration", "--observation", "lookahead", "--out", str(out),
+                 "--no-progress"]) == 0
+    tr = load_transitions(out)
+    assert tr.observations.shape == (150, 43)
+    env = recover_environment(out)
+    assert env.spec.kwargs["observation"] == "lookahead" and env.unwrapped.observation == "lookahead"
+    obs, _ = env.reset(seed=0, options={"task": "rotate-singular"})
+    np.testing.assert_array_equal(obs, tr.observations[0])
+    for k in range(5):
+        obs, *_ = env.step(tr.actions[k])
+        np.testing.assert_array_equal(obs, tr.observations[k + 1])
+    env.close()
+
+
 def test_the_default_expert_is_the_optimal_planner_and_the_dataset_says_so(tmp_path):
     """pkm demos without --expert records the `optimal` planner (issue 13), named in the metadata."""
     pytest.importorskip("casadi")

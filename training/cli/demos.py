@@ -27,6 +27,9 @@ def configure(parser) -> None:
     parser.add_argument("--action-mode", choices=("velocity", "acceleration"), default="velocity",
                         help="the env's action mode the labels are for (default velocity; acceleration: the "
                              "inverse of the limit-aware action map, clipped to its admissible interval)")
+    parser.add_argument("--observation", choices=("basic", "lookahead"), default="basic",
+                        help="the env's observation set recorded (default basic; lookahead: +11 entries, as the "
+                             "PPO policies use, see docs/environment.md)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing output folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_fan_out_arguments(parser)
@@ -47,6 +50,7 @@ def run(args) -> int:
                                  noise_std=args.noise, noisy_copies=args.noisy_copies,
                                  only_feasible=args.only_feasible, planner_options=options, force=args.force,
                                  progress=not args.no_progress, action_mode=args.action_mode,
+                                 env_kwargs={"observation": args.observation} if args.observation != "basic" else None,
                                  **fan_out_options(args))
     print(f"dataset written to {path}")
     return 0
