@@ -3,7 +3,7 @@
 ``python -m training.task_difficulty training/zoo/ppo-accel-minrig [--n 400] [--seed 0]``
 
 Draws ``n`` distinct tasks of the task bank (training seeds: never a validation or held-out seed) with
-``seed``, runs the policy on each (:func:`training.evaluate.evaluate_policy`, in the env settings of its
+``seed``, runs the policy on each (:func:`training.evaluate.evaluate_policy`: in the env settings of its
 ``meta.json``) and prints, per bin of ``branch_bound`` (the SPEC section 5 bound on the minimum rigidity
 the start branch allows: low = a path that passes near a type II singularity whatever the zeta do), the
 number of tasks, the success rate and the mean minimum rigidity. Used to choose ``task_sampling``
@@ -20,7 +20,7 @@ import numpy as np
 
 from pkm_env.errors import InvalidInputError
 from pkm_env.task_bank import COLUMNS, get_bank
-from training.evaluate import evaluate_policy, resolve_policy, trained_env_kwargs
+from training.evaluate import evaluate_policy, resolve_policy, summarise
 
 __all__ = ["BINS", "training_sample", "difficulty_table", "main"]
 
@@ -41,20 +41,20 @@ def training_sample(n: int, seed: int, bank=None):
 def difficulty_table(entries: list, bound: np.ndarray, bins=BINS) -> list:
     """Rows ``{"bin": [lo, hi], "n", "success_rate", "mean_min_rigidity"}`` of evaluation ``entries``.
 
-    ``entries``: :func:`training.evaluate.evaluate_task` dicts in the order of ``bound`` (n,); the minimum
-    rigidity of a terminated episode counts as 0 (as in the evaluation's summary). Empty bins are kept
-    with ``n`` 0 and NaN rates.
+    ``entries``: :func:`training.evaluate.evaluate_task` dicts (at least ``success``, ``terminated`` and
+    ``min_rigidity``) in the order of ``bound`` (n,); each bin is aggregated by
+    :func:`training.evaluate.summarise`, so a terminated episode's minimum rigidity counts as 0 as in
+    every evaluation summary. Empty bins are kept with ``n`` 0 and NaN rates.
     """
     if len(entries) != len(bound):
         raise InvalidInputError(f"entries ({len(entries)}) and bound ({len(bound)}) must have the same length")
-    success = np.array([bool(e["success"]) for e in entries])
-    rig = np.array([0.0 if e["terminated"] else float(e["min_rigidity"]) for e in entries])
     rows = []
     for lo, hi in zip(bins[:-1], bins[1:]):
-        m = (bound >= lo) & (bound < hi)
-        rows.append({"bin": [float(lo), float(hi)], "n": int(m.sum()),
-                     "success_rate": float(success[m].mean()) if m.any() else float("nan"),
-                     "mean_min_rigidity": float(rig[m].mean()) if m.any() else float("nan")})
+        inside = [{**e, "task_id": "random"} for e, b in zip(entries, bound) if lo <= b < hi]
+        s = summarise(inside)["random"] if inside else {"success_rate": float("nan"),
+                                                        "mean_min_rigidity": float("nan")}
+        rows.append({"bin": [float(lo), float(hi)], "n": len(inside), "success_rate": s["success_rate"],
+                     "mean_min_rigidity": s["mean_min_rigidity"]})
     return rows
 
 
@@ -69,9 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         seeds, bound = training_sample(args.n, args.seed)
-        policy = resolve_policy(args.policy)
-        result = evaluate_policy(policy, [("random", int(s)) for s in seeds],
-                                 env_kwargs=trained_env_kwargs(getattr(policy, "meta", None)), progress=True)
+        result = evaluate_policy(resolve_policy(args.policy), [("random", int(s)) for s in seeds], progress=True)
     except ValueError as exc:
         print(f"python -m training.task_difficulty: error: {exc}", file=sys.stderr)
         return 2

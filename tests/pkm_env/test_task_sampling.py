@@ -12,10 +12,12 @@ BOUND = task_bank.COLUMNS.index("branch_bound")
 SAMPLING = {"bound_below": 0.6, "share": 0.5}
 
 
-def _env(tmp_path, **kw):
-    if start_search.BACKEND != "numba":
-        pytest.skip("task_sampling needs the compiled task bank (numba)")
-    return Redundant3PRRR(task="random", task_bank=256, task_bank_dir=tmp_path, task_sampling=SAMPLING, **kw)
+needs_bank = pytest.mark.skipif(start_search.BACKEND != "numba",
+                                reason="task_sampling needs the compiled task bank (numba)")
+
+
+def _env(tmp_path):
+    return Redundant3PRRR(task="random", task_bank=256, task_bank_dir=tmp_path, task_sampling=SAMPLING)
 
 
 def test_sampled_rows_is_the_stated_mixture():
@@ -34,6 +36,7 @@ def test_sampled_rows_is_the_stated_mixture():
     assert edge.min() >= 0 and edge.max() <= n - 1
 
 
+@needs_bank
 def test_env_draws_hard_tasks_at_the_asked_share(tmp_path):
     env = _env(tmp_path)
     bound = np.asarray(env._tasks.bank.array[:, BOUND])
@@ -50,9 +53,9 @@ def test_env_draws_hard_tasks_at_the_asked_share(tmp_path):
     assert [again.reset()[1]["task_seed"] for _ in range(600)] == seeds
 
 
+@needs_bank
 def test_vector_env_draws_as_single_envs(tmp_path):
     kw = dict(task="random", task_bank=256, task_bank_dir=tmp_path, task_sampling=SAMPLING)
-    _env(tmp_path)
     venv = Redundant3PRRRVectorEnv(6, autoreset_mode="same_step", **kw)
     venv.reset(seed=10)
     singles = [Redundant3PRRR(**kw) for _ in range(6)]
@@ -66,6 +69,7 @@ def test_vector_env_draws_as_single_envs(tmp_path):
         assert [t.seed for t in venv._core.tasks] == [e.task.seed for e in singles]
 
 
+@needs_bank
 def test_explicit_task_seeds_ignore_the_sampling(tmp_path):
     env = _env(tmp_path)
     _, info = env.reset(seed=0, options={"task_seed": 10005})
@@ -88,16 +92,18 @@ def test_bad_task_sampling_names_the_argument(bad, match):
         Redundant3PRRR(task="random", task_sampling=bad)
 
 
-def test_task_sampling_needs_the_bank_and_no_pool(tmp_path):
+def test_task_sampling_needs_the_bank_and_no_pool():
     with pytest.raises(InvalidInputError, match="task_pool"):
         check_task_sampling(SAMPLING, 40, 4096)
     with pytest.raises(InvalidInputError, match="task_bank"):
         check_task_sampling(SAMPLING, None, 0)
-    env = _env(tmp_path)
+
+
+@needs_bank
+def test_a_bound_below_every_bank_task_is_a_clear_error(tmp_path):
     with pytest.raises(InvalidInputError, match="bound_below"):      # no task of the bank is that hard
         Redundant3PRRR(task="random", task_bank=256, task_bank_dir=tmp_path,
                        task_sampling={"bound_below": 1e-9, "share": 0.5}).reset(seed=0)
-    del env
 
 
 def test_without_the_compiled_bank_task_sampling_is_a_clear_error(monkeypatch):

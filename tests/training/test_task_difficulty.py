@@ -9,7 +9,7 @@ import pytest
 from baselines.policies import load_policy
 from pkm_env import start_search, tasks
 from pkm_env.errors import InvalidInputError
-from training.evaluate import evaluate_policy, trained_env_kwargs
+from training.evaluate import evaluate_policy
 from training.task_difficulty import BINS, difficulty_table, main, training_sample
 
 POLICY = str(pathlib.Path(__file__).resolve().parents[2] / "training" / "zoo" / "ppo-accel-minrig")
@@ -90,8 +90,7 @@ def test_saved_tasks_are_reproduced():
     assert seeds.tolist() == [t["seed"] for t in saved["tasks"]]
     policy = load_policy(POLICY)
     picks = saved["tasks"][:8]
-    got = evaluate_policy(policy, [("random", t["seed"]) for t in picks],
-                          env_kwargs=trained_env_kwargs(policy.meta))["tasks"]
+    got = evaluate_policy(policy, [("random", t["seed"]) for t in picks])["tasks"]   # in its meta.json's env
     for g, want in zip(got, picks):
         assert g["success"] == want["success"] and g["terminated"] == want["terminated"], want["seed"]
         tol = 1e-2 if (not want["success"] or want["min_rigidity"] < 0.05) else 1e-5
