@@ -8,11 +8,15 @@ Run by hand (never as a test), on one core:
     taskset -c 0 python benchmarks/bench_env_step.py --task random --task-pool 64
     taskset -c 1 python benchmarks/bench_env_step.py --action-mode velocity acceleration \
         --out benchmarks/results/env_step.json        # the figures docs/environment.md quotes
+    taskset -c 1 python benchmarks/bench_env_step.py --tasks random --action-mode acceleration \
+        --observation lookahead horizon --no-first-make \
+        --out benchmarks/results/env_step_observations.json   # the observation sets' cost
 
 By default the rows of the fixed task ``rotate-singular`` and of ``task="random"`` (tasks drawn from the
 task bank, built before timing) come from the same run, each key prefixed by its task (and action mode,
-with ``--action-mode``), plus ``first_make_random_empty_cache_s``: a fresh process, an empty task-bank
-cache, ``gym.make(task="random")`` and its first reset (the bank built), the numba code already compiled.
+with ``--action-mode``, and observation set, with ``--observation``), plus
+``first_make_random_empty_cache_s``: a fresh process, an empty task-bank cache, ``gym.make(task="random")``
+and its first reset (the bank built), the numba code already compiled.
 
 Targets (issue 7): single env >= 10,000 steps/s; native vector env >= 500,000 env-steps/s at 1024 envs
 and >= 30x SyncVectorEnv(64). Issue 12, on ``task="random"``: native vector env at 1024 envs
@@ -34,6 +38,7 @@ import time
 import numpy as np
 from gymnasium.vector import SyncVectorEnv
 
+from pkm_env.envs.observations import OBSERVATIONS
 from pkm_env.envs.redundant_3prrr import Redundant3PRRR
 from pkm_env.envs.vector import Redundant3PRRRVectorEnv
 
@@ -155,6 +160,8 @@ def main(argv=None):
     ap.add_argument("--tasks", nargs="+", default=["rotate-singular", "random"])
     ap.add_argument("--action-mode", nargs="+", default=None,
                     help="action modes to time (the env's action_mode argument); default: the env's default only")
+    ap.add_argument("--observation", nargs="+", default=None, choices=OBSERVATIONS,
+                    help="observation sets, each timed (default: the env's default only)")
     ap.add_argument("--task-pool", type=int, default=None,
                     help="with --task random: draw from this many training seeds, built before timing")
     ap.add_argument("--no-first-make", action="store_true", help="skip the empty-cache gym.make figure")
@@ -180,17 +187,18 @@ def main(argv=None):
     res = {"backend": Redundant3PRRR()._core.backend, "clock": "cpu" if args.cpu_time else "wall"}
     if "random" in task_list and not args.no_first_make:
         res["first_make_random_empty_cache_s"] = first_make_empty_cache()
-    for mode in args.action_mode or [None]:
-        mkw = dict(kw) if mode is None else {**kw, "action_mode": mode}
-        for task in task_list:
-            prefix = task if mode is None else f"{task}/{mode}"
-            for key, v in bench_rows(task, s, mkw).items():
-                res[f"{prefix}/{key}"] = v
-        fixed = [t for t in task_list if t != "random"]
-        if "random" in task_list and fixed:
-            pre = "" if mode is None else f"/{mode}"
-            res[f"random_over_{fixed[0]}{pre}/native_1024"] = (res[f"random{pre}/native_1024"]
-                                                            / res[f"{fixed[0]}{pre}/native_1024"])
+    for obs in args.observation or [None]:
+        okw = dict(kw) if obs is None else {**kw, "observation": obs}
+        for mode in args.action_mode or [None]:
+            mkw = dict(okw) if mode is None else {**okw, "action_mode": mode}
+            pre = ("" if mode is None else f"/{mode}") + ("" if obs is None else f"/{obs}")
+            for task in task_list:
+                for key, v in bench_rows(task, s, mkw).items():
+                    res[f"{task}{pre}/{key}"] = v
+            fixed = [t for t in task_list if t != "random"]
+            if "random" in task_list and fixed:
+                res[f"random_over_{fixed[0]}{pre}/native_1024"] = (res[f"random{pre}/native_1024"]
+                                                                / res[f"{fixed[0]}{pre}/native_1024"])
     if args.out:
         write_results(args.out, res, argv)
     if args.json:

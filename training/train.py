@@ -25,6 +25,7 @@ from baselines.demonstrations import Transitions, dataset_metadata, find_dataset
 from baselines.errors import require
 from baselines.normalization import ObsNormalizer
 from baselines.policies import SB3_CLASSES, load_policy, prepare_output_dir, save_policy
+from pkm_env.envs.observations import DEFAULT_OBSERVATION, EXTENDS
 from pkm_env.errors import InvalidInputError
 
 from .config import ENV_ID, OUR_KEYS, load_config
@@ -220,26 +221,76 @@ def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwa
     return res.as_dict()
 
 
-def _load_init_policy(model, folder, env_kwargs: dict) -> ObsNormalizer:
+def _load_init_policy(model, folder, env_kwargs: dict, venv=None, seed: int = 0) -> ObsNormalizer:
     """Copy the weights of the saved PPO policy ``folder`` into ``model``; returns its observation normaliser.
 
     The folder must be a PPO policy folder trained with the same :data:`SPACE_KEYS` env settings (the
-    reward settings may differ) and the same network (``policy_kwargs``); otherwise a clear error.
+    reward settings may differ) and the same network (``policy_kwargs``); otherwise a clear error. One
+    exception: a config whose ``observation`` set extends the saved one (``"horizon"`` after
+    ``"lookahead"``, :data:`pkm_env.envs.observations.EXTENDS`) widens the network: the first layers'
+    weights of the appended entries start at 0, so the widened policy acts exactly as the saved one, and
+    their normalisation statistics are measured on ``venv`` (the unnormalised training envs) driven by it.
     """
     saved = load_policy(folder)
     if getattr(saved, "model", None) is None or type(saved.model).__name__ != "PPO":
         raise InvalidInputError(f"init_policy: {str(folder)!r} is not a saved PPO policy folder")
     theirs, ours = saved.meta.get("env_kwargs") or {}, env_kwargs
+    theirs_obs = theirs.get("observation") or DEFAULT_OBSERVATION
+    ours_obs = ours.get("observation") or DEFAULT_OBSERVATION
+    widen = theirs_obs != ours_obs and EXTENDS.get(ours_obs) == theirs_obs
     for key in SPACE_KEYS:                      # what the observations and actions mean (the reward may change)
+        if key == "observation" and widen:
+            continue
         if theirs.get(key) != ours.get(key):
             raise InvalidInputError(f"init_policy: {str(folder)!r} was trained with {key}={theirs.get(key)!r}, "
-                                    f"the config's env_kwargs have {key}={ours.get(key)!r}; these must agree")
+                                    f"the config's env_kwargs have {key}={ours.get(key)!r}; these must agree"
+                                    + (" (or the config's observation set must extend the saved one)"
+                                       if key == "observation" else ""))
+    state = saved.model.policy.state_dict()
+    if widen:
+        state = _widened_state(state, model.policy.state_dict())
     try:
-        model.policy.load_state_dict(saved.model.policy.state_dict())
+        model.policy.load_state_dict(state)
     except RuntimeError as exc:
         raise InvalidInputError(f"init_policy: the network of {str(folder)!r} differs from the config's "
                                 f"policy_kwargs: {exc}") from exc
-    return saved.normalizer
+    if not widen:
+        return saved.normalizer
+    return _widened_normalizer(model, saved.normalizer, venv, seed)
+
+
+def _widened_state(saved: dict, target: dict) -> dict:
+    """``saved`` with each first-layer weight (out, d_old) padded by zero columns to ``target``'s (out, d_new)."""
+    out = {}
+    for key, w in saved.items():
+        t = target[key]
+        if w.shape != t.shape:
+            if w.ndim != 2 or w.shape[0] != t.shape[0] or w.shape[1] > t.shape[1]:
+                raise InvalidInputError(f"init_policy: cannot widen {key} of shape {tuple(w.shape)} to "
+                                        f"{tuple(t.shape)}")
+            pad = t.new_zeros(t.shape)
+            pad[:, :w.shape[1]] = w
+            w = pad
+        out[key] = w
+    return out
+
+
+def _widened_normalizer(model, normalizer: ObsNormalizer, venv, seed: int, steps: int = 300) -> ObsNormalizer:
+    """``normalizer`` with the statistics of the appended entries measured on ``venv`` driven by ``model``."""
+    d_old, d_new = normalizer.dim, int(model.observation_space.shape[0])
+    wide = ObsNormalizer(np.concatenate([normalizer.mean, np.zeros(d_new - d_old)]),
+                         np.concatenate([normalizer.var, np.ones(d_new - d_old)]), normalizer.clip,
+                         normalizer.epsilon)
+    venv.seed(seed)
+    obs = venv.reset()
+    seen = [obs]
+    for _ in range(steps):                      # the new entries have 0 weights: the saved policy acts
+        action, _ = model.predict(wide.normalize(obs), deterministic=True)
+        obs, *_ = venv.step(action)
+        seen.append(obs)
+    fit = ObsNormalizer.fit(np.concatenate(seen)[:, d_old:], clip=normalizer.clip)
+    return ObsNormalizer(np.concatenate([normalizer.mean, fit.mean]), np.concatenate([normalizer.var, fit.var]),
+                         normalizer.clip, normalizer.epsilon)
 
 
 def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset=None,
@@ -316,7 +367,7 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,
                 tensorboard_log=str(out / "tb"), **kwargs)
     if init_policy:                             # PPO fine-tuning of a saved policy: its weights and statistics
-        normalizer = _load_init_policy(model, init_policy, env_kwargs)
+        normalizer = _load_init_policy(model, init_policy, env_kwargs, venv=venv.venv, seed=seed)
         normalizer.to_vecnormalize(venv)
         venv.training = False                   # keep the policy's observation statistics
     logger = configure(str(out / "tb" / f"{algo}_setup"), ["tensorboard", "csv"])

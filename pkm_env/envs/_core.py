@@ -32,8 +32,12 @@ from .observations import (
     DEFAULT_OBSERVATION,
     GRADIENT_SCALE,
     GRADIENT_STEP,
+    HORIZON_SAMPLES,
+    HORIZON_SIZE,
     LOOKAHEAD_SIZE,
     check_observation,
+    horizon_bounds,
+    horizon_features,
     lookahead_bounds,
     lookahead_features,
 )
@@ -115,14 +119,17 @@ class SubSamples(NamedTuple):
 
 
 def observation_bounds(observation: str = DEFAULT_OBSERVATION):
-    """``low, high`` float32 of the observation space: (OBS_SIZE,), + LOOKAHEAD_SIZE for ``"lookahead"``."""
+    """``low, high`` float32 of the observation space: (OBS_SIZE,) + ``extra_size(observation)``."""
     lo = np.concatenate([[-1.1] * 3, [-1.0] * 3, [-1.5] * 3, [-5.0] * (3 * len(PREVIEW_TIMES)), [0.0], [0.0],
                          [-1.0] * 3, [0.0] * 6]).astype(np.float32)
     hi = np.concatenate([[1.1] * 3, [1.0] * 3, [1.5] * 3, [5.0] * (3 * len(PREVIEW_TIMES)), [1.0], [1.0],
                          [2.0] * 3, [EFFORT_RATIO_CAP] * 6]).astype(np.float32)
-    if check_observation(observation) == "lookahead":
+    if check_observation(observation) in ("lookahead", "horizon"):
         llo, lhi = lookahead_bounds()
         lo, hi = np.concatenate([lo, llo]), np.concatenate([hi, lhi])
+    if observation == "horizon":
+        hlo, hhi = horizon_bounds()
+        lo, hi = np.concatenate([lo, hlo]), np.concatenate([hi, hhi])
     return lo, hi
 
 
@@ -463,9 +470,9 @@ class Core:
 
     # ----------------------------------------------------------- observation
     def observation(self) -> np.ndarray:
-        """(n, OBS_SIZE) float32, the table of the env's docstring (a new array); + the lookahead entries."""
+        """(n, OBS_SIZE + extra) float32: the env docstring's table (a new array), + lookahead (+ horizon)."""
         obs = self._basic_observation()
-        if self.observation_set == "lookahead":
+        if self.observation_set in ("lookahead", "horizon"):
             t = self.step_idx * self.dt
             if self.backend == "numba":
                 extra = np.empty((self.n, LOOKAHEAD_SIZE))
@@ -476,6 +483,15 @@ class Core:
                 extra = lookahead_features(self.params, self.zeta, self.zd, self.X0, self.dX, self.T, t, self.det,
                                            PREVIEW_TIMES, self.params.zeta_max)
             lo, hi = lookahead_bounds()
+            obs = np.concatenate([obs, np.clip(np.nan_to_num(extra, nan=0.0), lo, hi).astype(np.float32)], axis=1)
+        if self.observation_set == "horizon":
+            if self.backend == "numba":
+                extra = np.empty((self.n, HORIZON_SIZE))
+                _nbl.horizon_nb(self._kv, self.zeta, self.X0, self.dX, self.T, t, self.det, HORIZON_SAMPLES,
+                                GRADIENT_STEP, GRADIENT_SCALE, MARGIN_SCALE, extra)
+            else:
+                extra = horizon_features(self.params, self.zeta, self.X0, self.dX, self.T, t, self.det)
+            lo, hi = horizon_bounds()
             obs = np.concatenate([obs, np.clip(np.nan_to_num(extra, nan=0.0), lo, hi).astype(np.float32)], axis=1)
         return obs
 

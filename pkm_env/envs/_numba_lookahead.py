@@ -1,7 +1,7 @@
-"""The ``"lookahead"`` observation entries compiled with numba (optional ``fast`` extra).
+"""The ``"lookahead"`` and ``"horizon"`` observation entries compiled with numba (optional ``fast`` extra).
 
-The numpy code of :func:`pkm_env.envs.observations.lookahead_features`, in one loop over envs on the
-evaluator's per-sample function (kinematics only: zero rates).
+The numpy code of :func:`pkm_env.envs.observations.lookahead_features` and ``horizon_features``, in one
+loop over envs on the evaluator's per-sample function (kinematics only: zero rates).
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from numba import njit
 from ..evaluator import cache
 from ..evaluator.numba_backend import FM, quintic_nb, sample, unpack_robot
 
-__all__ = ["lookahead_nb"]
+__all__ = ["lookahead_nb", "horizon_nb"]
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
@@ -58,4 +58,27 @@ def lookahead_nb(kv, zeta, zd, X0, dX, T, t, det_now, preview, zmax, h, gscale, 
             out[i, 2 * P + j] = (kj - k0) * (gscale / h)
 
 
-cache.guard(__name__.rsplit(".", 1)[-1], [lookahead_nb])
+@njit(cache=True, fastmath=FM, error_model="numpy")
+def horizon_nb(kv, zeta, X0, dX, T, t, det_now, M, h, gscale, mscale, out):
+    """Fill ``out`` (n, 6) float64 with the horizon entries (unclipped; see the numpy reference)."""
+    kc = unpack_robot(kv)
+    for i in range(zeta.shape[0]):
+        sign_now = 1.0 if det_now[i] > 0 else (-1.0 if det_now[i] < 0 else 0.0)
+        z0, z1, z2 = zeta[i, 0], zeta[i, 1], zeta[i, 2]
+        span = max(T[i] - t[i], 0.0)
+        kw, mw, tw = math.inf, 0.0, t[i]
+        for k in range(1, M + 1):
+            tk = t[i] + span * (k / M)
+            kap, m = _point(kc, X0[i], dX[i], T[i], tk, z0, z1, z2, sign_now)
+            if kap < kw:                        # the first of the minima, as numpy's argmin
+                kw, mw, tw = kap, m, tk
+        out[i, 0] = kw
+        out[i, 1] = tw - t[i]
+        out[i, 2] = mw / mscale
+        for j in range(3):
+            kj, _m = _point(kc, X0[i], dX[i], T[i], tw, z0 + (h if j == 0 else 0.0), z1 + (h if j == 1 else 0.0),
+                            z2 + (h if j == 2 else 0.0), sign_now)
+            out[i, 3 + j] = (kj - kw) * (gscale / h)
+
+
+cache.guard(__name__.rsplit(".", 1)[-1], [lookahead_nb, horizon_nb])

@@ -308,7 +308,8 @@ class Redundant3PRRR(gym.Env):
     ## Observation Space
     `Box(low, high, (32,), float32)`; each entry is scaled to O(1) and clipped to its bounds.
     `observation="lookahead"` appends 11 entries (`(43,)`): kappa_inv and the reach margin at the 4
-    preview poses with the zeta coasting, and d kappa_inv / d zeta now (`pkm_env.envs.observations`).
+    preview poses with the zeta coasting, and d kappa_inv / d zeta now (`pkm_env.envs.observations`);
+    `observation="horizon"` 6 more (`(49,)`): the worst pose of the rest of the path for the zeta held.
     t is the time at the end of the last step; "peak" is over that step's sub-samples.
 
     | Num | Observation | Unit | Min | Max |
@@ -425,7 +426,7 @@ class Redundant3PRRR(gym.Env):
     | `crosscheck` | `None` | - | `"pymunk"`: drive the pymunk model along the motion each step (slow) |
     | `render_mode` | `None` | - | `"rgb_array"` or `"human"` |
     | `action_mode` | `"velocity"` | - | `"velocity"` (zeta speed command) or `"acceleration"` (limit-aware, above) |
-    | `observation` | `"basic"` | - | `"basic"` (the 32 entries above) or `"lookahead"` (+11, below) |
+    | `observation` | `"basic"` | - | `"basic"` (32 entries above), `"lookahead"` (+11, below) or `"horizon"` (+17) |
     | `task_sampling` | `None` | - | `{"bound_below": b, "share": s}`: share s of draws with `branch_bound` < b |
 
     ## Version History

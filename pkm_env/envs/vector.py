@@ -101,8 +101,9 @@ class Redundant3PRRRVectorEnv(VectorEnv):
     action_mode : {"velocity", "acceleration"}
         As for the single env: ``"velocity"`` (default) commands the zeta speeds, ``"acceleration"`` picks
         each zeta acceleration inside its admissible interval (:mod:`pkm_env.envs.action_modes`).
-    observation : {"basic", "lookahead"}
-        As for the single env: ``"lookahead"`` appends 11 entries (:mod:`pkm_env.envs.observations`).
+    observation : {"basic", "lookahead", "horizon"}
+        As for the single env: ``"lookahead"`` appends 11 entries, ``"horizon"`` 17
+        (:mod:`pkm_env.envs.observations`).
 
     """
 

@@ -77,3 +77,22 @@ def test_docs_page_repeats_the_tables():
     for section in ("Observation Space", "Action Space", "Rewards", "Cost", "Arguments"):
         assert table(section, page) == table(section), section
     assert re.search(r"pkm_env/Redundant3PRRR-v0", page)
+
+
+def test_docs_page_horizon_table_matches_its_bounds():
+    from pkm_env.envs.observations import HORIZON_SAMPLES, horizon_bounds
+
+    header, rows = table("Observation Space, horizon set", (ROOT / "docs" / "environment.md").read_text())
+    assert header == ["Num", "Observation", "Unit", "Min", "Max"]
+    lo, hi = [], []
+    for r in rows:                               # "46-48" spans three entries
+        a, _, b = r[0].partition("-")
+        span = int(b or a) - int(a) + 1
+        lo += [float(r[3])] * span
+        hi += [float(r[4])] * span
+    first = int(rows[0][0].partition("-")[0])
+    assert first == _core.OBS_SIZE + 11
+    np.testing.assert_array_equal(np.float32(lo), horizon_bounds()[0])
+    np.testing.assert_array_equal(np.float32(hi), horizon_bounds()[1])
+    assert f"k = 1..{HORIZON_SAMPLES}" in (ROOT / "docs" / "environment.md").read_text()
+    assert Redundant3PRRR(observation="horizon").observation_space.shape == (first + len(lo),)

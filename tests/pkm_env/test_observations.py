@@ -1,15 +1,25 @@
-"""The ``"lookahead"`` observation set: its entries against independent computations, both backends."""
+"""The ``"lookahead"`` and ``"horizon"`` observation sets: their entries against independent computations, both
+backends."""
 
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
 from pkm_env.envs import _core
-from pkm_env.envs.observations import GRADIENT_SCALE, lookahead_bounds, lookahead_features
+from pkm_env.envs.observations import (
+    GRADIENT_SCALE,
+    GRADIENT_STEP,
+    HORIZON_SAMPLES,
+    HORIZON_SIZE,
+    horizon_bounds,
+    horizon_features,
+    lookahead_bounds,
+    lookahead_features,
+)
 from pkm_env.envs.redundant_3prrr import Redundant3PRRR
 from pkm_env.envs.vector import Redundant3PRRRVectorEnv
 from pkm_env.errors import InvalidInputError
-from pkm_env.evaluator import quintic_path
+from pkm_env.evaluator import evaluate, quintic_path
 from pkm_env.kinematics import reachability_margin, rigidity
 
 
@@ -83,3 +93,75 @@ def test_unknown_observation_set_is_a_clear_error():
         Redundant3PRRR(observation="full")
     with pytest.raises(InvalidInputError, match="observation"):
         Redundant3PRRRVectorEnv(2, observation=3)
+
+
+# ------------------------------------------------------------------ the "horizon" set
+def test_horizon_extends_the_lookahead_observation_and_passes_check_env():
+    look = Redundant3PRRR(task="random", action_mode="acceleration", observation="lookahead")
+    hor = Redundant3PRRR(task="random", action_mode="acceleration", observation="horizon")
+    assert hor.observation_space.shape == (43 + HORIZON_SIZE,)
+    check_env(hor)
+    o1, _ = look.reset(seed=7)
+    o2, _ = hor.reset(seed=7)
+    np.testing.assert_array_equal(o1, o2[:43])
+    a, b = _drive(look, 80, 3), _drive(hor, 80, 3)
+    np.testing.assert_array_equal(a, b[:, :43])          # the appended entries change nothing else
+    assert all(hor.observation_space.contains(o) for o in b)
+
+
+def _horizon_reference(c, i):
+    """The worst pose of the rest of the path at env ``i``'s zeta, by the SVD-checked kinematics, pose by pose."""
+    t = c.step_idx[i] * c.dt
+    times = t + max(c.T[i] - t, 0.0) * np.arange(1, HORIZON_SAMPLES + 1) / HORIZON_SAMPLES
+    X = quintic_path(c.X0[i:i + 1], c.dX[i:i + 1], c.T[i:i + 1], times[None, :])[0][0]      # (M, 3)
+    sign_now = np.sign(c.det[i])
+    signed = []
+    for Xk in X:
+        if reachability_margin(c.params, Xk, c.zeta[i]).min() < 0:
+            signed.append(0.0)
+            continue
+        ev = evaluate(c.params, Xk, np.zeros(3), np.zeros(3), c.zeta[i], np.zeros(3), np.zeros(3))
+        signed.append(float(rigidity(c.params, Xk, c.zeta[i])) * float(np.sign(ev.det) * sign_now or 1.0))
+    k = int(np.argmin(signed))
+    return signed[k], times[k] - t, X[k]
+
+
+def test_horizon_entries_against_the_kinematics():
+    env = Redundant3PRRR(task="random", action_mode="acceleration", observation="horizon")
+    checked = 0
+    for seed in range(6):
+        env.reset(seed=20 + seed)
+        _drive(env, 25 + 10 * seed, seed)
+        c = env.unwrapped._core
+        feats = horizon_features(c.params, c.zeta, c.X0, c.dX, c.T, c.step_idx * c.dt, c.det)[0]
+        kw, tw, Xw = _horizon_reference(c, 0)
+        assert feats[0] == pytest.approx(kw, abs=1e-9)
+        assert feats[1] == pytest.approx(tw, abs=1e-12)
+        assert feats[2] == pytest.approx(reachability_margin(c.params, Xw, c.zeta[0]).min() / 0.1, abs=1e-9)
+        if kw > 0.05:                       # the SVD-checked rigidity: the same 1 mm step, and the slope itself
+            for j in range(3):
+                e = np.eye(3)[j]
+                one_sided = (rigidity(c.params, Xw, c.zeta[0] + GRADIENT_STEP * e) - kw) / GRADIENT_STEP
+                assert feats[3 + j] == pytest.approx(float(one_sided) * GRADIENT_SCALE, abs=1e-8)
+                h = 1e-6
+                fd = (rigidity(c.params, Xw, c.zeta[0] + h * e) - rigidity(c.params, Xw, c.zeta[0] - h * e)) / (2 * h)
+                assert feats[3 + j] == pytest.approx(float(fd) * GRADIENT_SCALE, rel=0.1, abs=5e-3)
+            checked += 1
+        lo, hi = horizon_bounds()
+        np.testing.assert_allclose(c.observation()[0, 43:], np.clip(feats, lo, hi), rtol=1e-6, atol=1e-6)
+    assert checked >= 3
+
+
+def test_horizon_numba_equals_numpy():
+    if not _core.numba_available():
+        pytest.skip("numba backend not installed")
+    venv = Redundant3PRRRVectorEnv(16, task="random", action_mode="acceleration", observation="horizon",
+                                   autoreset_mode="same_step")
+    venv.reset(seed=4)
+    rng = np.random.default_rng(1)
+    lo, hi = horizon_bounds()
+    for _ in range(40):
+        obs, *_ = venv.step(rng.uniform(-1, 1, (16, 3)))
+        c = venv._core
+        ref = horizon_features(c.params, c.zeta, c.X0, c.dX, c.T, c.step_idx * c.dt, c.det)
+        np.testing.assert_allclose(obs[:, 43:], np.clip(np.nan_to_num(ref), lo, hi), atol=1e-5)

@@ -156,3 +156,32 @@ def test_ppo_fine_tuning_starts_from_the_saved_policy(tmp_path):
         from training.train import train
 
         train("ppo", bad, out=tmp_path / "bad", progress=False)
+
+
+def test_ppo_fine_tuning_widens_the_network_to_an_extending_observation_set(tmp_path):
+    """A "lookahead" policy fine-tuned in "horizon": the new inputs start at weight 0, so round 0 of the
+    validation is the saved policy's own result; the new entries' statistics come from the driven envs."""
+    out = tmp_path / "wide"
+    args = ["train", "--algo", "ppo", "--config", _finetune_config(tmp_path, observation="horizon"), "--seed", "2",
+            "--out", str(out), "--no-progress"]
+    assert main(args) == 0
+    from training.evaluate import evaluate_policy
+
+    saved = load_policy("training/zoo/ppo-accel")
+    round0 = json.loads((out / "validation.json").read_text())[0]
+    ref = evaluate_policy(saved, [("random", 9000)], env_kwargs={"action_mode": "acceleration",
+                                                                 "observation": "lookahead"})["summary"]["random"]
+    for k in ("success_rate", "mean_min_rigidity", "mean_peak_effort_ratio"):   # (float32 sums of 49, not 43)
+        assert round0[k] == pytest.approx(ref[k], rel=1e-6), k
+    tuned = load_policy(out)
+    assert tuned.meta["env_kwargs"]["observation"] == "horizon" and tuned.normalizer.dim == 49
+    np.testing.assert_array_equal(tuned.normalizer.mean[:43], saved.normalizer.mean)   # the saved statistics
+    new_std = np.sqrt(tuned.normalizer.var[43:])
+    assert np.all(np.isfinite(tuned.normalizer.mean[43:])) and np.all(new_std >= 1e-3)
+    assert 0.0 < tuned.normalizer.mean[44] < 3.0          # time to the worst pose [s]: measured, not the 0 default
+    w = tuned.model.policy.mlp_extractor.policy_net[0].weight.detach().numpy()
+    assert w.shape == (256, 49) and np.any(w[:, 43:] != 0)                  # trained from the 0 start
+    with pytest.raises(Exception, match="observation"):                     # narrowing is not widening
+        from training.train import train
+
+        train("ppo", _finetune_config(tmp_path, observation="basic"), out=tmp_path / "narrow", progress=False)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from baselines.demonstrations import record_demonstrations
 from baselines.parallel import add_fan_out_arguments, fan_out_options
+from pkm_env.envs.observations import OBSERVATIONS
 from pkm_env.errors import InvalidInputError
 
 
@@ -27,7 +28,7 @@ def configure(parser) -> None:
     parser.add_argument("--action-mode", choices=("velocity", "acceleration"), default="velocity",
                         help="the env's action mode the labels are for (default velocity; acceleration: the "
                              "inverse of the limit-aware action map, clipped to its admissible interval)")
-    parser.add_argument("--observation", choices=("basic", "lookahead"), default="basic",
+    parser.add_argument("--observation", choices=OBSERVATIONS, default="basic",
                         help="the env's observation set recorded (default basic; lookahead: +11 entries, as the "
                              "PPO policies use, see docs/environment.md)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing output folder")
