@@ -30,6 +30,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from pkm_env.errors import InvalidInputError
+from pkm_env.fileio import atomic_write
 
 __all__ = ["fan_out", "backend_name", "TaskError", "WorkerLostError", "add_fan_out_arguments", "fan_out_options",
            "LOCAL_RAY"]
@@ -116,11 +117,9 @@ def _load_done(results_dir: Path, specs: Sequence, resume: bool) -> dict:
 def _save(results_dir: Path | None, index: int, spec, result) -> None:
     if results_dir is None:
         return
-    path = _result_path(results_dir, index)
-    tmp = path.with_suffix(".tmp")
-    with open(tmp, "wb") as fh:
-        pickle.dump({"spec": spec, "result": result}, fh, protocol=pickle.HIGHEST_PROTOCOL)
-    os.replace(tmp, path)                    # a result file is whole or absent
+    record = {"spec": spec, "result": result}    # a result file is whole or absent
+    atomic_write(_result_path(results_dir, index), lambda fh: pickle.dump(record, fh, protocol=pickle.HIGHEST_PROTOCOL),
+                 binary=True, fsync=False)
 
 
 def fan_out(fn: Callable, specs: Sequence, *, workers: int = 1, ray_address: str | None = None,

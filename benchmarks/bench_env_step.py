@@ -41,6 +41,7 @@ from gymnasium.vector import SyncVectorEnv
 from pkm_env.envs.observations import OBSERVATIONS
 from pkm_env.envs.redundant_3prrr import Redundant3PRRR
 from pkm_env.envs.vector import Redundant3PRRRVectorEnv
+from pkm_env.fileio import atomic_write
 
 CLOCK = time.perf_counter
 
@@ -144,13 +145,7 @@ def machine_record(argv) -> dict:
 def write_results(path: str, figures: dict, argv) -> None:
     """Write ``{"machine": machine_record(...), "figures": figures}`` to ``path`` atomically."""
     record = {"machine": machine_record(argv), "figures": figures}
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=directory, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        json.dump(record, f, indent=1)
-        f.write("\n")
-    os.replace(tmp, path)
+    atomic_write(path, lambda f: f.write(json.dumps(record, indent=1) + "\n"))
 
 
 def main(argv=None):

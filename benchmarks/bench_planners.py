@@ -40,6 +40,7 @@ import numpy as np
 
 import pkm_env
 import planners
+from pkm_env.fileio import atomic_write
 from pkm_env.scores import score_motion
 from planners._common import efforts_along
 
@@ -222,10 +223,7 @@ def optimal_row(robot, task, repeat=1):
 
 def _save(path, data):
     if path:
-        tmp = path + ".tmp"
-        with open(tmp, "w") as fh:
-            json.dump(data, fh, indent=1, default=float)
-        os.replace(tmp, path)
+        atomic_write(path, lambda fh: json.dump(data, fh, indent=1, default=float))
 
 
 def optimal_vs_reference(robot, tasks, ref_starts, ref_intervals, *, ref_time_limit=120.0, part="both",

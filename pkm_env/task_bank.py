@@ -32,7 +32,6 @@ import argparse
 import hashlib
 import os
 import pathlib
-import tempfile
 import threading
 import time
 import warnings
@@ -43,6 +42,7 @@ from tqdm.auto import tqdm
 
 from . import start_search, tasks
 from .errors import InvalidInputError
+from .fileio import atomic_write
 from .params import RobotParams
 from .tasks import HELDOUT_SEEDS, VALIDATION_SEEDS, Task
 
@@ -158,19 +158,7 @@ def _write(path: pathlib.Path, rows: np.ndarray, key: str) -> None:
     """Write ``rows`` with their header to ``path`` atomically (temporary file, fsync, os.replace)."""
     rows = np.ascontiguousarray(rows, dtype=np.float64)
     arr = np.vstack([_header(len(rows), zlib.crc32(rows.tobytes()), key), rows])
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.save(f, arr, allow_pickle=False)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    atomic_write(path, lambda f: np.save(f, arr, allow_pickle=False), binary=True)
 
 
 def _build_rows(params: RobotParams, start: int, stop: int, progress: bool, touch=None) -> np.ndarray:
