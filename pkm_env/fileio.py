@@ -1,6 +1,7 @@
 """Atomic file writes: a reader sees the old file or the whole new one, never a part.
 
-A failed write leaves the old file as it was. One helper for every result the project writes (task bank, fan-out results, benchmark records).
+A failed write leaves the old file as it was. One helper for every result the project writes (task bank,
+fan-out results, benchmark records).
 """
 
 from __future__ import annotations

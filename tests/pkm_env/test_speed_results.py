@@ -69,3 +69,21 @@ def test_the_targets_called_met_are_met_by_the_stored_run():
     assert FIGURES["random/velocity/single_fast_scores"] >= 20_000
     assert FIGURES["first_make_random_empty_cache_s"] <= 10.0
     assert "met" in _section()
+
+
+def test_the_observation_cost_quoted_in_the_docs_is_the_stored_run():
+    """docs/environment.md's horizon-set paragraph against ``benchmarks/results/env_step_observations.json``."""
+    record = json.loads((ROOT / "benchmarks" / "results" / "env_step_observations.json").read_text())
+    fig = record["figures"]
+    doc = (ROOT / "docs" / "environment.md").read_text()
+    part = doc[doc.index("## Observation Space, horizon set"):]
+    part = " ".join(part[:part.index("\n## ")].split())
+    m = re.search(r"\(([0-9-]+), random paths, acceleration mode\) measured ([0-9,]+) env-steps/s for `\"horizon\"` "
+                  r"against ([0-9,]+) for `\"lookahead\"` at 1024 native envs, and ([0-9,]+) against ([0-9,]+) "
+                  r"steps/s for the single env", part)
+    assert m, "the horizon paragraph no longer quotes the benchmark"
+    assert m.group(1) == record["machine"]["date_utc"][:10]
+    for got, key in zip(m.groups()[1:], ("horizon/native_1024", "lookahead/native_1024", "horizon/single_no_scores",
+                                         "lookahead/single_no_scores")):
+        want = fig[f"random/acceleration/{key}"]
+        assert _number(got) == pytest.approx(want, rel=0.01), key

@@ -95,3 +95,31 @@ def test_saved_tasks_are_reproduced():
         assert g["success"] == want["success"] and g["terminated"] == want["terminated"], want["seed"]
         tol = 1e-2 if (not want["success"] or want["min_rigidity"] < 0.05) else 1e-5
         assert g["min_rigidity"] == pytest.approx(want["min_rigidity"], rel=tol, abs=1e-9), want["seed"]
+
+
+def test_tried_horizon_table_quotes_its_record():
+    """docs/learning.md's "A longer horizon" table = training/evaluations/tried-horizon.json, row by row."""
+    record = json.loads((ROOT / "training" / "evaluations" / "tried-horizon.json").read_text())
+    ref = record["reference"]
+    assert ref["training_tasks"]["success_rate"] == _saved()["summary"]["success_rate"]   # the table above
+    assert ref["training_tasks"]["hard_bins_success"] == [r["success_rate"] for r in _saved()["rows"][:2]]
+    want = [("`ppo-accel-minrig` itself", ref)] + [(f"`{r['run']}`, {c['steps']}", c)
+                                                  for r in record["runs"] for c in r["checkpoints"]]
+    text = DOC.read_text()
+    start = text.index("| checkpoint | 100 validation tasks: success / mean min rigidity |")
+    lines = text[start:].splitlines()[2:2 + len(want)]
+
+    def pct(x):
+        return f"{100 * x:.0f} %"
+
+    for line, (label, c) in zip(lines, want, strict=True):
+        cells = [x.strip() for x in line.strip("|").split("|")]
+        v, t = c["validation"], c["training_tasks"]
+        assert cells[0] == label
+        assert cells[1] == f"{pct(v['success_rate'])} / {v['mean_min_rigidity']:.3f}", label
+        hard = ", ".join(pct(x) for x in t["hard_bins_success"])
+        assert cells[2] == f"{pct(t['success_rate'])} / {t['mean_min_rigidity']:.3f}; {hard}", label
+        assert v["n"] == 100 and (c is ref or (t["n"] == 400 and "--suite validation" in v["command"]))
+    assert not text[start:].splitlines()[2 + len(want)].startswith("|"), "the table has rows the record lacks"
+    for r in record["runs"]:
+        assert (ROOT / r["config"]).is_file() and r["config"] in r["command"]

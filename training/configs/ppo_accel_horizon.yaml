@@ -1,3 +1,5 @@
+# Tried on 2026-12-23 and not shipped: on validation it did not beat ppo-accel-minrig (docs/learning.md,
+# "A longer horizon": 96-97 % at 0.627-0.640 against 97 % at 0.647; 400 training tasks up to 93 % against 88 %).
 # PPO fine-tuning of the shipped ppo-accel-minrig policy (issue 14) in the "horizon" observation set
 # (docs/environment.md): the 43 "lookahead" entries it was trained on plus 6 that show the worst pose of the
 # whole rest of the path for the zeta held where it is (the lookahead preview ends 0.4 s ahead; the

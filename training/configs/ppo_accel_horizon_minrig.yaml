@@ -1,4 +1,7 @@
-# Second stage after training/configs/ppo_accel_horizon.yaml (issue 14): PPO fine-tuning of that run's final
+# Tried on 2026-12-23 and not shipped (docs/learning.md, "A longer horizon": 97 % at 0.644-0.645 on validation
+# against ppo-accel-minrig's 97 % at 0.647; 400 training tasks 90-91 % at 0.564-0.565 against 88 % at 0.560).
+# Second stage after training/configs/ppo_accel_horizon.yaml (issue 14; run that first: its output folder
+# runs/ppo_accel_horizon is this config's init_policy): PPO fine-tuning of that run's final
 # policy (5 M steps, "horizon" observation set) with ppo_accel_minrig300.yaml's reward (termination 400, no
 # effort change) on uniformly drawn paths (no task_sampling), with updates between the two configs' sizes:
 # the hard-path stage raised the success on training tasks and lowered the rigidity on the easy ones.
