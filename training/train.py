@@ -263,8 +263,8 @@ def _widened_state(saved: dict, target: dict) -> dict:
     """``saved`` with each first-layer weight (out, d_old) padded by zero columns to ``target``'s (out, d_new)."""
     out = {}
     for key, w in saved.items():
-        t = target[key]
-        if w.shape != t.shape:
+        t = target.get(key)
+        if t is not None and w.shape != t.shape:     # (a missing key: load_state_dict names it)
             if w.ndim != 2 or w.shape[0] != t.shape[0] or w.shape[1] > t.shape[1]:
                 raise InvalidInputError(f"init_policy: cannot widen {key} of shape {tuple(w.shape)} to "
                                         f"{tuple(t.shape)}")

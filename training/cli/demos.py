@@ -30,7 +30,7 @@ def configure(parser) -> None:
                              "inverse of the limit-aware action map, clipped to its admissible interval)")
     parser.add_argument("--observation", choices=OBSERVATIONS, default="basic",
                         help="the env's observation set recorded (default basic; lookahead: +11 entries, as the "
-                             "PPO policies use, see docs/environment.md)")
+                             "PPO policies use; horizon: +17; see docs/environment.md)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing output folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_fan_out_arguments(parser)
