@@ -17,8 +17,8 @@ moves out of it; the basic set gives the path's preview but neither of those. Co
 robot states per env and step (the step itself evaluates 10).
 
 ``"horizon"`` appends, after those 43, the worst pose of the whole rest of the path for the zeta held where
-it is now (the preview above ends 0.4 s ahead; a path lasts 1-3 s, and a dip that the acceleration limits
-leave no time to escape must be seen earlier):
+it is now (the preview above ends 0.4 s ahead and a path lasts 1-3 s; under the acceleration limits a dip
+may have to be seen earlier to be escaped):
 
 | Index | Entry | Scale |
 |-------|-------|-------|
