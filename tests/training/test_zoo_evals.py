@@ -14,8 +14,18 @@ ZOO = Path(__file__).resolve().parents[2] / "training" / "zoo"
 SENSITIVE_REL = 1e-3
 
 
-def _rel(want: dict) -> float:
+def _rel(want: dict, meta: dict | None = None) -> float:
+    if _plans_with_optimal(meta or {}):
+        return SENSITIVE_REL
     return SENSITIVE_REL if (not want["feasible"] or want["min_rigidity"] < 0.05) else 1e-5
+
+
+def _plans_with_optimal(meta: dict) -> bool:
+    """A fallback folder whose executed plans come from ``optimal``: IPOPT may stop at its "acceptable" level
+    (``ipopt.acceptable_tol`` 1e-3, planners/optimal.py), and which iterate that is depends on round-off, so
+    its peak effort ratio reproduces to a few 1e-4 only (seen: 5.3e-4 on a feasible task, min rigidity to 1e-7,
+    a fresh venv on 2026-12-23 against the eval.json of 2026-12-20)."""
+    return "optimal" in ((meta.get("fallback") or {}).get("planners") or [])
 
 
 FOLDERS = sorted(p for p in ZOO.iterdir() if (p / "meta.json").is_file() and (p / "eval.json").is_file()) \
@@ -42,7 +52,7 @@ def test_eval_json_benchmark_entries_are_reproduced(folder):
             assert got["mean_rigidity"] == pytest.approx(want["mean_rigidity"], rel=1e-3)
             continue
         for key in ("peak_effort_ratio", "min_rigidity", "mean_rigidity"):
-            assert got[key] == pytest.approx(want[key], rel=_rel(want), abs=1e-9), (task_id, key)
+            assert got[key] == pytest.approx(want[key], rel=_rel(want, policy.meta), abs=1e-9), (task_id, key)
     env.close()
 
 
@@ -64,5 +74,5 @@ def test_eval_json_heldout_entries_are_reproduced(folder):
             assert got["min_rigidity"] == pytest.approx(want["min_rigidity"], abs=1e-2), want["seed"]
             continue
         for key in ("peak_effort_ratio", "min_rigidity", "mean_rigidity"):
-            assert got[key] == pytest.approx(want[key], rel=_rel(want), abs=1e-9), (want["seed"], key)
+            assert got[key] == pytest.approx(want[key], rel=_rel(want, policy.meta), abs=1e-9), (want["seed"], key)
     env.close()

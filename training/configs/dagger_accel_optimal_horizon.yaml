@@ -1,5 +1,5 @@
-# Tried on 2026-12-23 and not shipped (docs/learning.md, "A longer horizon"): its end 96 % / 0.659 on the 100
-# validation tasks; with ppo_accel_optimal_horizon_more.yaml after it 98 % / 0.654 (held-out 90 % / 0.610).
+# 2026-12-23 (docs/learning.md, "A longer horizon"): its end 96 % / 0.659 on the 100 validation tasks; with
+# ppo_accel_optimal_horizon_more.yaml after it 98 % / 0.654, shipped as training/zoo/ppo-accel-optimal-horizon.
 # dagger_accel_optimal_lookahead.yaml with ten times the demonstrations (1200 `optimal` tasks, each with one
 # noisy copy) in the "horizon" observation set, fewer and shorter DAgger rounds (the data is 10x larger), then
 # PPO fine-tuning with the reward of ppo_accel_minrig300.yaml (issue 14: imitation of the stronger expert).

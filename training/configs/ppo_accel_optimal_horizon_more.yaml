@@ -1,5 +1,6 @@
-# Tried on 2026-12-23 and not shipped (docs/learning.md, "A longer horizon"): its best/ (0.25 M steps) 98 % /
-# 0.654 on the 100 validation tasks against ppo-accel-minrig's 97 % / 0.647; held-out, once, 90 % / 0.610.
+# 2026-12-23 (docs/learning.md, "A longer horizon"): its best/ (0.25 M steps) 98 % / 0.654 on the 100
+# validation tasks against ppo-accel-minrig's 97 % / 0.647, shipped as training/zoo/ppo-accel-optimal-horizon
+# (held-out 90 % / 0.610).
 # 2 M more PPO steps for the result of training/configs/dagger_accel_optimal_horizon.yaml (run that first: its
 # output folder runs/dagger-accel-optimal-horizon is this config's init_policy), with the same reward and
 # updates as its PPO stage: its validation curve still rose at its end (issue 14).
