@@ -119,7 +119,7 @@ class SubSamples(NamedTuple):
 
 
 def observation_bounds(observation: str = DEFAULT_OBSERVATION):
-    """``low, high`` float32 of the observation space: (OBS_SIZE,) + ``extra_size(observation)``."""
+    """``low, high`` float32 of the observation space: (OBS_SIZE,) + the lookahead (+ horizon) entries."""
     lo = np.concatenate([[-1.1] * 3, [-1.0] * 3, [-1.5] * 3, [-5.0] * (3 * len(PREVIEW_TIMES)), [0.0], [0.0],
                          [-1.0] * 3, [0.0] * 6]).astype(np.float32)
     hi = np.concatenate([[1.1] * 3, [1.0] * 3, [1.5] * 3, [5.0] * (3 * len(PREVIEW_TIMES)), [1.0], [1.0],

@@ -39,7 +39,7 @@ from ..errors import InvalidInputError
 from ..evaluator import evaluate, quintic_path
 
 __all__ = ["OBSERVATIONS", "DEFAULT_OBSERVATION", "LOOKAHEAD_SIZE", "HORIZON_SIZE", "HORIZON_SAMPLES",
-           "EXTENDS", "check_observation", "extra_size", "lookahead_bounds", "lookahead_features", "horizon_bounds",
+           "EXTENDS", "check_observation", "lookahead_bounds", "lookahead_features", "horizon_bounds",
            "horizon_features", "GRADIENT_STEP", "GRADIENT_SCALE", "MARGIN_SCALE"]
 
 OBSERVATIONS = ("basic", "lookahead", "horizon")
@@ -67,17 +67,18 @@ def check_observation(observation) -> str:
     return observation
 
 
-def extra_size(observation: str) -> int:
-    """Entries that ``observation`` appends to the basic set: 0, LOOKAHEAD_SIZE or + HORIZON_SIZE."""
-    return {"basic": 0, "lookahead": LOOKAHEAD_SIZE, "horizon": LOOKAHEAD_SIZE + HORIZON_SIZE}[
-        check_observation(observation)]
-
-
 def lookahead_bounds():
     """``low, high`` (LOOKAHEAD_SIZE,) float32 of the appended entries."""
     lo = np.array([-1.0] * 4 + [-1.0] * 4 + [-5.0] * 3, np.float32)
     hi = np.array([1.0] * 4 + [2.0] * 4 + [5.0] * 3, np.float32)
     return lo, hi
+
+
+def _signed_kappa(ev, det_now) -> np.ndarray:
+    """(n, K) kappa_inv of ``ev``: negative where det(A_hat) differs in sign from ``det_now`` (n,), 0 unreachable."""
+    with np.errstate(invalid="ignore"):
+        sign = np.sign(ev.det) * np.sign(np.nan_to_num(np.asarray(det_now, float), nan=0.0))[:, None]
+        return np.where(ev.reachable, ev.kappa * np.where(sign == 0, 1.0, sign), 0.0)
 
 
 def lookahead_features(params, zeta, zd, X0, dX, T, t, det_now, preview_times, zeta_max: float) -> np.ndarray:
@@ -99,11 +100,9 @@ def lookahead_features(params, zeta, zd, X0, dX, T, t, det_now, preview_times, z
     zero = np.zeros_like(X)
     ev = evaluate(params, X, zero, zero, Z, zero, zero)
     P = Xp.shape[1]
-    with np.errstate(invalid="ignore"):
-        sign = np.sign(ev.det) * np.sign(np.nan_to_num(np.asarray(det_now, float), nan=0.0))[:, None]
-        kappa = np.where(ev.reachable, ev.kappa * np.where(sign == 0, 1.0, sign), 0.0)
-        grad = (kappa[:, P:P + 3] - kappa[:, P + 3:]) * (GRADIENT_SCALE / GRADIENT_STEP)
-        margin = np.min(ev.margin[:, :P], axis=-1) / MARGIN_SCALE
+    kappa = _signed_kappa(ev, det_now)
+    grad = (kappa[:, P:P + 3] - kappa[:, P + 3:]) * (GRADIENT_SCALE / GRADIENT_STEP)
+    margin = np.min(ev.margin[:, :P], axis=-1) / MARGIN_SCALE
     return np.concatenate([kappa[:, :P], margin, grad], axis=1)
 
 
@@ -126,20 +125,15 @@ def horizon_features(params, zeta, X0, dX, T, t, det_now) -> np.ndarray:
     tp = t[:, None] + np.maximum(T - t, 0.0)[:, None] * (np.arange(1, M + 1) / M)   # (n, M)
     Xp, _, _ = quintic_path(X0, dX, T, tp)                                           # (n, M, 3)
     zero = np.zeros_like(Xp)
-    sign_now = np.sign(np.nan_to_num(np.asarray(det_now, float), nan=0.0))[:, None]
     ev = evaluate(params, Xp, zero, zero, np.broadcast_to(zeta[:, None, :], (n, M, 3)), zero, zero)
-    with np.errstate(invalid="ignore"):
-        sign = np.sign(ev.det) * sign_now
-        kappa = np.where(ev.reachable, ev.kappa * np.where(sign == 0, 1.0, sign), 0.0)
+    kappa = _signed_kappa(ev, det_now)
     k = np.argmin(kappa, axis=1)                                                     # first of the minima
     rows = np.arange(n)
     Xw = Xp[rows, k]                                                                 # (n, 3)
     zg = zeta[:, None, :] + GRADIENT_STEP * np.eye(3)                                # (n, 3, 3)
     zero3 = np.zeros((n, 3, 3))
     eg = evaluate(params, np.broadcast_to(Xw[:, None, :], (n, 3, 3)), zero3, zero3, zg, zero3, zero3)
-    with np.errstate(invalid="ignore"):
-        sg = np.sign(eg.det) * sign_now
-        kg = np.where(eg.reachable, eg.kappa * np.where(sg == 0, 1.0, sg), 0.0)
+    kg = _signed_kappa(eg, det_now)
     kw = kappa[rows, k]
     grad = (kg - kw[:, None]) * (GRADIENT_SCALE / GRADIENT_STEP)
     margin = np.min(ev.margin[rows, k], axis=-1) / MARGIN_SCALE

@@ -72,20 +72,29 @@ def test_lookahead_entries_against_the_kinematics():
     np.testing.assert_allclose(obs, np.clip(feats, lo, hi), rtol=1e-6, atol=1e-6)
 
 
-def test_lookahead_numba_equals_numpy():
+def _lookahead_reference(c):
+    return lookahead_features(c.params, c.zeta, c.zd, c.X0, c.dX, c.T, c.step_idx * c.dt, c.det, _core.PREVIEW_TIMES,
+                              c.params.zeta_max), lookahead_bounds(), slice(32, 43)
+
+
+def _horizon_reference(c):
+    return horizon_features(c.params, c.zeta, c.X0, c.dX, c.T, c.step_idx * c.dt, c.det), horizon_bounds(), \
+        slice(43, 49)
+
+
+@pytest.mark.parametrize("observation,reference,seeds", [("lookahead", _lookahead_reference, (3, 0)),
+                                                         ("horizon", _horizon_reference, (4, 1))])
+def test_numba_equals_numpy(observation, reference, seeds):
     if not _core.numba_available():
         pytest.skip("numba backend not installed")
-    venv = Redundant3PRRRVectorEnv(16, task="random", action_mode="acceleration", observation="lookahead",
+    venv = Redundant3PRRRVectorEnv(16, task="random", action_mode="acceleration", observation=observation,
                                    autoreset_mode="same_step")
-    venv.reset(seed=3)
-    rng = np.random.default_rng(0)
-    lo, hi = lookahead_bounds()
+    venv.reset(seed=seeds[0])
+    rng = np.random.default_rng(seeds[1])
     for _ in range(40):
         obs, *_ = venv.step(rng.uniform(-1, 1, (16, 3)))
-        c = venv._core
-        ref = lookahead_features(c.params, c.zeta, c.zd, c.X0, c.dX, c.T, c.step_idx * c.dt, c.det,
-                                 _core.PREVIEW_TIMES, c.params.zeta_max)
-        np.testing.assert_allclose(obs[:, 32:], np.clip(np.nan_to_num(ref), lo, hi), atol=1e-5)
+        ref, (lo, hi), part = reference(venv._core)
+        np.testing.assert_allclose(obs[:, part], np.clip(np.nan_to_num(ref), lo, hi), atol=1e-5)
 
 
 def test_unknown_observation_set_is_a_clear_error():
@@ -150,18 +159,3 @@ def test_horizon_entries_against_the_kinematics():
         lo, hi = horizon_bounds()
         np.testing.assert_allclose(c.observation()[0, 43:], np.clip(feats, lo, hi), rtol=1e-6, atol=1e-6)
     assert checked >= 3
-
-
-def test_horizon_numba_equals_numpy():
-    if not _core.numba_available():
-        pytest.skip("numba backend not installed")
-    venv = Redundant3PRRRVectorEnv(16, task="random", action_mode="acceleration", observation="horizon",
-                                   autoreset_mode="same_step")
-    venv.reset(seed=4)
-    rng = np.random.default_rng(1)
-    lo, hi = horizon_bounds()
-    for _ in range(40):
-        obs, *_ = venv.step(rng.uniform(-1, 1, (16, 3)))
-        c = venv._core
-        ref = horizon_features(c.params, c.zeta, c.X0, c.dX, c.T, c.step_idx * c.dt, c.det)
-        np.testing.assert_allclose(obs[:, 43:], np.clip(np.nan_to_num(ref), lo, hi), atol=1e-5)
