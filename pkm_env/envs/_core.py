@@ -38,6 +38,7 @@ from .observations import (
     check_observation,
     horizon_bounds,
     horizon_features,
+    includes,
     lookahead_bounds,
     lookahead_features,
 )
@@ -124,10 +125,10 @@ def observation_bounds(observation: str = DEFAULT_OBSERVATION):
                          [-1.0] * 3, [0.0] * 6]).astype(np.float32)
     hi = np.concatenate([[1.1] * 3, [1.0] * 3, [1.5] * 3, [5.0] * (3 * len(PREVIEW_TIMES)), [1.0], [1.0],
                          [2.0] * 3, [EFFORT_RATIO_CAP] * 6]).astype(np.float32)
-    if check_observation(observation) in ("lookahead", "horizon"):
+    if includes(observation, "lookahead"):
         llo, lhi = lookahead_bounds()
         lo, hi = np.concatenate([lo, llo]), np.concatenate([hi, lhi])
-    if observation == "horizon":
+    if includes(observation, "horizon"):
         hlo, hhi = horizon_bounds()
         lo, hi = np.concatenate([lo, hlo]), np.concatenate([hi, hhi])
     return lo, hi
@@ -472,8 +473,8 @@ class Core:
     def observation(self) -> np.ndarray:
         """(n, OBS_SIZE + extra) float32: the env docstring's table (a new array), + lookahead (+ horizon)."""
         obs = self._basic_observation()
-        if self.observation_set in ("lookahead", "horizon"):
-            t = self.step_idx * self.dt
+        t = self.step_idx * self.dt
+        if includes(self.observation_set, "lookahead"):
             if self.backend == "numba":
                 extra = np.empty((self.n, LOOKAHEAD_SIZE))
                 _nbl.lookahead_nb(self._kv, self.zeta, self.zd, self.X0, self.dX, self.T, t, self.det,
@@ -484,7 +485,7 @@ class Core:
                                            PREVIEW_TIMES, self.params.zeta_max)
             lo, hi = lookahead_bounds()
             obs = np.concatenate([obs, np.clip(np.nan_to_num(extra, nan=0.0), lo, hi).astype(np.float32)], axis=1)
-        if self.observation_set == "horizon":
+        if includes(self.observation_set, "horizon"):
             if self.backend == "numba":
                 extra = np.empty((self.n, HORIZON_SIZE))
                 _nbl.horizon_nb(self._kv, self.zeta, self.X0, self.dX, self.T, t, self.det, HORIZON_SAMPLES,

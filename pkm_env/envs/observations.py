@@ -39,7 +39,7 @@ from ..errors import InvalidInputError
 from ..evaluator import evaluate, quintic_path
 
 __all__ = ["OBSERVATIONS", "DEFAULT_OBSERVATION", "LOOKAHEAD_SIZE", "HORIZON_SIZE", "HORIZON_SAMPLES",
-           "EXTENDS", "check_observation", "lookahead_bounds", "lookahead_features", "horizon_bounds",
+           "EXTENDS", "check_observation", "includes", "lookahead_bounds", "lookahead_features", "horizon_bounds",
            "horizon_features", "GRADIENT_STEP", "GRADIENT_SCALE", "MARGIN_SCALE"]
 
 OBSERVATIONS = ("basic", "lookahead", "horizon")
@@ -65,6 +65,16 @@ def check_observation(observation) -> str:
         raise InvalidInputError(f"observation: unknown set {observation!r}; valid: "
                                 f"{', '.join(repr(o) for o in OBSERVATIONS)}")
     return observation
+
+
+def includes(observation: str, part: str) -> bool:
+    """Whether the set ``observation`` holds the entries of the set ``part`` (itself, or a set it extends)."""
+    name = check_observation(observation)
+    while name is not None:
+        if name == part:
+            return True
+        name = EXTENDS.get(name)
+    return False
 
 
 def lookahead_bounds():

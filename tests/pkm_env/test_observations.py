@@ -11,8 +11,11 @@ from pkm_env.envs.observations import (
     GRADIENT_STEP,
     HORIZON_SAMPLES,
     HORIZON_SIZE,
+    LOOKAHEAD_SIZE,
+    OBSERVATIONS,
     horizon_bounds,
     horizon_features,
+    includes,
     lookahead_bounds,
     lookahead_features,
 )
@@ -102,6 +105,17 @@ def test_unknown_observation_set_is_a_clear_error():
         Redundant3PRRR(observation="full")
     with pytest.raises(InvalidInputError, match="observation"):
         Redundant3PRRRVectorEnv(2, observation=3)
+    with pytest.raises(InvalidInputError, match="observation"):
+        includes("full", "basic")
+
+
+def test_includes_follows_the_extension_chain_and_matches_the_space_sizes():
+    size = {o: Redundant3PRRR(observation=o).observation_space.shape[0] for o in OBSERVATIONS}
+    assert size == {"basic": _core.OBS_SIZE, "lookahead": _core.OBS_SIZE + LOOKAHEAD_SIZE,
+                    "horizon": _core.OBS_SIZE + LOOKAHEAD_SIZE + HORIZON_SIZE}
+    for o in OBSERVATIONS:
+        for part in OBSERVATIONS:          # a set holds another's entries exactly when it is at least as long
+            assert includes(o, part) == (size[o] >= size[part]), (o, part)
 
 
 # ------------------------------------------------------------------ the "horizon" set
