@@ -98,14 +98,16 @@ def _dataset_list(dataset) -> list:
 
 
 def _concat(parts):
+    """One :class:`Transitions` of several datasets: episode ids renumbered, tasks kept (for DAgger)."""
     offset, ids = 0, []
     for p in parts:
         ids.append(p.episode_ids + offset)
         offset += p.n_episodes
     cat = {f: np.concatenate([getattr(p, f) for p in parts]) for f in
            ("observations", "actions", "labels", "rewards", "episode_starts", "terminations")}
+    tasks = None if any(p.tasks is None for p in parts) else sum((list(p.tasks) for p in parts), [])
     return Transitions(**cat, episode_ids=np.concatenate(ids), scores=sum((p.scores for p in parts), []),
-                       n_episodes=offset)
+                       n_episodes=offset, tasks=tasks)
 
 
 def check_dataset_action_mode(dataset, env_kwargs: dict) -> str:

@@ -84,22 +84,27 @@ def test_pkm_train_bc_smoke_and_bad_dataset(tmp_path, capsys):
 
 
 def test_pkm_train_dagger_in_acceleration_mode(tmp_path, capsys):
-    """bc + DAgger (acceleration mode, DART noise) through pkm train; a velocity config refuses the dataset."""
+    """bc + DAgger (acceleration mode, DART noise) through pkm train on two datasets (their tasks kept for
+    DAgger's labels); a velocity config refuses the dataset."""
     import yaml
 
-    data = tmp_path / "demos"
-    assert main(["demos", "--expert", "ddp-effort", "--task", "rotate-singular", "--episodes", "1",
-                 "--action-mode", "acceleration", "--out", str(data), "--no-progress"]) == 0
+    data, data2 = tmp_path / "demos", tmp_path / "demos2"
+    for folder, task in ((data, "rotate-singular"), (data2, "line-singular")):
+        assert main(["demos", "--expert", "ddp-effort", "--task", task, "--episodes", "1",
+                     "--action-mode", "acceleration", "--out", str(folder), "--no-progress"]) == 0
     hp = {"n_envs": 1, "policy": "MlpPolicy", "policy_kwargs": "dict(net_arch=[16, 16])", "eval_episodes": 1,
           "env_kwargs": "dict(task='random', action_mode='acceleration')", "n_timesteps": 0, "bc_epochs": 2,
           "bc_batch_size": 64, "dagger_iterations": 1, "dagger_epochs": 1, "dagger_noise_std": 0.1}
     cfg = tmp_path / "dagger.yaml"
     cfg.write_text(yaml.safe_dump({ENV: hp}))
     out = tmp_path / "dagger"
-    assert main(["train", "--algo", "bc", "--config", str(cfg), "--dataset", str(data), "--out", str(out),
+    assert main(["train", "--algo", "bc", "--config", str(cfg), "--dataset", f"{data},{data2}", "--out", str(out),
                  "--no-progress"]) == 0
     meta = json.loads((out / "meta.json").read_text())
     assert meta["algo"] == "bc+dagger" and meta["env_kwargs"]["action_mode"] == "acceleration"
+    assert meta["dataset"]["episodes"] == 2
+    dagger_curve = json.loads((out / "dagger_curve.json").read_text())
+    assert len(dagger_curve["added"]) == 1 and dagger_curve["added"][0] > 0      # visited states were labelled
     assert meta["dagger"]["action_mode"] == "acceleration" and meta["dagger"]["noise_std"] == 0.1
     assert meta["dataset"]["experts"] == ["ddp-effort"]
     history = json.loads((out / "validation.json").read_text())
