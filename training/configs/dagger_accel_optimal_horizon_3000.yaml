@@ -1,6 +1,9 @@
+# 2026-12-23 (docs/learning.md, "A longer horizon"): its best/ (0.5 M PPO steps) 98 % / 0.681 on the 100
+# validation tasks, shipped as training/zoo/ppo-accel-optimal-horizon-3000 (held-out 93 % / 0.657).
 # dagger_accel_optimal_horizon.yaml with 2.5x its demonstrations: its 1200 `optimal` tasks (seeds 1-1200) and
 # 1800 more (seeds 1201-3000), each with one noisy copy, in the "horizon" observation set; fewer BC epochs and
-# DAgger rounds (the data is 2.5x larger), and best/ chosen on all 100 validation tasks (issue 14: the step from 126 to 1200 demonstrations gave the largest gain).
+# DAgger rounds (the data is 2.5x larger), and best/ chosen on all 100 validation tasks (issue 14: the step
+# from 126 to 1200 demonstrations gave the largest gain).
 # pkm demos --expert optimal --task random --episodes 1200 --seed 1 --only-feasible --action-mode acceleration --observation horizon --noise 0.15 --noisy-copies 1 --option tracking_time_s=0.1 --workers 2 --out runs/data/optimal-accel-horizon-1200
 # pkm demos --expert optimal --task random --episodes 1800 --seed 1201 --only-feasible --action-mode acceleration --observation horizon --noise 0.15 --noisy-copies 1 --option tracking_time_s=0.1 --workers 2 --out runs/data/optimal-accel-horizon-1800b
 # pkm train --algo bc --config training/configs/dagger_accel_optimal_horizon_3000.yaml --seed 0 --threads 2 --out runs/dagger-accel-optimal-horizon-3000
