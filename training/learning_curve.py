@@ -43,8 +43,15 @@ def read_history(path) -> list:
 
 
 def x_label_for(algo: str) -> str:
-    """The x axis of a run's curve: DAgger runs count rounds (``step`` = round), the others env steps."""
-    return "DAgger round (0: the behaviour clone)" if "dagger" in str(algo) else "env steps"
+    """The x axis of a run's curve: DAgger runs count rounds (``step`` = round), the others env steps.
+
+    A DAgger run with PPO after it (``"bc+dagger+ppo"``) validates the clone and the DAgger result at step 0
+    and then counts PPO's env steps.
+    """
+    algo = str(algo)
+    if "dagger" in algo and algo.endswith("+ppo"):
+        return "PPO env steps (at 0: clone, DAgger result)"
+    return "DAgger round (0: the behaviour clone)" if "dagger" in algo else "env steps"
 
 
 def plot_learning_curve(history: list, path, *, title: str = "", reference: dict | None = None,

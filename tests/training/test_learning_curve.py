@@ -37,4 +37,5 @@ def test_dagger_curves_count_rounds_and_rl_curves_env_steps():
     from training.learning_curve import x_label_for
 
     assert x_label_for("bc+dagger").startswith("DAgger round")
+    assert x_label_for("bc+dagger+ppo").startswith("PPO env steps")
     assert x_label_for("ppo") == x_label_for("tqc") == x_label_for("") == "env steps"
