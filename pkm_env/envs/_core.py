@@ -165,6 +165,9 @@ class Core:
                  record: bool, action_mode: str = DEFAULT_ACTION_MODE, observation: str = DEFAULT_OBSERVATION):
         self.params = params
         self.observation_set = check_observation(observation)
+        #: which appended entries the set holds (fixed per env: not re-derived at every step)
+        self._with_lookahead = includes(observation, "lookahead")
+        self._with_horizon = includes(observation, "horizon")
         self.kc = robot_constants(params)
         self.n = n
         self.dt, self.K = check_dt(dt)
@@ -474,7 +477,7 @@ class Core:
         """(n, OBS_SIZE + extra) float32: the env docstring's table (a new array), + lookahead (+ horizon)."""
         obs = self._basic_observation()
         t = self.step_idx * self.dt
-        if includes(self.observation_set, "lookahead"):
+        if self._with_lookahead:
             if self.backend == "numba":
                 extra = np.empty((self.n, LOOKAHEAD_SIZE))
                 _nbl.lookahead_nb(self._kv, self.zeta, self.zd, self.X0, self.dX, self.T, t, self.det,
@@ -485,7 +488,7 @@ class Core:
                                            PREVIEW_TIMES, self.params.zeta_max)
             lo, hi = lookahead_bounds()
             obs = np.concatenate([obs, np.clip(np.nan_to_num(extra, nan=0.0), lo, hi).astype(np.float32)], axis=1)
-        if includes(self.observation_set, "horizon"):
+        if self._with_horizon:
             if self.backend == "numba":
                 extra = np.empty((self.n, HORIZON_SIZE))
                 _nbl.horizon_nb(self._kv, self.zeta, self.X0, self.dX, self.T, t, self.det, HORIZON_SAMPLES,
