@@ -46,12 +46,13 @@ def x_label_for(algo: str) -> str:
     """The x axis of a run's curve: DAgger runs count rounds (``step`` = round), the others env steps.
 
     A DAgger run with PPO after it (``"bc+dagger+ppo"``) validates the clone and the DAgger result at step 0
-    and then counts PPO's env steps.
+    and then counts PPO's env steps. The stages are read before an ensemble's ``-ensembleK`` suffix
+    (``training.experiments.assemble_ensemble`` appends it to its first member's algo).
     """
-    algo = str(algo)
-    if "dagger" in algo and algo.endswith("+ppo"):
+    stages = str(algo).split("-ensemble")[0].split("+")
+    if "dagger" in stages and stages[-1] == "ppo":
         return "PPO env steps (at 0: clone, DAgger result)"
-    return "DAgger round (0: the behaviour clone)" if "dagger" in algo else "env steps"
+    return "DAgger round (0: the behaviour clone)" if "dagger" in stages else "env steps"
 
 
 def plot_learning_curve(history: list, path, *, title: str = "", reference: dict | None = None,
