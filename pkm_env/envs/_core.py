@@ -88,6 +88,21 @@ except ImportError:
     _nb = _nbo = _nbv = _nbl = _interval_nb = None
 
 
+_LOOKAHEAD_BOUNDS = lookahead_bounds()
+_HORIZON_BOUNDS = horizon_bounds()
+
+
+def _bounded(extra, lo, hi) -> np.ndarray:
+    """(n, k) float64 features -> float32 clipped to ``[lo, hi]`` (k,), NaN -> 0 (every range holds 0).
+
+    Equal to ``np.clip(np.nan_to_num(extra, nan=0.0), lo, hi)`` (+-inf to the bound) at a third of its cost
+    (it runs at every step): ``np.maximum`` keeps NaN, which is then set to 0.
+    """
+    out = np.minimum(np.maximum(extra, lo), hi).astype(np.float32)
+    np.copyto(out, 0.0, where=np.isnan(out))
+    return out
+
+
 def numba_available() -> bool:
     """True when the compiled backend (extra ``fast``) is in use (not disabled by ``PKM_ENV_BACKEND=numpy``)."""
     return _nb is not None
@@ -486,8 +501,7 @@ class Core:
             else:
                 extra = lookahead_features(self.params, self.zeta, self.zd, self.X0, self.dX, self.T, t, self.det,
                                            PREVIEW_TIMES, self.params.zeta_max)
-            lo, hi = lookahead_bounds()
-            obs = np.concatenate([obs, np.clip(np.nan_to_num(extra, nan=0.0), lo, hi).astype(np.float32)], axis=1)
+            obs = np.concatenate([obs, _bounded(extra, *_LOOKAHEAD_BOUNDS)], axis=1)
         if self._with_horizon:
             if self.backend == "numba":
                 extra = np.empty((self.n, HORIZON_SIZE))
@@ -495,8 +509,7 @@ class Core:
                                 GRADIENT_STEP, GRADIENT_SCALE, MARGIN_SCALE, extra)
             else:
                 extra = horizon_features(self.params, self.zeta, self.X0, self.dX, self.T, t, self.det)
-            lo, hi = horizon_bounds()
-            obs = np.concatenate([obs, np.clip(np.nan_to_num(extra, nan=0.0), lo, hi).astype(np.float32)], axis=1)
+            obs = np.concatenate([obs, _bounded(extra, *_HORIZON_BOUNDS)], axis=1)
         return obs
 
     def _basic_observation(self) -> np.ndarray:

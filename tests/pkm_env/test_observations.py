@@ -173,3 +173,14 @@ def test_horizon_entries_against_the_kinematics():
         lo, hi = horizon_bounds()
         np.testing.assert_allclose(c.observation()[0, 43:], np.clip(feats, lo, hi), rtol=1e-6, atol=1e-6)
     assert checked >= 3
+
+
+@pytest.mark.parametrize("bounds", [lookahead_bounds(), horizon_bounds()], ids=["lookahead", "horizon"])
+def test_appended_entries_are_clipped_with_nan_and_inf_mapped_as_nan_to_num_would(bounds):
+    """The per-step clean-up of the appended entries equals NumPy's ``clip(nan_to_num(x, nan=0))``."""
+    lo, hi = bounds
+    x = np.random.default_rng(1).normal(0.0, 4.0, (64, lo.size))
+    x.flat[::7], x.flat[::11], x.flat[::13] = np.nan, np.inf, -np.inf
+    out = _core._bounded(x, lo, hi)
+    assert out.dtype == np.float32
+    np.testing.assert_array_equal(out, np.clip(np.nan_to_num(x, nan=0.0), lo, hi).astype(np.float32))
