@@ -7,7 +7,8 @@ ours: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``, ``env_kwargs``, ``
 ``eval_episodes``, ``checkpoint_freq``, the ``bc_*`` / ``dataset`` keys of behaviour cloning and the
 ``dagger_*`` keys of its DAgger rounds, and ``init_policy`` (``ppo`` only: a saved PPO policy folder
 whose weights and observation statistics the training starts from, PPO fine-tuning instead of
-rl-zoo3's run from scratch; :func:`training.train.train`).
+rl-zoo3's run from scratch; also ``distil``'s student), and the ``distil_*`` keys of ``algo="distil"``
+(:func:`training.train.train`).
 """
 
 from __future__ import annotations
@@ -24,7 +25,8 @@ OUR_KEYS = ("n_envs", "n_timesteps", "init_policy", "policy", "normalize", "env_
             "checkpoint_freq", "dataset", "bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_weight_decay",
             "bc_validation_fraction", "bc_value_coef", "bc_normalize", "bc_ignore_obs", "dagger_iterations",
             "dagger_epochs", "dagger_tracking_time_s", "dagger_beta", "dagger_noise_std", "dagger_validate",
-            "bc_ensemble")
+            "bc_ensemble", "distil_teacher", "distil_tasks", "distil_first_seed", "distil_iterations",
+            "distil_epochs", "distil_beta", "distil_noise_std")
 
 
 def linear_schedule(initial: float):

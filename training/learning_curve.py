@@ -43,13 +43,16 @@ def read_history(path) -> list:
 
 
 def x_label_for(algo: str) -> str:
-    """The x axis of a run's curve: DAgger runs count rounds (``step`` = round), the others env steps.
+    """The x axis of a run's curve: DAgger and distillation runs count rounds (``step`` = round), the others env steps.
 
     A DAgger run with PPO after it (``"bc+dagger+ppo"``) validates the clone and the DAgger result at step 0
     and then counts PPO's env steps. The stages are read before an ensemble's ``-ensembleK`` suffix
     (``training.experiments.assemble_ensemble`` appends it to its first member's algo).
     """
     stages = str(algo).split("-ensemble")[0].split("+")
+    if "distil" in stages:
+        return ("PPO env steps (at 0: start, distilled)" if stages[-1] == "ppo" else
+                "distillation round (0: the student's start)")
     if "dagger" in stages and stages[-1] == "ppo":
         return "PPO env steps (at 0: clone, DAgger result)"
     return "DAgger round (0: the behaviour clone)" if "dagger" in stages else "env steps"

@@ -1,9 +1,11 @@
-"""Train a policy: behaviour cloning (``bc``, optionally PPO-fine-tuned), PPO or SAC, into one folder.
+"""Train a policy: behaviour cloning (``bc``, optionally PPO-fine-tuned), PPO, SAC or a distilled one, into one folder.
 
 PPO and SAC from scratch go through rl-zoo3's experiment manager (:mod:`training.rl_zoo`); behaviour
-cloning (and its PPO fine-tuning, which starts from the cloned weights) is this module's own.
+cloning (and its PPO fine-tuning, which starts from the cloned weights) is this module's own, as is
+``distil``: one network fitted by DAgger to a saved teacher policy's actions (e.g. an ensemble's mean,
+:mod:`baselines.distillation`), from the config's ``init_policy`` or from scratch.
 
-``pkm train --algo {bc,ppo,sac} --config FILE --seed S --out DIR [--force]`` calls :func:`train`. The
+``pkm train --algo {bc,ppo,sac,tqc,distil} --config FILE --seed S --out DIR [--force]`` calls :func:`train`. The
 folder gets the policy files of :mod:`baselines.policies` (``policy.zip``, ``obs_norm.npz``,
 ``meta.json``), ``validation.json`` (the last periodic evaluation on validation seeds 9000-9099),
 ``tb/`` (TensorBoard logs), ``checkpoints/`` and ``best/`` (the best policy on the validation tasks).
@@ -22,18 +24,20 @@ import pkm_env  # noqa: F401 - registers the env ids
 from baselines.behaviour_cloning import behaviour_cloning, discounted_returns
 from baselines.dagger import dagger
 from baselines.demonstrations import Transitions, dataset_metadata, find_dataset, load_transitions
+from baselines.distillation import distil
 from baselines.errors import require
 from baselines.normalization import ObsNormalizer
 from baselines.policies import SB3_CLASSES, load_policy, prepare_output_dir, save_policy
 from pkm_env.envs.observations import DEFAULT_OBSERVATION, EXTENDS
 from pkm_env.errors import InvalidInputError
+from pkm_env.task_bank import training_index, training_seeds
 
 from .config import ENV_ID, OUR_KEYS, load_config
 from .validation import Evaluator
 
 __all__ = ["ALGOS", "train", "make_vec_env", "check_dataset_action_mode"]
 
-ALGOS = ("bc", "ppo", "sac", "tqc")
+ALGOS = ("bc", "ppo", "sac", "tqc", "distil")
 #: env kwargs that define what a policy's observations and actions mean: equal for a fine-tuned policy
 SPACE_KEYS = ("action_mode", "observation", "dt", "robot_params")
 
@@ -223,6 +227,68 @@ def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwa
     return res.as_dict()
 
 
+def _distil_seeds(hp: dict) -> np.ndarray:
+    """The ``distil_tasks`` training seeds from ``distil_first_seed`` on (validation and held-out seeds skipped)."""
+    n_tasks, first = int(hp.get("distil_tasks", 1000)), int(hp.get("distil_first_seed", 1))
+    if n_tasks < 1 or training_index(first) < 0:
+        raise InvalidInputError(f"distil_tasks must be >= 1 and distil_first_seed a training seed (>= 0, outside "
+                                f"the validation and held-out ranges), got {n_tasks} and {first}")
+    return training_seeds(np.arange(n_tasks) + training_index(first))
+
+
+def _distil_stage(model, normalizer, teacher, hp: dict, seed: int, out: Path, env_kwargs: dict, logger,
+                  progress: bool, evaluator=None) -> dict:
+    """The distillation rounds of ``algo="distil"`` on the tasks of :func:`_distil_seeds`."""
+    import gymnasium as gym
+
+    seeds = _distil_seeds(hp)
+    env = gym.make(ENV_ID, **({k: v for k, v in env_kwargs.items() if k != "task"} | {"episode_scores": None}))
+    n = int(hp.get("distil_iterations", 3))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=n, desc="distillation", unit="round")
+
+    def report(it, completed, n_transitions):
+        logger.record("distil/completed", completed)
+        logger.record("distil/transitions", n_transitions)
+        logger.dump(1000 + it)
+        if bar is not None:
+            bar.set_postfix(completed=f"{completed:.2f}", transitions=n_transitions)
+            bar.update(1)
+
+    def validate(it):
+        if evaluator is not None and hp.get("eval_episodes", 10):
+            evaluator(model, normalizer, it + 1, logger)
+
+    res = distil(model, normalizer, teacher, env, [("random", int(s)) for s in seeds], iterations=n,
+                 epochs=int(hp.get("distil_epochs", 3)), beta=float(hp.get("distil_beta", 0.5)),
+                 noise_std=float(hp.get("distil_noise_std", 0.0)), batch_size=int(hp.get("bc_batch_size", 1024)),
+                 learning_rate=float(hp.get("bc_learning_rate", 3e-4)),
+                 weight_decay=float(hp.get("bc_weight_decay", 0.0)), seed=seed, progress=report,
+                 on_iteration=validate)
+    if bar is not None:
+        bar.close()
+    env.close()
+    curve = res.as_dict() | {"tasks": {"first_seed": int(seeds[0]), "last_seed": int(seeds[-1]), "n": len(seeds)}}
+    (out / "distil_curve.json").write_text(json.dumps(curve, indent=2) + "\n")
+    return curve
+
+
+def _load_teacher(folder, env_kwargs: dict):
+    """The saved teacher policy of ``algo="distil"`` (any policy folder, an ensemble too), checked for the config."""
+    if not folder:
+        raise InvalidInputError("algo 'distil' needs the config key 'distil_teacher' (a saved policy folder)")
+    teacher = load_policy(folder)
+    theirs = teacher.meta.get("env_kwargs") or {}
+    for key in SPACE_KEYS:
+        if theirs.get(key) != env_kwargs.get(key):
+            raise InvalidInputError(f"distil_teacher: {str(folder)!r} was trained with {key}={theirs.get(key)!r}, "
+                                    f"the config's env_kwargs have {key}={env_kwargs.get(key)!r}; these must agree")
+    return teacher
+
+
 def _load_init_policy(model, folder, env_kwargs: dict, venv=None, seed: int = 0) -> ObsNormalizer:
     """Copy the weights of the saved PPO policy ``folder`` into ``model``; returns its observation normaliser.
 
@@ -301,8 +367,9 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
 
     Parameters
     ----------
-    algo : {"bc", "ppo", "sac", "tqc"}
-        ``tqc`` (sb3-contrib) as ``ppo``/``sac``, through rl-zoo3.
+    algo : {"bc", "ppo", "sac", "tqc", "distil"}
+        ``tqc`` (sb3-contrib) as ``ppo``/``sac``, through rl-zoo3; ``distil`` fits a PPO network to the
+        config's ``distil_teacher`` by DAgger (:func:`_distil_stage`), then PPO if ``n_timesteps`` > 0.
     config : path of an rl-zoo3-style YAML (see :mod:`training.config`)
     seed : int
         Seeds torch, the envs' task draws and the BC split.
@@ -327,8 +394,8 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     """
     if algo not in ALGOS:
         raise InvalidInputError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
-    init_policy = load_config(config).get("init_policy") if algo == "ppo" else None
-    if algo != "bc" and not init_policy:         # RL from scratch: rl-zoo3's experiment manager
+    init_policy = load_config(config).get("init_policy") if algo in ("ppo", "distil") else None
+    if algo in ("ppo", "sac", "tqc") and not init_policy:         # RL from scratch: rl-zoo3's experiment manager
         rl_zoo = require("training.rl_zoo", "zoo")   # imports stable-baselines3 at its top
 
         return rl_zoo.train_rl(algo, config, seed=seed, out=out, force=force, n_timesteps=n_timesteps,
@@ -348,6 +415,10 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
         for d in _dataset_list(dataset):
             find_dataset(d)                      # fail before creating anything
         check_dataset_action_mode(dataset, dict(hp.get("env_kwargs") or {}))
+    teacher = None
+    if algo == "distil":                         # fail before creating anything
+        teacher = _load_teacher(hp.get("distil_teacher"), dict(hp.get("env_kwargs") or {}))
+        _distil_seeds(hp)
     out = prepare_output_dir(out, force=force)
     th.set_num_threads(threads)
     th.manual_seed(seed)
@@ -355,13 +426,13 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     t_start = time.perf_counter()
     env_kwargs = dict(hp.get("env_kwargs") or {})
     total = int(hp.get("n_timesteps", 0))
-    rl = algo != "bc" or total > 0
+    rl = algo not in ("bc", "distil") or total > 0
     n_envs = int(hp.get("n_envs", 1)) if rl else 1
-    cls = getattr(sb3, SB3_CLASSES[algo])
+    cls = getattr(sb3, SB3_CLASSES["ppo" if algo == "distil" else algo])
     kwargs = _sb3_kwargs(cls, {k: v for k, v in hp.items() if not (algo == "bc" and k.startswith("bc_"))})
     venv = make_vec_env(n_envs, env_kwargs, seed)
     norm = hp.get("normalize") or {}
-    if algo == "bc":
+    if algo in ("bc", "distil"):
         norm = {"norm_obs": True, "norm_reward": False}
     venv = VecNormalize(venv, norm_obs=bool(norm.get("norm_obs", True)), norm_reward=bool(norm.get("norm_reward",
                                                                                                   False)),
@@ -372,9 +443,13 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
         normalizer = _load_init_policy(model, init_policy, env_kwargs, venv=venv.venv, seed=seed)
         normalizer.to_vecnormalize(venv)
         venv.training = False                   # keep the policy's observation statistics
+    elif teacher is not None:                   # a student from scratch sees the teacher's inputs
+        teacher.normalizer.to_vecnormalize(venv)
+        venv.training = False
     logger = configure(str(out / "tb" / f"{algo}_setup"), ["tensorboard", "csv"])
-    meta = {"name": out.name, "algo": algo if algo != "bc" or total == 0 else "bc+ppo", "env_id": ENV_ID,
-            **({"init_policy": str(init_policy)} if init_policy else {}),
+    meta = {"name": out.name, "algo": algo if algo not in ("bc", "distil") or total == 0 else f"{algo}+ppo",
+            "env_id": ENV_ID, **({"init_policy": str(init_policy)} if init_policy else {}),
+            **({"teacher": str(hp.get("distil_teacher"))} if teacher is not None else {}),
             "env_kwargs": env_kwargs, "seed": seed, "command": command, "config": str(config),
             "hyperparameters": {k: (v if isinstance(v, (int, float, str, bool, list, dict, type(None))) else repr(v))
                                 for k, v in hp.items()}}
@@ -404,8 +479,11 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
         venv.training = False                   # keep the BC statistics during fine-tuning
         if hp.get("eval_episodes", 10) and not (dagger_on and total == 0 and hp.get("dagger_validate", True)):
             evaluator(model, normalizer, 0, logger)
-    if init_policy and hp.get("eval_episodes", 10):
+    if (init_policy or teacher is not None) and hp.get("eval_episodes", 10):
         evaluator(model, ObsNormalizer.from_vecnormalize(venv), 0, logger)     # the start: round 0 of best/
+    if teacher is not None:
+        meta["distillation"] = _distil_stage(model, ObsNormalizer.from_vecnormalize(venv), teacher, hp, seed, out,
+                                             env_kwargs, logger, progress, evaluator=evaluator)
     if rl:
         model.set_logger(configure(str(out / "tb" / algo), ["tensorboard", "csv"]))
         cb = _callback(evaluator, venv, int(hp.get("eval_freq", 0) or 0), int(hp.get("checkpoint_freq", 0) or 0),

@@ -41,3 +41,5 @@ def test_dagger_curves_count_rounds_and_rl_curves_env_steps():
     assert x_label_for("bc+dagger+ppo-ensemble2") == x_label_for("bc+dagger+ppo")   # an ensemble of such runs
     assert x_label_for("bc+dagger-ensemble3") == x_label_for("bc+dagger")
     assert x_label_for("ppo") == x_label_for("tqc") == x_label_for("") == "env steps"
+    assert x_label_for("distil").startswith("distillation round")
+    assert x_label_for("distil+ppo").startswith("PPO env steps")

@@ -190,3 +190,44 @@ def test_ppo_fine_tuning_widens_the_network_to_an_extending_observation_set(tmp_
         from training.train import train
 
         train("ppo", _finetune_config(tmp_path, observation="basic"), out=tmp_path / "narrow", progress=False)
+
+
+def test_pkm_train_distil_from_a_shipped_teacher(tmp_path):
+    """algo distil: round 0 of the validation is the init policy; the rounds' labels are the teacher's; the
+    saved student round-trips; a teacher of other action settings and a held-out start seed are refused."""
+    import yaml
+
+    meta = json.loads(open("training/zoo/ppo-accel-optimal-horizon-3000/meta.json").read())
+    hp = {"distil_teacher": "training/zoo/ensemble-accel-optimal-horizon",
+          "init_policy": "training/zoo/ppo-accel-optimal-horizon-3000", "policy": "MlpPolicy",
+          "policy_kwargs": "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-1.5)",
+          "env_kwargs": meta["env_kwargs"], "distil_tasks": 2, "distil_first_seed": 8999, "distil_iterations": 2,
+          "distil_epochs": 1, "distil_noise_std": 0.03, "bc_batch_size": 256, "eval_episodes": 1, "n_timesteps": 0}
+    cfg = tmp_path / "distil.yaml"
+    cfg.write_text(yaml.safe_dump({ENV: hp}))
+    out = tmp_path / "distil"
+    assert main(["train", "--algo", "distil", "--config", str(cfg), "--out", str(out), "--no-progress"]) == 0
+    saved = json.loads((out / "meta.json").read_text())
+    assert saved["algo"] == "distil" and saved["teacher"] == hp["distil_teacher"]
+    curve = json.loads((out / "distil_curve.json").read_text())
+    assert curve["tasks"] == {"first_seed": 8999, "last_seed": 9100, "n": 2}     # the validation seeds skipped
+    assert curve["beta"] == [1.0, 0.5] and all(a > 0 for a in curve["added"])
+    history = json.loads((out / "validation.json").read_text())
+    assert [h["step"] for h in history] == [0, 1, 2]
+    init = load_policy("training/zoo/ppo-accel-optimal-horizon-3000")
+    from training.evaluate import evaluate_policy
+
+    ref = evaluate_policy(init, [("random", 9000)])["summary"]["random"]
+    assert history[0]["mean_min_rigidity"] == pytest.approx(ref["mean_min_rigidity"], rel=1e-12)
+    student = load_policy(out)
+    np.testing.assert_array_equal(student.normalizer.var, init.normalizer.var)   # the ignored inputs stay ignored
+    obs = np.zeros((4, 49), np.float32)
+    assert student.predict(obs)[0].shape == (4, 3) and not student.members
+    from training.train import train
+
+    for bad, match in (({"env_kwargs": meta["env_kwargs"] | {"action_mode": "velocity"}}, "action_mode"),
+                       ({"distil_first_seed": 10000}, "distil_first_seed")):
+        cfg.write_text(yaml.safe_dump({ENV: hp | bad}))
+        with pytest.raises(Exception, match=match):
+            train("distil", str(cfg), out=tmp_path / "bad", progress=False)
+        assert not (tmp_path / "bad").exists()                  # refused before anything was written

@@ -1,4 +1,4 @@
-"""``pkm train``: behaviour cloning, PPO or SAC into a policy folder (see ``training/train.py``)."""
+"""``pkm train``: behaviour cloning, PPO, SAC or distillation into a policy folder (see ``training/train.py``)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ from training.train import train
 
 def configure(parser) -> None:
     """Add the options of ``pkm train``."""
-    parser.add_argument("--algo", required=True, choices=("bc", "ppo", "sac", "tqc"), help="learning algorithm")
+    parser.add_argument("--algo", required=True, choices=("bc", "ppo", "sac", "tqc", "distil"),
+                        help="learning algorithm")
     parser.add_argument("--config", required=True, help="rl-zoo3-style YAML (training/configs/<algo>.yaml)")
     parser.add_argument("--seed", type=int, default=0, help="seed of torch, the task draws and the BC split")
     parser.add_argument("--out", required=True, help="output folder (must not exist or be empty, unless --force)")

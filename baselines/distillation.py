@@ -1,0 +1,138 @@
+"""Policy distillation by DAgger: one network learns to act as a teacher policy (e.g. an ensemble) acts.
+
+An ensemble of K networks costs about K forward passes per step. Distillation (Rusu et al. 2016, "Policy
+distillation") fits one network to the teacher's actions; done on the states the *student* visits, it is
+DAgger (Ross et al. 2011) with the teacher as the expert, so the student also learns the teacher's
+corrections where its own errors take it, not only the teacher's own motion.
+
+Round ``i`` (0, 1, ...) rolls out, on every training task, the student with probability ``1 - beta_i`` per
+step and the teacher otherwise (``beta_0 = 1``: the teacher's own rollouts; ``beta_i = beta ** i``),
+with Gaussian noise of std ``noise_std`` on the executed actions (DART; in the env's acceleration mode
+every action keeps the limits, so the noise only widens the states seen). Every visited state is labelled
+with the teacher's deterministic action (one batched call per episode), the labels of all rounds are
+aggregated, and the student is refitted on them by :func:`~baselines.behaviour_cloning.behaviour_cloning`.
+The teacher is any policy object with SB3's ``predict(obs) -> (action, state)`` on raw observations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .actors import NumpyActor
+from .behaviour_cloning import behaviour_cloning
+from .normalization import ObsNormalizer
+from .sb3_policy import SavedPolicy
+
+__all__ = ["DistillationResult", "distil"]
+
+
+@dataclass
+class DistillationResult:
+    """Per round: what the rollouts executed, what they added, and how far the student is from its teacher.
+
+    ``beta``: the probability of a teacher step; ``completed``: the share of rollouts that reached the end
+    of the path; ``added``: transitions; ``train_loss``, ``validation_loss``: the refit's mean squared action
+    errors (actions in [-1, 1]); ``gap_before``: the mean squared gap between the student's and the teacher's
+    actions on the round's new states before the refit (how far the student acted from its teacher where it
+    went).
+    """
+
+    beta: list = field(default_factory=list)
+    completed: list = field(default_factory=list)
+    added: list = field(default_factory=list)
+    gap_before: list = field(default_factory=list)
+    train_loss: list = field(default_factory=list)
+    validation_loss: list = field(default_factory=list)
+    noise_std: float = 0.0
+
+    def as_dict(self) -> dict:
+        """JSON-friendly copy."""
+        return {"beta": self.beta, "completed": self.completed, "added": self.added, "gap_before": self.gap_before,
+                "train_loss": self.train_loss, "validation_loss": self.validation_loss, "noise_std": self.noise_std}
+
+
+def _check(name: str, value, low: float, high: float) -> float:
+    value = float(value)
+    if not (np.isfinite(value) and low <= value <= high):
+        raise ValueError(f"{name} must be a finite number in [{low}, {high}], got {value!r}")
+    return value
+
+
+def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations: int = 3, epochs: int = 3,
+           beta: float = 0.5, noise_std: float = 0.0, batch_size: int = 1024, learning_rate: float = 3e-4,
+           weight_decay: float = 0.0, seed: int = 0, progress=None, on_iteration=None) -> DistillationResult:
+    """Run ``iterations`` distillation rounds (see the module docstring), refitting ``model`` in place.
+
+    Parameters
+    ----------
+    model : SB3 model (PPO/A2C or SAC/TD3), the student, e.g. a copy of one of the teacher's members.
+    normalizer : ObsNormalizer of the student (raw observations -> its inputs).
+    teacher : policy object, ``teacher.predict(obs (n, D)) -> ((n, A) actions, _)`` deterministic.
+    env : gymnasium.Env, a ``pkm_env/Redundant3PRRR-v0`` in the teacher's settings (``episode_scores=None``
+        is fastest); its observation and action spaces are the student's.
+    tasks : sequence of ``(task_id, task_seed)`` (``task_seed`` None for a fixed task): the training tasks,
+        disjoint from the validation and held-out seeds.
+    iterations : int >= 1; epochs : int >= 1, BC epochs per round on the aggregated data.
+    beta : float in [0, 1]; round ``i >= 1`` executes the teacher's action with probability ``beta ** i``.
+    noise_std : float in [0, 1], std (action units) of the noise on the executed actions.
+    batch_size, learning_rate, weight_decay, seed : BC settings; ``seed`` also draws the mixing and noise.
+    progress : callable, optional, ``progress(round, completed_share, n_transitions)``.
+    on_iteration : callable, optional, ``on_iteration(round)`` after each refit (e.g. a validation run).
+    """
+    if int(iterations) < 1 or int(epochs) < 1:
+        raise ValueError(f"iterations and epochs must be >= 1, got {iterations!r} and {epochs!r}")
+    beta = _check("beta", beta, 0.0, 1.0)
+    noise_std = _check("noise_std", noise_std, 0.0, 1.0)
+    tasks = list(tasks)
+    if not tasks:
+        raise ValueError("tasks is empty: distillation needs training tasks [(task_id, task_seed), ...]")
+    rng = np.random.default_rng(seed)
+    student = SavedPolicy(model, normalizer, {"name": "student"}, ".")
+    low, high = env.action_space.low, env.action_space.high
+    obs_all, lab_all = [], []
+    result = DistillationResult(noise_std=noise_std)
+    for it in range(int(iterations)):
+        student.fast = NumpyActor.build(model)          # the refitted weights
+        p_teacher = 1.0 if it == 0 else beta ** it
+        new_obs, new_lab, done = [], [], 0
+        gap, n_gap = 0.0, 0
+        for task_id, task_seed in tasks:
+            options = {"task": task_id} | ({"task_seed": int(task_seed)} if task_seed is not None else {})
+            obs, _ = env.reset(seed=0, options=options)
+            ep_obs = []
+            while True:
+                ep_obs.append(obs)
+                if p_teacher >= 1.0 or (p_teacher > 0.0 and rng.random() < p_teacher):
+                    act = teacher.predict(obs)[0]
+                else:
+                    act = student.predict(obs)[0]
+                if noise_std > 0:
+                    act = np.clip(act + rng.normal(0.0, noise_std, size=act.shape), low, high).astype(np.float32)
+                obs, _, terminated, truncated, _ = env.step(act)
+                if terminated or truncated:
+                    done += int(truncated and not terminated)
+                    break
+            ep_obs = np.asarray(ep_obs, np.float32)
+            labels = np.asarray(teacher.predict(ep_obs)[0], np.float32)      # one batched call per episode
+            gap += float(np.sum((np.asarray(student.predict(ep_obs)[0], np.float32) - labels) ** 2))
+            n_gap += labels.size
+            new_obs.append(ep_obs)
+            new_lab.append(labels)
+        obs_all.append(np.concatenate(new_obs))
+        lab_all.append(np.concatenate(new_lab))
+        result.beta.append(p_teacher)
+        result.completed.append(done / len(tasks))
+        result.added.append(int(len(obs_all[-1])))
+        result.gap_before.append(gap / n_gap)
+        res = behaviour_cloning(model, np.concatenate(obs_all), np.concatenate(lab_all), normalizer=normalizer,
+                                epochs=int(epochs), batch_size=batch_size, learning_rate=learning_rate,
+                                weight_decay=weight_decay, seed=seed + it + 1)
+        result.train_loss.append(res.train_loss[-1])
+        result.validation_loss.append(res.validation_loss[-1])
+        if progress is not None:
+            progress(it, result.completed[-1], sum(len(o) for o in obs_all))
+        if on_iteration is not None:
+            on_iteration(it)
+    return result

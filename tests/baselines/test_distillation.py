@@ -1,0 +1,76 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("stable_baselines3")
+from stable_baselines3 import PPO  # noqa: E402
+
+from baselines.distillation import distil  # noqa: E402
+from baselines.normalization import ObsNormalizer  # noqa: E402
+
+TASKS = [("random", 3), ("random", 11)]
+
+
+class LinearTeacher:
+    """A deterministic teacher whose action is a fixed smooth function of the observation; counts its calls."""
+
+    def __init__(self, dim):
+        self.W = np.random.default_rng(5).normal(0.0, 0.3, (dim, 3))
+        self.seen = []
+
+    def predict(self, obs, deterministic=True):
+        obs = np.asarray(obs, np.float32)
+        self.seen.append(obs.reshape(-1, obs.shape[-1]).copy())
+        return np.tanh(obs @ self.W).astype(np.float32), None
+
+
+@pytest.fixture
+def accel_env():
+    e = gym.make("pkm_env/Redundant3PRRR-v0", task="random", action_mode="acceleration", episode_scores=None)
+    yield e
+    e.close()
+
+
+def _rollout(env, teacher, task):
+    obs, _ = env.reset(seed=0, options={"task": task[0], "task_seed": task[1]})
+    states = []
+    while True:
+        states.append(obs)
+        obs, _, terminated, truncated, _ = env.step(teacher.predict(obs)[0])
+        if terminated or truncated:
+            return np.asarray(states, np.float32)
+
+
+def test_round_zero_rolls_out_the_teacher_and_the_student_approaches_it(accel_env):
+    """Round 0 (beta_0 = 1) holds exactly the teacher's own rollouts, labelled by the teacher; the refits
+    bring the student's actions closer to the teacher's on the states it visits."""
+    dim = accel_env.observation_space.shape[0]
+    teacher = LinearTeacher(dim)
+    own = [_rollout(accel_env, teacher, t) for t in TASKS]
+    model = PPO("MlpPolicy", accel_env, seed=0, device="cpu", policy_kwargs=dict(net_arch=[32, 32]))
+    norm = ObsNormalizer.identity(dim)
+    teacher.seen.clear()
+    res = distil(model, norm, teacher, accel_env, TASKS, iterations=3, epochs=15, beta=0.5, batch_size=64,
+                 learning_rate=1e-3, seed=0)
+    assert res.beta == [1.0, 0.5, 0.25]
+    assert res.added[0] == sum(len(o) for o in own)
+    assert all(0.0 <= c <= 1.0 for c in res.completed)
+    # round 0's batched label calls are made on the teacher's own states, in order
+    batched = [s for s in teacher.seen if len(s) > 1]
+    np.testing.assert_array_equal(batched[0], own[0])
+    np.testing.assert_array_equal(batched[1], own[1])
+    assert res.gap_before[1] < 0.5 * res.gap_before[0] and res.gap_before[2] < res.gap_before[0]
+    assert res.train_loss[-1] < res.gap_before[0]
+    assert set(res.as_dict()) >= {"beta", "completed", "added", "gap_before", "train_loss", "validation_loss"}
+
+
+@pytest.mark.parametrize("kwargs, match", [({"beta": 1.5}, "beta"), ({"beta": float("nan")}, "beta"),
+                                           ({"noise_std": -0.1}, "noise_std"), ({"iterations": 0}, "iterations"),
+                                           ({"tasks": []}, "tasks")])
+def test_bad_arguments_are_named(accel_env, kwargs, match):
+    dim = accel_env.observation_space.shape[0]
+    model = PPO("MlpPolicy", accel_env, seed=0, device="cpu", policy_kwargs=dict(net_arch=[8]))
+    args = {"tasks": TASKS} | kwargs
+    tasks = args.pop("tasks")
+    with pytest.raises(ValueError, match=match):
+        distil(model, ObsNormalizer.identity(dim), LinearTeacher(dim), accel_env, tasks, **args)
