@@ -46,12 +46,13 @@ def x_label_for(algo: str) -> str:
     """The x axis of a run's curve: DAgger and distillation runs count rounds (``step`` = round), the others env steps.
 
     A DAgger run with PPO after it (``"bc+dagger+ppo"``) validates the clone and the DAgger result at step 0
-    and then counts PPO's env steps. The stages are read before an ensemble's ``-ensembleK`` suffix
+    and then counts PPO's env steps; so does a distillation with PPO after it (``"distil+ppo"``, at step 0 the
+    distilled network). The stages are read before an ensemble's ``-ensembleK`` suffix
     (``training.experiments.assemble_ensemble`` appends it to its first member's algo).
     """
     stages = str(algo).split("-ensemble")[0].split("+")
     if "distil" in stages:
-        return ("PPO env steps (at 0: start, distilled)" if stages[-1] == "ppo" else
+        return ("PPO env steps (at 0: the distilled network)" if stages[-1] == "ppo" else
                 "distillation round (0: the student's start)")
     if "dagger" in stages and stages[-1] == "ppo":
         return "PPO env steps (at 0: clone, DAgger result)"

@@ -479,11 +479,16 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
         venv.training = False                   # keep the BC statistics during fine-tuning
         if hp.get("eval_episodes", 10) and not (dagger_on and total == 0 and hp.get("dagger_validate", True)):
             evaluator(model, normalizer, 0, logger)
-    if (init_policy or teacher is not None) and hp.get("eval_episodes", 10):
+    if init_policy and teacher is None and hp.get("eval_episodes", 10):
         evaluator(model, ObsNormalizer.from_vecnormalize(venv), 0, logger)     # the start: round 0 of best/
-    if teacher is not None:
+    if teacher is not None:                     # distillation: its rounds are the curve, or step 0 before PPO
+        per_round = total == 0 and bool(hp.get("eval_episodes", 10))
+        if per_round:
+            evaluator(model, ObsNormalizer.from_vecnormalize(venv), 0, logger)     # the student's start: round 0
         meta["distillation"] = _distil_stage(model, ObsNormalizer.from_vecnormalize(venv), teacher, hp, seed, out,
-                                             env_kwargs, logger, progress, evaluator=evaluator)
+                                             env_kwargs, logger, progress, evaluator=evaluator if per_round else None)
+        if not per_round and hp.get("eval_episodes", 10):
+            evaluator(model, ObsNormalizer.from_vecnormalize(venv), 0, logger)     # the distilled network
     if rl:
         model.set_logger(configure(str(out / "tb" / algo), ["tensorboard", "csv"]))
         cb = _callback(evaluator, venv, int(hp.get("eval_freq", 0) or 0), int(hp.get("checkpoint_freq", 0) or 0),

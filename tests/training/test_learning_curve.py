@@ -33,7 +33,7 @@ def test_learning_curve_rejects_a_corrupt_history(tmp_path, capsys):
     assert main([str(empty)]) == 2 and "no validation.json" in capsys.readouterr().err
 
 
-def test_dagger_curves_count_rounds_and_rl_curves_env_steps():
+def test_dagger_and_distillation_curves_count_rounds_and_rl_curves_env_steps():
     from training.learning_curve import x_label_for
 
     assert x_label_for("bc+dagger").startswith("DAgger round")
@@ -42,4 +42,4 @@ def test_dagger_curves_count_rounds_and_rl_curves_env_steps():
     assert x_label_for("bc+dagger-ensemble3") == x_label_for("bc+dagger")
     assert x_label_for("ppo") == x_label_for("tqc") == x_label_for("") == "env steps"
     assert x_label_for("distil").startswith("distillation round")
-    assert x_label_for("distil+ppo").startswith("PPO env steps")
+    assert x_label_for("distil+ppo") == "PPO env steps (at 0: the distilled network)"

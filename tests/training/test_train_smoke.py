@@ -231,3 +231,26 @@ def test_pkm_train_distil_from_a_shipped_teacher(tmp_path):
         with pytest.raises(Exception, match=match):
             train("distil", str(cfg), out=tmp_path / "bad", progress=False)
         assert not (tmp_path / "bad").exists()                  # refused before anything was written
+
+
+def test_pkm_train_distil_from_scratch_then_ppo(tmp_path):
+    """No init_policy: the student starts fresh with the teacher's observation statistics; with n_timesteps > 0
+    PPO follows and the curve counts its env steps (step 0: the distilled network)."""
+    import yaml
+
+    meta = json.loads(open("training/zoo/ppo-accel-optimal-horizon-3000/meta.json").read())
+    hp = {"distil_teacher": "training/zoo/ppo-accel-optimal-horizon-3000", "policy": "MlpPolicy",
+          "policy_kwargs": "dict(net_arch=[16, 16])", "env_kwargs": meta["env_kwargs"], "distil_tasks": 1,
+          "distil_iterations": 1, "distil_epochs": 1, "bc_batch_size": 256, "eval_episodes": 1, "n_timesteps": 64,
+          "n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "eval_freq": 0, "checkpoint_freq": 0}
+    cfg = tmp_path / "distil.yaml"
+    cfg.write_text(yaml.safe_dump({ENV: hp}))
+    out = tmp_path / "distil-ppo"
+    assert main(["train", "--algo", "distil", "--config", str(cfg), "--out", str(out), "--no-progress"]) == 0
+    saved = json.loads((out / "meta.json").read_text())
+    assert saved["algo"] == "distil+ppo" and "init_policy" not in saved
+    assert [h["step"] for h in json.loads((out / "validation.json").read_text())] == [0, 64]
+    teacher = load_policy(hp["distil_teacher"])
+    student = load_policy(out)
+    np.testing.assert_array_equal(student.normalizer.mean, teacher.normalizer.mean)
+    np.testing.assert_array_equal(student.normalizer.var, teacher.normalizer.var)
