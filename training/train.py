@@ -191,25 +191,42 @@ def _bc_members(cls, hp: dict, venv, kwargs: dict, tr, normalizer, seed: int, pr
     return members
 
 
-def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwargs: dict, logger,
-                  progress: bool, evaluator=None) -> dict:
+def _round_stage(env_kwargs: dict, key: str, desc: str, n: int, logger, progress: bool):
+    """What a stage of rollout rounds (DAgger, distillation) needs: ``(env, report, close)``.
+
+    ``env``: one env of the config's settings without its task, scores off (the rollouts' speed);
+    ``report(round, completed_share, n_transitions)`` logs under ``key/`` and steps a progress bar of ``n``
+    rounds; ``close()`` closes both.
+    """
     import gymnasium as gym
 
     env = gym.make(ENV_ID, **({k: v for k, v in env_kwargs.items() if k != "task"} | {"episode_scores": None}))
-    n = int(hp["dagger_iterations"])
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=n, desc="DAgger", unit="round")
+        bar = tqdm(total=n, desc=desc, unit="round")
 
     def report(it, completed, n_transitions):
-        logger.record("dagger/completed", completed)
-        logger.record("dagger/transitions", n_transitions)
+        logger.record(f"{key}/completed", completed)
+        logger.record(f"{key}/transitions", n_transitions)
         logger.dump(1000 + it)
         if bar is not None:
             bar.set_postfix(completed=f"{completed:.2f}", transitions=n_transitions)
             bar.update(1)
+
+    def close():
+        if bar is not None:
+            bar.close()
+        env.close()
+
+    return env, report, close
+
+
+def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwargs: dict, logger,
+                  progress: bool, evaluator=None) -> dict:
+    n = int(hp["dagger_iterations"])
+    env, report, close = _round_stage(env_kwargs, "dagger", "DAgger", n, logger, progress)
 
     def validate(it):                        # each round on the validation tasks: best/ keeps the best round
         if evaluator is not None and hp.get("eval_episodes", 10) and hp.get("dagger_validate", True):
@@ -220,9 +237,7 @@ def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwa
                  batch_size=int(hp.get("bc_batch_size", 256)), learning_rate=float(hp.get("bc_learning_rate", 1e-3)),
                  weight_decay=float(hp.get("bc_weight_decay", 0.0)),
                  noise_std=float(hp.get("dagger_noise_std", 0.0)), seed=seed, progress=report, on_iteration=validate)
-    if bar is not None:
-        bar.close()
-    env.close()
+    close()
     (out / "dagger_curve.json").write_text(json.dumps(res.as_dict(), indent=2) + "\n")
     return res.as_dict()
 
@@ -239,24 +254,9 @@ def _distil_seeds(hp: dict) -> np.ndarray:
 def _distil_stage(model, normalizer, teacher, hp: dict, seed: int, out: Path, env_kwargs: dict, logger,
                   progress: bool, evaluator=None) -> dict:
     """The distillation rounds of ``algo="distil"`` on the tasks of :func:`_distil_seeds`."""
-    import gymnasium as gym
-
     seeds = _distil_seeds(hp)
-    env = gym.make(ENV_ID, **({k: v for k, v in env_kwargs.items() if k != "task"} | {"episode_scores": None}))
     n = int(hp.get("distil_iterations", 3))
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=n, desc="distillation", unit="round")
-
-    def report(it, completed, n_transitions):
-        logger.record("distil/completed", completed)
-        logger.record("distil/transitions", n_transitions)
-        logger.dump(1000 + it)
-        if bar is not None:
-            bar.set_postfix(completed=f"{completed:.2f}", transitions=n_transitions)
-            bar.update(1)
+    env, report, close = _round_stage(env_kwargs, "distil", "distillation", n, logger, progress)
 
     def validate(it):
         if evaluator is not None and hp.get("eval_episodes", 10):
@@ -268,9 +268,7 @@ def _distil_stage(model, normalizer, teacher, hp: dict, seed: int, out: Path, en
                  learning_rate=float(hp.get("bc_learning_rate", 3e-4)),
                  weight_decay=float(hp.get("bc_weight_decay", 0.0)), seed=seed, progress=report,
                  on_iteration=validate)
-    if bar is not None:
-        bar.close()
-    env.close()
+    close()
     curve = res.as_dict() | {"tasks": {"first_seed": int(seeds[0]), "last_seed": int(seeds[-1]), "n": len(seeds)}}
     (out / "distil_curve.json").write_text(json.dumps(curve, indent=2) + "\n")
     return curve
@@ -281,12 +279,21 @@ def _load_teacher(folder, env_kwargs: dict):
     if not folder:
         raise InvalidInputError("algo 'distil' needs the config key 'distil_teacher' (a saved policy folder)")
     teacher = load_policy(folder)
-    theirs = teacher.meta.get("env_kwargs") or {}
-    for key in SPACE_KEYS:
-        if theirs.get(key) != env_kwargs.get(key):
-            raise InvalidInputError(f"distil_teacher: {str(folder)!r} was trained with {key}={theirs.get(key)!r}, "
-                                    f"the config's env_kwargs have {key}={env_kwargs.get(key)!r}; these must agree")
+    _require_same_spaces("distil_teacher", folder, teacher.meta.get("env_kwargs") or {}, env_kwargs)
     return teacher
+
+
+def _require_same_spaces(role: str, folder, theirs: dict, ours: dict, *, skip=(), hints=None) -> None:
+    """:class:`InvalidInputError` unless the saved policy's :data:`SPACE_KEYS` env kwargs equal the config's.
+
+    What the observations and actions mean must agree; the reward settings may differ. ``skip``: keys not
+    compared; ``hints``: ``{key: text}`` appended to that key's message.
+    """
+    for key in SPACE_KEYS:
+        if key not in skip and theirs.get(key) != ours.get(key):
+            raise InvalidInputError(f"{role}: {str(folder)!r} was trained with {key}={theirs.get(key)!r}, "
+                                    f"the config's env_kwargs have {key}={ours.get(key)!r}; these must agree"
+                                    + (hints or {}).get(key, ""))
 
 
 def _load_init_policy(model, folder, env_kwargs: dict, venv=None, seed: int = 0) -> ObsNormalizer:
@@ -306,14 +313,8 @@ def _load_init_policy(model, folder, env_kwargs: dict, venv=None, seed: int = 0)
     theirs_obs = theirs.get("observation") or DEFAULT_OBSERVATION
     ours_obs = ours.get("observation") or DEFAULT_OBSERVATION
     widen = theirs_obs != ours_obs and EXTENDS.get(ours_obs) == theirs_obs
-    for key in SPACE_KEYS:                      # what the observations and actions mean (the reward may change)
-        if key == "observation" and widen:
-            continue
-        if theirs.get(key) != ours.get(key):
-            raise InvalidInputError(f"init_policy: {str(folder)!r} was trained with {key}={theirs.get(key)!r}, "
-                                    f"the config's env_kwargs have {key}={ours.get(key)!r}; these must agree"
-                                    + (" (or the config's observation set must extend the saved one)"
-                                       if key == "observation" else ""))
+    _require_same_spaces("init_policy", folder, theirs, ours, skip=("observation",) if widen else (),
+                         hints={"observation": " (or the config's observation set must extend the saved one)"})
     state = saved.model.policy.state_dict()
     if widen:
         state = _widened_state(state, model.policy.state_dict())
@@ -482,13 +483,14 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     if init_policy and teacher is None and hp.get("eval_episodes", 10):
         evaluator(model, ObsNormalizer.from_vecnormalize(venv), 0, logger)     # the start: round 0 of best/
     if teacher is not None:                     # distillation: its rounds are the curve, or step 0 before PPO
+        student_norm = ObsNormalizer.from_vecnormalize(venv)
         per_round = total == 0 and bool(hp.get("eval_episodes", 10))
         if per_round:
-            evaluator(model, ObsNormalizer.from_vecnormalize(venv), 0, logger)     # the student's start: round 0
-        meta["distillation"] = _distil_stage(model, ObsNormalizer.from_vecnormalize(venv), teacher, hp, seed, out,
-                                             env_kwargs, logger, progress, evaluator=evaluator if per_round else None)
+            evaluator(model, student_norm, 0, logger)     # the student's start: round 0
+        meta["distillation"] = _distil_stage(model, student_norm, teacher, hp, seed, out, env_kwargs, logger, progress,
+                                             evaluator=evaluator if per_round else None)
         if not per_round and hp.get("eval_episodes", 10):
-            evaluator(model, ObsNormalizer.from_vecnormalize(venv), 0, logger)     # the distilled network
+            evaluator(model, student_norm, 0, logger)     # the distilled network
     if rl:
         model.set_logger(configure(str(out / "tb" / algo), ["tensorboard", "csv"]))
         cb = _callback(evaluator, venv, int(hp.get("eval_freq", 0) or 0), int(hp.get("checkpoint_freq", 0) or 0),
