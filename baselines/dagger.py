@@ -37,7 +37,7 @@ from .behaviour_cloning import behaviour_cloning
 from .normalization import ObsNormalizer
 from .sb3_policy import SavedPolicy
 
-__all__ = ["TrackingExpert", "DAggerResult", "tracking_experts", "dagger"]
+__all__ = ["TrackingExpert", "DAggerResult", "tracking_experts", "dagger", "refit_round"]
 
 
 class TrackingExpert:
@@ -227,13 +227,28 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
         result.completed.append(done / max(len(experts), 1))
         result.added.append(len(new_obs))
         result.clip_share.append(clipped / max(3 * len(new_obs), 1))
-        res = behaviour_cloning(model, np.concatenate(obs_all), np.concatenate(lab_all), normalizer=normalizer,
-                                epochs=epochs, batch_size=batch_size, learning_rate=learning_rate,
-                                weight_decay=weight_decay, seed=seed + it + 1)
-        result.train_loss.append(res.train_loss[-1])
-        result.validation_loss.append(res.validation_loss[-1])
-        if progress is not None:
-            progress(it, result.completed[-1], sum(len(o) for o in obs_all))
-        if on_iteration is not None:
-            on_iteration(it)
+        refit_round(model, normalizer, obs_all, lab_all, result, it, epochs=epochs, batch_size=batch_size,
+                    learning_rate=learning_rate, weight_decay=weight_decay, seed=seed, progress=progress,
+                    on_iteration=on_iteration)
     return result
+
+
+def refit_round(model, normalizer: ObsNormalizer, obs_all: list, lab_all: list, result, it: int, *, epochs: int,
+                batch_size: int, learning_rate: float, weight_decay: float, seed: int, progress=None,
+                on_iteration=None) -> None:
+    """The end of an aggregating round ``it`` (DAgger, :mod:`baselines.distillation`): refit and report.
+
+    Behaviour-clones ``model`` on all rounds' observations ``obs_all`` and labels ``lab_all`` (lists of
+    (N_r, D) and (N_r, A) arrays) with BC seed ``seed + it + 1``, appends the final losses to
+    ``result.train_loss`` and ``result.validation_loss``, then calls ``progress(it, result.completed[-1],
+    n_transitions)`` and ``on_iteration(it)`` where given.
+    """
+    res = behaviour_cloning(model, np.concatenate(obs_all), np.concatenate(lab_all), normalizer=normalizer,
+                            epochs=epochs, batch_size=batch_size, learning_rate=learning_rate,
+                            weight_decay=weight_decay, seed=seed + it + 1)
+    result.train_loss.append(res.train_loss[-1])
+    result.validation_loss.append(res.validation_loss[-1])
+    if progress is not None:
+        progress(it, result.completed[-1], sum(len(o) for o in obs_all))
+    if on_iteration is not None:
+        on_iteration(it)

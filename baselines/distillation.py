@@ -10,7 +10,7 @@ step and the teacher otherwise (``beta_0 = 1``: the teacher's own rollouts; ``be
 with Gaussian noise of std ``noise_std`` on the executed actions (DART; in the env's acceleration mode
 every action keeps the limits, so the noise only widens the states seen). Every visited state is labelled
 with the teacher's deterministic action (one batched call per episode), the labels of all rounds are
-aggregated, and the student is refitted on them by :func:`~baselines.behaviour_cloning.behaviour_cloning`.
+aggregated, and the student is refitted on them as in DAgger (:func:`~baselines.dagger.refit_round`).
 The teacher is any policy object with SB3's ``predict(obs) -> (action, state)`` on raw observations.
 """
 
@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .actors import NumpyActor
-from .behaviour_cloning import behaviour_cloning
+from .dagger import refit_round
 from .normalization import ObsNormalizer
 from .sb3_policy import SavedPolicy
 
@@ -126,13 +126,7 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
         result.completed.append(done / len(tasks))
         result.added.append(int(len(obs_all[-1])))
         result.gap_before.append(gap / n_gap)
-        res = behaviour_cloning(model, np.concatenate(obs_all), np.concatenate(lab_all), normalizer=normalizer,
-                                epochs=int(epochs), batch_size=batch_size, learning_rate=learning_rate,
-                                weight_decay=weight_decay, seed=seed + it + 1)
-        result.train_loss.append(res.train_loss[-1])
-        result.validation_loss.append(res.validation_loss[-1])
-        if progress is not None:
-            progress(it, result.completed[-1], sum(len(o) for o in obs_all))
-        if on_iteration is not None:
-            on_iteration(it)
+        refit_round(model, normalizer, obs_all, lab_all, result, it, epochs=int(epochs), batch_size=batch_size,
+                    learning_rate=learning_rate, weight_decay=weight_decay, seed=seed, progress=progress,
+                    on_iteration=on_iteration)
     return result
