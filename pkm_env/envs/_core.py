@@ -54,7 +54,8 @@ PREVIEW_TIMES = (0.05, 0.1, 0.2, 0.4)
 EFFORT_RATIO_CAP = 10.0
 #: weights of the reward terms (see the env's docstring)
 DEFAULT_REWARD_WEIGHTS = {"rigidity": 1.0, "low_rigidity": 1.0, "effort": 1.0, "effort_shaping": 0.1,
-                          "stroke": 1.0, "speed": 0.5, "smoothness": 0.1, "termination": 20.0, "min_rigidity": 0.0}
+                          "stroke": 1.0, "speed": 0.5, "smoothness": 0.1, "termination": 20.0, "min_rigidity": 0.0,
+                          "reach_margin": 0.0}
 #: scales of the observation (documented in the env's table)
 POSE_SCALE = np.array([0.15, 0.15, math.pi / 3])
 PREVIEW_SCALE = np.array([0.1, 0.1, 0.5])
@@ -482,7 +483,7 @@ class Core:
                                np.nan_to_num(sub.theta_ratio, nan=1.0).max(axis=(1, 2)))
         dv = (ramp.v1 - ramp.v0) / self.vmax
         values = _reward.reward_terms(self.sc, kmin, peak, stroke_use, speed_use, (dv * dv).mean(-1),
-                                      terminated.astype(float), kmin_drop)
+                                      terminated.astype(float), kmin_drop, self.margin.min(-1))
         out = dict(zip(_reward.REWARD_OUTPUTS, values))
         out.update({"peak_effort_ratio": peak, "min_rigidity": kmin, "singularity_crossed": crossing})
         return out

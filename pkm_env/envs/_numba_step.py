@@ -178,7 +178,7 @@ def _finish_env(kc, sc, i, j, W, action, zeta, zd, step_idx, T, kappa_s, det_s, 
     s_cross[i], s_reach[i] = W[SCROSS * B + j] != 0.0, W[SREACH * B + j] != 0.0
     det_s[i] = W[LDET * B + j]
     kappa_s[i] = W[LKAP * B + j]
-    dv2 = 0.0
+    dv2, mmin = 0.0, np.inf
     for m in range(3):
         v0 = W[(V00 + m) * B + j]
         v1 = v0 + W[(ACC0 + m) * B + j] * dt if acc_mode else min(max(action[i, m], -1.0), 1.0) * vmax
@@ -186,6 +186,7 @@ def _finish_env(kc, sc, i, j, W, action, zeta, zd, step_idx, T, kappa_s, det_s, 
         zd[i, m] = v1
         dd = math.sqrt(W[(D20 + m) * B + j])
         margin[i, m] = min(dd - kc.reach_min, kc.reach_max - dd)
+        mmin = min(mmin, margin[i, m])
         dvm = (v1 - v0) / vmax
         dv2 += dvm * dvm
     peak = 0.0
@@ -205,22 +206,22 @@ def _finish_env(kc, sc, i, j, W, action, zeta, zd, step_idx, T, kappa_s, det_s, 
     terminated = stroke_exit or unreachable
     truncated = (not terminated) and step_idx[i] * dt >= T[i] - 1e-9
     kmin = 0.0 if crossing else W[KMIN * B + j]
-    rw, t0, t1, t2, t3, t4, t5, t6, t7, t8, cost, excess, low = reward_nb(
-        sc, kmin, peak, W[ZUSE * B + j], W[SUSE * B + j], dv2 / 3.0, 1.0 if terminated else 0.0, kmin_drop)
+    rw, t0, t1, t2, t3, t4, t5, t6, t7, t8, t9, cost, excess, low = reward_nb(
+        sc, kmin, peak, W[ZUSE * B + j], W[SUSE * B + j], dv2 / 3.0, 1.0 if terminated else 0.0, kmin_drop, mmin)
     O[0, i] = rw
     O[1, i], O[2, i], O[3, i], O[4, i] = terminated, truncated, stroke_exit, unreachable
     O[5, i], O[6, i], O[7, i], O[8, i] = t0, t1, t2, t3
-    O[9, i], O[10, i], O[11, i], O[12, i], O[13, i] = t4, t5, t6, t7, t8
-    O[14, i], O[15, i], O[16, i] = cost, excess, low
-    O[17, i], O[18, i], O[19, i] = peak, kmin, crossing
-    O[21, i], O[22, i] = clipped_total[i], step_idx[i] * dt
+    O[9, i], O[10, i], O[11, i], O[12, i], O[13, i], O[14, i] = t4, t5, t6, t7, t8, t9
+    O[15, i], O[16, i], O[17, i] = cost, excess, low
+    O[18, i], O[19, i], O[20, i] = peak, kmin, crossing
+    O[22, i], O[23, i] = clipped_total[i], step_idx[i] * dt
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy")
 def step_nb(kv, sv, offsets, action, zeta, zd, step_idx, X0, dX, T, kappa_s, det_s, margin, ratio_s, L0,
             clipped_total, s_peak, s_kmin, s_ksum, s_count, s_stroke, s_speed, s_cross, s_reach, record, zh, vh, O,
             acc_mode, acc_in):
-    """Advance all envs; writes the state in place and the step's outputs in ``O`` (24, n), rows as ``STEP_KEYS``.
+    """Advance all envs; writes the state in place and the step's outputs in ``O`` (25, n), rows as ``STEP_KEYS``.
 
     ``acc_mode``: the zetaddot of the step is ``acc_in`` (n, 3) (``action_mode="acceleration"``, from
     :func:`pkm_env.evaluator.interval_nb.interval_nb`) instead of the velocity command's ramp; ``action``
@@ -249,7 +250,7 @@ def step_nb(kv, sv, offsets, action, zeta, zd, step_idx, X0, dX, T, kappa_s, det
             i = b0 + j
             clipped = apply_action_nb(sc, action, i, zeta, zd, X0, dX, W, j, acc_mode, acc_in)
             clipped_total[i] += clipped
-            O[20, i] = clipped
+            O[21, i] = clipped
             if _begin_scores(sc, i, j, W, step_idx, T, dX, X0, offsets, det_s, L0, kv, s_kmin, s_ksum, s_stroke,
                              s_speed, s_cross, s_reach):
                 big = True

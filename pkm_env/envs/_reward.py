@@ -11,12 +11,16 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["StepConstants", "step_constants", "reward_terms", "REWARD_OUTPUTS"]
+__all__ = ["StepConstants", "step_constants", "reward_terms", "REWARD_OUTPUTS", "REACH_MARGIN_BAND"]
+
+#: [m] reach margin below which the ``reach_margin`` term acts (a chain at ~1-1.5 mm per step of the
+#: margin's fall gets about 7-10 steps of warning before it cannot close)
+REACH_MARGIN_BAND = 0.01
 
 #: outputs of :func:`reward_terms`, in order
 REWARD_OUTPUTS = ("reward", "reward_rigidity", "reward_low_rigidity", "reward_effort", "reward_effort_shaping",
                   "reward_stroke", "reward_speed", "reward_smoothness", "reward_termination", "reward_min_rigidity",
-                  "cost", "cost_effort", "cost_rigidity")
+                  "reward_reach_margin", "cost", "cost_effort", "cost_rigidity")
 
 
 class StepConstants(NamedTuple):
@@ -35,6 +39,7 @@ class StepConstants(NamedTuple):
     w_smoothness: float
     w_termination: float
     w_min_rigidity: float
+    w_reach_margin: float
 
 
 def step_constants(dt: float, vmax: float, rigidity_threshold: float, cap: float, weights: dict) -> StepConstants:
@@ -43,17 +48,18 @@ def step_constants(dt: float, vmax: float, rigidity_threshold: float, cap: float
                          **{"w_" + key: float(v) for key, v in weights.items()})
 
 
-def reward_terms(sc, kmin, peak, stroke_use, speed_use, smoothness, terminated, kmin_drop):
-    """The reward, its 9 terms and the cost of one control step (arrays of one shape, or floats).
+def reward_terms(sc, kmin, peak, stroke_use, speed_use, smoothness, terminated, kmin_drop, reach_margin):
+    """The reward, its 10 terms and the cost of one control step (arrays of one shape, or floats).
 
     kmin : min kappa_inv over the step's sub-samples (0 if det(A_hat) changed sign); peak : the step's
     peak effort ratio (capped); stroke_use : max |zeta| / zeta_max; speed_use : max speed / limit;
     smoothness : mean over the zeta of ((v1 - v0) / vmax)^2; terminated : 1.0 or 0.0 (or bool);
     kmin_drop : how much the episode's running minimum of kappa_inv (the SPEC score ``min_rigidity``, over
     the sub-samples up to the path's end) fell in this step (>= 0), so that the term's sum over an
-    episode is ``-w * (kappa_inv(0) - min_rigidity)``.
+    episode is ``-w * (kappa_inv(0) - min_rigidity)``; reach_margin : [m] the smallest reach margin of the
+    three chains at the step's end (the observation's entries 23-25 times 0.1 m; < 0: a chain cannot close).
 
-    Returns the 13 values of :data:`REWARD_OUTPUTS`.
+    Returns the 14 values of :data:`REWARD_OUTPUTS`.
     """
     low = np.maximum(0.0, 1.0 - kmin / sc.rigidity_threshold)
     excess = np.maximum(0.0, peak - 1.0)
@@ -66,5 +72,6 @@ def reward_terms(sc, kmin, peak, stroke_use, speed_use, smoothness, terminated, 
     t6 = -sc.w_smoothness * smoothness
     t7 = -sc.w_termination * terminated
     t8 = -sc.w_min_rigidity * kmin_drop
-    reward = t0 + t1 + t2 + t3 + t4 + t5 + t6 + t7 + t8
-    return reward, t0, t1, t2, t3, t4, t5, t6, t7, t8, excess + low, excess, low
+    t9 = -sc.w_reach_margin * np.minimum(np.maximum(1.0 - reach_margin / REACH_MARGIN_BAND, 0.0), 2.0)
+    reward = t0 + t1 + t2 + t3 + t4 + t5 + t6 + t7 + t8 + t9
+    return reward, t0, t1, t2, t3, t4, t5, t6, t7, t8, t9, excess + low, excess, low

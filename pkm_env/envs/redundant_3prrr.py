@@ -366,10 +366,15 @@ class Redundant3PRRR(gym.Env):
     | `reward_smoothness` | `-w * mean(((v_new - v_old) / speed limit)**2)` | 1 | 0.1 |
     | `reward_termination` | `-w` on termination | 1 | 20.0 |
     | `reward_min_rigidity` | `-w * (m_before - m_after)`, m: running min kappa_inv (score `min_rigidity`) | 1 | 0.0 |
+    | `reward_reach_margin` | `-w * clip(1 - r / 0.01 m, 0, 2)`, r: min reach margin of the chains [m] | 1 | 0.0 |
 
     `reward_min_rigidity` is the SPEC score itself as a shaped reward: the running minimum starts at
     kappa_inv of the start pose, so its sum over an episode is `-w * (kappa_inv(0) - min_rigidity)`, paid
     in the steps where the minimum falls (off by default: the default reward is unchanged).
+
+    `reward_reach_margin` warns of the termination `unreachable`: it acts when a chain's reach margin
+    (observation entries 23-25) is within 1 cm of 0, a chain that cannot close, growing to `-2 w` beyond
+    (off by default).
 
     ## Cost
     `info["cost"] = info["cost_effort"] + info["cost_rigidity"]` (>= 0, per step) for constrained RL;
@@ -432,7 +437,8 @@ class Redundant3PRRR(gym.Env):
     ## Version History
     - v0: initial version. Added since, each off by default so that the default env is unchanged:
       `action_mode="acceleration"`, `observation="lookahead"`, `task="random"` from the task bank, the
-      reward term `min_rigidity` (weight 0; `info` has one more key, `reward_min_rigidity`), `task_sampling`.
+      reward term `min_rigidity` (weight 0; `info` has one more key, `reward_min_rigidity`), `task_sampling`,
+      the reward term `reach_margin` (weight 0; `info` key `reward_reach_margin`).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}

@@ -101,7 +101,7 @@ def test_reward_terms_and_cost():
     for a in smooth_actions(50, 5, amp=1.0):
         _, r, te, tr, info = env.step(a)
         terms = [v for k, v in info.items() if k.startswith("reward_")]
-        assert len(terms) == 9            # the 9 terms of the docstring table
+        assert len(terms) == 10           # the 10 terms of the docstring table
         assert r == pytest.approx(sum(terms), abs=1e-12)
         assert info["cost"] >= 0.0
         assert info["cost"] == pytest.approx(info["cost_effort"] + info["cost_rigidity"])

@@ -139,9 +139,10 @@ def test_one_reward_function_serves_both_backends():
     assert _numba_step.reward_nb.py_func is _reward.reward_terms
     rng = np.random.default_rng(3)
     sc = _reward.step_constants(0.01, 0.17, 0.15, 10.0, dict(pkm_env.envs._core.DEFAULT_REWARD_WEIGHTS) |
-                                {"min_rigidity": 3.0})
+                                {"min_rigidity": 3.0, "reach_margin": 2.0})
     args = [rng.uniform(0, 1, 50), rng.uniform(0, 3, 50), rng.uniform(0.5, 1.3, 50), rng.uniform(0.5, 1.3, 50),
-            rng.uniform(0, 1, 50), (rng.uniform(size=50) < 0.3).astype(float), rng.uniform(0, 0.2, 50)]
+            rng.uniform(0, 1, 50), (rng.uniform(size=50) < 0.3).astype(float), rng.uniform(0, 0.2, 50),
+            rng.uniform(-0.02, 0.03, 50)]
     ref = _reward.reward_terms(sc, *args)
     for i in range(50):
         got = _numba_step.reward_nb(sc, *(a[i] for a in args))
