@@ -332,6 +332,8 @@ def solve(model: StageModel, x0, us0, *, max_iter: int = 100, tol: float = 1e-9,
         tmp = model.create_data()
         for a in alphas:
             xn, un = _forward(model, xs, us, k_ff, K_fb, a)
+            if not (np.all(np.isfinite(xn)) and np.all(np.isfinite(un))):
+                continue                # a diverged trial (overflow in the rollout): a shorter step, unscored
             Jn = model.calc(tmp, xn, un)
             expected = -(a * d1 + a * a * d2)
             if np.isfinite(Jn) and (J - Jn) > 0.1 * expected:

@@ -62,6 +62,43 @@ def test_lq_problem_solved_in_one_newton_step():
     assert all(b <= a for a, b in zip(res.history, res.history[1:])) and res.cost < res.initial_cost
 
 
+def test_a_diverged_line_search_trial_is_rejected_not_scored(monkeypatch):
+    """A trial rollout that overflows to NaN (seen: ddp-effort on random seed 20881) is skipped, not passed
+    to the cost (whose inverse dynamics refuse NaN zeta); the solve still reaches the LQ optimum."""
+    import planners.ddp as ddp
+
+    model, n = _small_model()
+    x0 = np.r_[model.reference[0], np.zeros(3)]
+    forward, calls = ddp._forward, []
+
+    def nan_at_full_step(model_, xs, us, k_ff, K_fb, a):
+        calls.append(a)
+        xn, un = forward(model_, xs, us, k_ff, K_fb, a)
+        return (np.full_like(xn, np.nan), un) if a == 1.0 else (xn, un)
+
+    def calc_refusing_nan(data, xs, us, calc=model.calc):
+        assert np.all(np.isfinite(xs)), "a non-finite trial reached the cost"
+        return calc(data, xs, us)
+
+    monkeypatch.setattr(ddp, "_forward", nan_at_full_step)
+    monkeypatch.setattr(model, "calc", calc_refusing_nan)
+    res = solve(model, x0, np.zeros((n, 3)), max_iter=50)
+    assert 1.0 in calls and 0.5 in calls                    # the full step diverged, the half step was taken
+    assert res.cost < res.initial_cost and np.all(np.isfinite(res.xs))
+    g = model.cost_gradient(x0, res.us)
+    assert np.max(np.abs(g)) < 1e-4 * np.max(np.abs(model.cost_gradient(x0, np.zeros((n, 3)))))
+
+
+def test_ddp_effort_plans_random_seed_20881():
+    """The task whose diverged trial stopped ``ddp-effort`` (and ``optimal``, which starts from it)."""
+    import planners
+
+    robot = pkm_env.Robot()
+    task = pkm_env.make_task("random", seed=20881)
+    res = planners.plan("ddp-effort", robot, task)
+    assert np.all(np.isfinite(res.zeta))
+
+
 def test_stage_model_buffers():
     model, n = _small_model()
     data = model.create_data()
