@@ -31,14 +31,21 @@ from .task_rule import (
     rule_constants,
 )
 
-__all__ = ["TASK_IDS", "HELDOUT_SEEDS", "VALIDATION_SEEDS", "Task", "make_task", "quintic", "rigidity_grid",
-           "branch_start", "zeta_grid", "draw_random_candidate", "reference_random_task", "rule_constants"]
+__all__ = ["TASK_IDS", "HELDOUT_SEEDS", "VALIDATION_SEEDS", "TEST_SEEDS", "Task", "make_task", "quintic",
+           "rigidity_grid", "branch_start", "zeta_grid", "draw_random_candidate", "reference_random_task",
+           "rule_constants"]
 
 TASK_IDS = ("rotate-singular", "line-singular", "random")
 #: seeds of the held-out ``random`` tasks; training never draws from this range
 HELDOUT_SEEDS = range(10000, 10100)
 #: seeds of the validation ``random`` tasks (evaluated during training, never trained on)
 VALIDATION_SEEDS = range(9000, 9100)
+#: seeds of the large test set (1000 ``random`` tasks, ``python -m training.evaluate POLICY --suite test``): a
+#: tighter estimate than the 100 held-out tasks, for reports only (never selection). Not excluded from
+#: training's uniform draw over ~2^31 seeds (keeping the draws of existing seeds unchanged), which reaches
+#: one of these seeds with probability ~1000 / 2^31 per episode (~0.05 tasks in 100,000 episodes); the task
+#: bank, task pools, demonstrations and DAgger / distillation seeds are all below 5000.
+TEST_SEEDS = range(20000, 21000)
 
 def rigidity_grid(params: RobotParams, X, zeta, *, mask_stroke: bool = True):
     """kappa_inv and the sign of det(A_hat) for every pair of poses and zeta, unreachable ones masked.

@@ -31,7 +31,7 @@ from baselines.verified_fallback import FALLBACK_PREFIX, VerifiedFallback
 from pkm_env.envs import register_envs
 from pkm_env.errors import InvalidInputError
 from pkm_env.scores import score_motion
-from pkm_env.tasks import HELDOUT_SEEDS
+from pkm_env.tasks import HELDOUT_SEEDS, TEST_SEEDS
 from planners import PLANNERS
 
 __all__ = ["SUITES", "suite_tasks", "make_eval_env", "filter_counts", "evaluate_task", "evaluate_policy",
@@ -40,7 +40,7 @@ __all__ = ["SUITES", "suite_tasks", "make_eval_env", "filter_counts", "evaluate_
            "policy_task_scores", "main"]
 
 VALIDATION_SEEDS = range(9000, 9100)
-SUITES = ("heldout", "validation", "benchmarks")
+SUITES = ("heldout", "validation", "benchmarks", "test")
 
 
 def suite_tasks(suite: str, n: int | None = None) -> list:
@@ -53,6 +53,8 @@ def suite_tasks(suite: str, n: int | None = None) -> list:
         return [("random", s) for s in list(VALIDATION_SEEDS)[:n]]
     if suite == "benchmarks":
         return bench
+    if suite == "test":                 # the large test set: random tasks only (the benchmarks are in heldout)
+        return [("random", s) for s in list(TEST_SEEDS)[:n]]
     raise InvalidInputError(f"unknown suite {suite!r}; valid: {', '.join(SUITES)}")
 
 

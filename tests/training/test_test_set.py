@@ -1,0 +1,89 @@
+"""The large test set: its seeds, the table's statistics against scipy and by hand, and the docs' block."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from pkm_env.errors import InvalidInputError
+from pkm_env.task_bank import training_index
+from pkm_env.tasks import HELDOUT_SEEDS, TEST_SEEDS, VALIDATION_SEEDS
+from training import test_set
+from training.evaluate import suite_tasks
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_test_suite_is_1000_fresh_random_seeds():
+    tasks = suite_tasks("test")
+    seeds = [s for _, s in tasks]
+    assert {t for t, _ in tasks} == {"random"} and len(set(seeds)) == 1000
+    assert not set(seeds) & (set(HELDOUT_SEEDS) | set(VALIDATION_SEEDS))
+    assert min(training_index(s) for s in seeds) > 4800       # above every seeded pool, bank and demo seed
+    assert suite_tasks("test", 3) == [("random", 20000), ("random", 20001), ("random", 20002)]
+
+
+@pytest.mark.parametrize("k, n", [(0, 10), (3, 10), (934, 1000), (990, 1000), (1000, 1000)])
+def test_wilson_interval_equals_scipy(k, n):
+    ci = stats.binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
+    np.testing.assert_allclose(test_set.wilson_interval(k, n), (ci.low, ci.high), atol=1e-12)
+
+
+def test_wilson_interval_names_bad_counts():
+    with pytest.raises(InvalidInputError, match="successes"):
+        test_set.wilson_interval(5, 3)
+
+
+def _file(tmp_path, name, success, rigidity, policy=None, suite="test"):
+    tasks = [{"task_id": "random", "seed": s, "success": bool(ok), "terminated": not ok, "min_rigidity": r}
+             for s, ok, r in zip(TEST_SEEDS, success, rigidity)]
+    (tmp_path / f"{name}.json").write_text(json.dumps({"policy": policy or name, "suite": suite, "tasks": tasks}))
+
+
+def test_table_pairs_the_tasks_with_the_expert(tmp_path):
+    rng = np.random.default_rng(0)
+    expert = rng.random(1000) < 0.98
+    mine = expert & (rng.random(1000) < 0.95)
+    _file(tmp_path, "optimal", expert, np.full(1000, 0.7))
+    _file(tmp_path, "ddp", mine, np.full(1000, 0.63))
+    res = test_set.load_results(tmp_path)
+    assert res["ddp"]["rigidity"][~mine].max() == 0.0          # a terminated episode counts as rigidity 0
+    row = [line for line in test_set.table(res).splitlines() if "`ddp`" in line][0]
+    d = mine.astype(float) - expert
+    lo, hi = d.mean() - 1.96 * d.std(ddof=1) / np.sqrt(1000), d.mean() + 1.96 * d.std(ddof=1) / np.sqrt(1000)
+    assert f"{100 * d.mean():+.1f} [{100 * lo:+.1f}, {100 * hi:+.1f}]" in row
+    ratio = 0.63 * mine.mean() / (0.7 * expert.mean())
+    assert f"| {100 * ratio:.1f} % [" in row
+    assert row.startswith("| planner (expert) |")               # not a zoo folder and not fallback: a planner
+
+
+def test_load_results_refuses_incomplete_and_corrupt_files(tmp_path):
+    _file(tmp_path, "optimal", [True] * 999, [0.7] * 999)
+    with pytest.raises(InvalidInputError, match="complete --suite test"):
+        test_set.load_results(tmp_path)
+    (tmp_path / "optimal.json").write_text("{not json")
+    with pytest.raises(InvalidInputError, match="not an evaluation file"):
+        test_set.load_results(tmp_path)
+    with pytest.raises(InvalidInputError, match="expert 'optimal'"):
+        test_set.table({})
+
+
+def test_docs_block_is_a_fresh_table():
+    doc = (ROOT / "docs" / "learning.md").read_text()
+    block = doc.split(test_set.BEGIN, 1)[1].split(test_set.END, 1)[0].strip()
+    assert block == test_set.table(), "rewrite it: python -m training.test_set --update-doc docs/learning.md"
+
+
+def test_gzipped_files_are_read_and_a_name_twice_is_refused(tmp_path):
+    import gzip
+    _file(tmp_path, "optimal", [True] * 1000, [0.7] * 1000)
+    (tmp_path / "optimal.json.gz").write_bytes(gzip.compress((tmp_path / "optimal.json").read_bytes()))
+    with pytest.raises(InvalidInputError, match="twice"):
+        test_set.load_results(tmp_path)
+    (tmp_path / "optimal.json").unlink()
+    assert test_set.load_results(tmp_path)["optimal"]["success"].all()
+    (tmp_path / "optimal.json.gz").write_bytes(b"\x1f\x8b broken")
+    with pytest.raises(InvalidInputError, match="not an evaluation file"):
+        test_set.load_results(tmp_path)
