@@ -87,3 +87,19 @@ def test_gzipped_files_are_read_and_a_name_twice_is_refused(tmp_path):
     (tmp_path / "optimal.json.gz").write_bytes(b"\x1f\x8b broken")
     with pytest.raises(InvalidInputError, match="not an evaluation file"):
         test_set.load_results(tmp_path)
+
+
+def test_readme_test_set_paragraph_quotes_the_files():
+    """README's test-set paragraph: every "`name` NN.N % / 0.xxx" pair is that policy's test-set result."""
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    start = text.index("On 1000 further random tasks")
+    para = text[start:text.index("\n\n", start)].replace("\n", " ")
+    pairs = list(re.finditer(r"`(?P<name>[a-z0-9-]+)`[^`%]*?(?P<succ>\d+\.\d) % / (?P<rig>0\.\d{3})", para))
+    res = test_set.load_results()
+    assert {"optimal", "distil-accel-ensemble"} <= {m["name"] for m in pairs}
+    for m in pairs:
+        r = res[m["name"]]
+        assert m["succ"] == f"{100 * r['success'].mean():.1f}", m["name"]
+        assert m["rig"] == f"{r['rigidity'].mean():.3f}", m["name"]
