@@ -29,7 +29,7 @@ def configure(parser) -> None:
                              "fallback:FOLDER (that policy behind the verified fallback)")
     add_task_options(parser, required=False)
     parser.add_argument("--suite", default=None, metavar="NAME",
-                        help="instead of --task: a whole suite (heldout, validation, benchmarks), as python -m "
+                        help="instead of --task: a whole suite (heldout, validation, benchmarks, test), as python -m "
                              "training.evaluate; prints its summary (--json: every entry)")
     parser.add_argument("--n", type=int, default=None, help="--suite: only the first N random tasks")
     parser.add_argument("--out", default=None, metavar="FILE.json", help="--suite: write the JSON here")
