@@ -5,12 +5,13 @@
 Reads the evaluation files of ``training/evaluations/test/`` (written by ``python -m training.evaluate
 POLICY --suite test --out training/evaluations/test/NAME.json``: seeds 20000-20999,
 :data:`pkm_env.tasks.TEST_SEEDS`; stored as ``NAME.json.gz`` by ``gzip -n``, plain ``.json`` is read too)
-and prints, per policy, in the report's groups: the success rate with its
-Wilson 95 % interval, the terminated rate, the mean min rigidity (terminated = 0, as ``summarise``) and,
-against the expert on the same tasks, the paired success difference and the rigidity ratio, each with a
-95 % interval (normal approximation of the paired differences for the success; a seeded paired bootstrap,
-2000 resamples, for the ratio). 100 held-out tasks give a success rate to about +-5 points; 1000 to
-about +-1.5, which is what a 5-point target needs. For reports only: nothing is selected on these tasks.
+and prints, per policy, in the report's groups: the success rate with its Wilson 95 % interval, the
+terminated rate, the mean min rigidity (terminated = 0, as ``summarise``); against the expert on the same
+tasks, the paired success difference and the rigidity ratio, each with a 95 % interval (normal
+approximation of the paired differences for the success; a seeded paired bootstrap, 2000 resamples, for
+the ratio); and for a filtered policy its override rate (SPEC section 8). 100 held-out tasks give a
+success rate to about +-5 points; 1000 to about +-1.5, which is what a 5-point target needs. For reports
+only: nothing is selected on these tasks.
 
 ``--update-doc FILE`` rewrites the block between :data:`BEGIN` and :data:`END` in FILE (a test fails when
 that block no longer equals a fresh :func:`table`).
@@ -67,10 +68,13 @@ def _group(policy: str) -> str:
 
 
 def load_results(directory=TEST_DIR) -> dict:
-    """``{name: {"policy", "group", "seeds" (n,), "success" (n,) bool, "terminated" (n,), "rigidity" (n,)}}``.
+    """The test-set files of ``directory``, by name: arrays over the tasks in seed order.
 
-    ``rigidity`` is each task's min rigidity, 0 where the episode terminated. Raises
-    :class:`~pkm_env.errors.InvalidInputError` for a file whose tasks are not all the test set's seeds.
+    ``{name: {"policy", "group", "seeds" (n,), "success" (n,) bool, "terminated" (n,), "rigidity" (n,),
+    "override_rate"}}``: ``rigidity`` is each task's min rigidity, 0 where the episode terminated;
+    ``override_rate`` the file's share of steps where a filter overrode the network (the verified fallback's
+    fallback share), or None. Raises :class:`~pkm_env.errors.InvalidInputError` for a file whose tasks are
+    not all the test set's seeds, or one that is not an evaluation file.
     """
     out = {}
     for path in sorted([*Path(directory).glob("*.json"), *Path(directory).glob("*.json.gz")]):
@@ -92,7 +96,8 @@ def load_results(directory=TEST_DIR) -> dict:
         out[name] = {"policy": data["policy"], "group": _group(data["policy"]), "seeds": seeds[order],
                           "success": np.array([bool(t["success"]) for t in tasks])[order],
                           "terminated": np.array([bool(t["terminated"]) for t in tasks])[order],
-                          "rigidity": np.array(rig)[order]}
+                          "rigidity": np.array(rig)[order],
+                          "override_rate": ((data.get("summary") or {}).get("random") or {}).get("override_rate")}
     return out
 
 
@@ -110,7 +115,7 @@ def table(results: dict | None = None, expert: str = "optimal") -> str:
         raise InvalidInputError(f"expert {expert!r}: no test-set file; have {sorted(results)}")
     ref = results[expert]
     lines = [f"| group | policy | success [95 % interval] | terminated | mean min rigidity | success - {expert}'s "
-             f"[95 %] | rigidity / {expert}'s [95 %] |", "|---|---|---|---|---|---|---|"]
+             f"[95 %] | rigidity / {expert}'s [95 %] | override rate |", "|---|---|---|---|---|---|---|---|"]
     for name, r in sorted(results.items(), key=lambda kv: (GROUPS.index(kv[1]["group"]), -kv[1]["success"].mean(),
                                                             kv[0])):
         n, k = len(r["success"]), int(r["success"].sum())
@@ -126,6 +131,7 @@ def table(results: dict | None = None, expert: str = "optimal") -> str:
             rlo, rhi = _ratio_interval(r["rigidity"], ref["rigidity"])
             row += [f"{100 * d.mean():+.1f} [{100 * (d.mean() - _Z * se):+.1f}, {100 * (d.mean() + _Z * se):+.1f}]",
                     f"{100 * r['rigidity'].mean() / ref['rigidity'].mean():.1f} % [{100 * rlo:.1f}, {100 * rhi:.1f}]"]
+        row.append("" if r.get("override_rate") is None else f"{100 * r['override_rate']:.1f} %")
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 

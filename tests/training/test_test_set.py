@@ -103,3 +103,14 @@ def test_readme_test_set_paragraph_quotes_the_files():
         r = res[m["name"]]
         assert m["succ"] == f"{100 * r['success'].mean():.1f}", m["name"]
         assert m["rig"] == f"{r['rigidity'].mean():.3f}", m["name"]
+
+
+def test_a_filtered_row_shows_its_override_rate(tmp_path):
+    _file(tmp_path, "optimal", [True] * 1000, [0.7] * 1000)
+    _file(tmp_path, "wrapped", [True] * 1000, [0.7] * 1000)
+    data = json.loads((tmp_path / "wrapped.json").read_text())
+    data["summary"] = {"random": {"override_rate": 0.7415}}
+    (tmp_path / "wrapped.json").write_text(json.dumps(data))
+    table = test_set.table(test_set.load_results(tmp_path))
+    rows = {line.split("|")[2].strip(): line for line in table.splitlines()[2:]}
+    assert rows["`wrapped`"].rstrip().endswith("| 74.2 % |") and rows["`optimal`"].rstrip().endswith("|  |")
