@@ -58,12 +58,14 @@ def wilson_interval(successes: int, n: int) -> tuple[float, float]:
 
 
 def _group(policy: str) -> str:
-    spec = policy.removeprefix("fallback:")
-    folder = ROOT / spec
+    """The report group of an evaluation file's ``policy`` spec (a planner name, a folder, ``fallback:X``)."""
+    if policy.startswith("fallback:"):     # the verified fallback around X: a filter alone around "hold"
+        return "filter" if policy == "fallback:hold" else "learned+filter"
+    if policy.startswith("shield:"):       # the lookahead shield around a built-in policy
+        return "filter"
+    folder = ROOT / policy
     if (folder / "meta.json").is_file():
         return policy_group(json.loads((folder / "meta.json").read_text()))
-    if policy.startswith("fallback:"):
-        return "filter"
     return "planner"
 
 
@@ -94,10 +96,10 @@ def load_results(directory=TEST_DIR) -> dict:
         rig = [0.0 if t["terminated"] or t.get("min_rigidity") is None or not math.isfinite(t["min_rigidity"])
                else float(t["min_rigidity"]) for t in tasks]
         out[name] = {"policy": data["policy"], "group": _group(data["policy"]), "seeds": seeds[order],
-                          "success": np.array([bool(t["success"]) for t in tasks])[order],
-                          "terminated": np.array([bool(t["terminated"]) for t in tasks])[order],
-                          "rigidity": np.array(rig)[order],
-                          "override_rate": ((data.get("summary") or {}).get("random") or {}).get("override_rate")}
+                     "success": np.array([bool(t["success"]) for t in tasks])[order],
+                     "terminated": np.array([bool(t["terminated"]) for t in tasks])[order],
+                     "rigidity": np.array(rig)[order],
+                     "override_rate": ((data.get("summary") or {}).get("random") or {}).get("override_rate")}
     return out
 
 

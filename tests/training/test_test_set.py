@@ -114,3 +114,11 @@ def test_a_filtered_row_shows_its_override_rate(tmp_path):
     table = test_set.table(test_set.load_results(tmp_path))
     rows = {line.split("|")[2].strip(): line for line in table.splitlines()[2:]}
     assert rows["`wrapped`"].rstrip().endswith("| 74.2 % |") and rows["`optimal`"].rstrip().endswith("|  |")
+
+
+@pytest.mark.parametrize("spec, group", [
+    ("optimal", "planner"), ("fallback:hold", "filter"), ("shield:hold", "filter"),
+    ("fallback:training/zoo/ppo-accel-minrig", "learned+filter"), ("training/zoo/distil-accel-ensemble", "learned"),
+    ("training/zoo/ppo-accel-minrig-fallback-optimal", "learned+filter")])
+def test_rows_are_grouped_as_the_report_groups_them(spec, group):
+    assert test_set._group(spec) == group
