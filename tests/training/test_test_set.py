@@ -122,3 +122,22 @@ def test_a_filtered_row_shows_its_override_rate(tmp_path):
     ("training/zoo/ppo-accel-minrig-fallback-optimal", "learned+filter")])
 def test_rows_are_grouped_as_the_report_groups_them(spec, group):
     assert test_set._group(spec) == group
+
+
+def test_the_docs_reading_of_the_table_quotes_it():
+    """Every decimal in docs/learning.md's test-set section is in a fresh table (against `optimal` or
+    `ddp-effort`), the Wilson interval of 99/100 it cites, or the fallback's held-out share."""
+    import re
+
+    doc = (ROOT / "docs" / "learning.md").read_text()
+    start = doc.index("### The large test set")
+    section = doc[start:doc.index("\n## ", start)]
+    section = re.sub(r"```.*?```", "", section, flags=re.S)       # the commands hold file names, not figures
+    res = test_set.load_results()
+    allowed = set(re.findall(r"\d+\.\d+", test_set.table(res) + test_set.table(res, expert="ddp-effort")))
+    allowed |= {f"{100 * v:.1f}" for v in test_set.wilson_interval(99, 100)}
+    fb = json.loads((ROOT / "training/zoo/ppo-accel-minrig-fallback-optimal/eval.json").read_text())
+    allowed.add(f"{100 * fb['summary']['random']['fallback_share']:.1f}")
+    quoted = set(re.findall(r"(?<![\w.])\d+\.\d+", section.split(test_set.END, 1)[1]))
+    quoted |= set(re.findall(r"(?<![\w.])\d+\.\d+", section.split(test_set.BEGIN, 1)[0]))
+    assert quoted and quoted <= allowed, sorted(quoted - allowed)
