@@ -31,7 +31,7 @@ from baselines.verified_fallback import FALLBACK_PREFIX, VerifiedFallback
 from pkm_env.envs import register_envs
 from pkm_env.errors import InvalidInputError
 from pkm_env.scores import score_motion
-from pkm_env.tasks import HELDOUT_SEEDS, TEST_SEEDS
+from pkm_env.tasks import HELDOUT_SEEDS, TEST_SEEDS, VALIDATION_SEEDS
 from planners import PLANNERS
 
 __all__ = ["SUITES", "suite_tasks", "make_eval_env", "filter_counts", "evaluate_task", "evaluate_policy",
@@ -39,7 +39,6 @@ __all__ = ["SUITES", "suite_tasks", "make_eval_env", "filter_counts", "evaluate_
            "trained_env_kwargs",
            "policy_task_scores", "main"]
 
-VALIDATION_SEEDS = range(9000, 9100)
 SUITES = ("heldout", "validation", "benchmarks", "test")
 
 
