@@ -41,8 +41,8 @@ TEST_DIR = ROOT / "training" / "evaluations" / "test"
 #: the markers of the generated block in a markdown file
 BEGIN = "<!-- test-set table: written by python -m training.test_set --update-doc; do not edit -->"
 END = "<!-- end of test-set table -->"
-#: docs' group names
-GROUP_TITLES = {"planner": "planner (expert)", "learned": "learned", "filter": "model-based filter alone",
+#: the group names of docs/learning.md's tables (the report's own titles are ``report.groups.GROUP_TITLES``)
+DOC_GROUP_NAMES = {"planner": "planner (expert)", "learned": "learned", "filter": "model-based filter alone",
                 "learned+filter": "learned + filter"}
 _Z = 1.959963984540054           # the standard normal's 97.5 % quantile
 
@@ -122,7 +122,7 @@ def table(results: dict | None = None, expert: str = "optimal") -> str:
                                                             kv[0])):
         n, k = len(r["success"]), int(r["success"].sum())
         lo, hi = wilson_interval(k, n)
-        row = [GROUP_TITLES.get(r["group"], r["group"]), f"`{name}`",
+        row = [DOC_GROUP_NAMES.get(r["group"], r["group"]), f"`{name}`",
                f"{100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]", f"{100 * r['terminated'].mean():.1f} %",
                f"{r['rigidity'].mean():.3f}"]
         if name == expert:
