@@ -18,10 +18,10 @@ __all__ = ["ACTIVATION_CODES", "forward_one", "fast_tanh"]
 ACTIVATION_CODES = {"Identity": 0, "Tanh": 1, "ReLU": 2}
 
 
-@njit(cache=True, fastmath=True, inline="always")
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
 def _tanh(x):
     c = 7.90531110763549805
-    x = min(max(x, -c), c)
+    x = np.fmin(np.fmax(x, -c), c)
     x2 = x * x
     p = x2 * -2.76076847742355e-16 + 2.00018790482477e-13
     p = p * x2 - 8.60467152213735e-11
@@ -35,7 +35,7 @@ def _tanh(x):
     return x * p / q
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, error_model="numpy")
 def fast_tanh(x):
     """Elementwise :func:`_tanh` of a float64 array (for tests)."""
     out = np.empty_like(x)
@@ -44,9 +44,14 @@ def fast_tanh(x):
     return out
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=True, error_model="numpy")
 def _layer(h, W, b, act):
-    """(K, n_in) -> (K, n_out) float32 for stacked weights W (K, n_out, n_in), b (K, 1, n_out)."""
+    """(K, n_in) -> (K, n_out) float32 for stacked weights W (K, n_out, n_in), b (K, 1, n_out).
+
+    The dot products first, then the activation in its own loop: without a branch in it (no zero-division
+    check: ``error_model="numpy"``; ``fmin``/``fmax``) that loop is vectorised too, with the same float64
+    arithmetic per element as a scalar loop, so the results are the same bits.
+    """
     K, n_out, n_in = W.shape
     out = np.empty((K, n_out), np.float32)
     for k in range(K):
@@ -54,12 +59,13 @@ def _layer(h, W, b, act):
             acc = np.float32(0.0)
             for i in range(n_in):          # a dot product with a scalar accumulator: vectorised
                 acc += W[k, j, i] * h[k, i]
-            v = acc + b[k, 0, j]
-            if act == 1:
-                v = np.float32(_tanh(np.float64(v)))
-            elif act == 2:
-                v = max(v, np.float32(0.0))
-            out[k, j] = v
+            out[k, j] = acc + b[k, 0, j]
+        if act == 1:
+            for j in range(n_out):
+                out[k, j] = np.float32(_tanh(np.float64(out[k, j])))
+        elif act == 2:
+            for j in range(n_out):
+                out[k, j] = np.fmax(out[k, j], np.float32(0.0))
     return out
 
 

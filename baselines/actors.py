@@ -21,7 +21,8 @@ try:  # the compiled pass for one observation (extra "fast")
 except ImportError:
     _mlp_nb = None
 
-__all__ = ["NumpyActor", "StackedActors", "single_action", "mean_actor_action"]
+__all__ = ["NumpyActor", "StackedActors", "single_action", "mean_actor_action", "compiled_single_call",
+           "bound_single_action"]
 
 
 _ACTIVATIONS = {"Tanh": np.tanh, "ReLU": lambda x: np.maximum(x, 0.0), "Identity": lambda x: x,
@@ -179,6 +180,38 @@ def single_action(actor, normalizer: ObsNormalizer, obs: np.ndarray):
         return None
     _, policy_one, args = one
     return policy_one(obs, *normalizer.float64_stats, *args)
+
+
+def compiled_single_call(actors: list, stacked, normalizer: ObsNormalizer):
+    """``(policy_one, args)``: the compiled pass :func:`mean_actor_action` takes for one raw observation, or None.
+
+    ``policy_one(obs, *args)`` for ``obs`` (D,) float32 is then what :func:`mean_actor_action` returns for it
+    (the same call with the same arguments, bound once: a policy's ``predict`` skips the lookups per step).
+    None where that rule takes numpy (no numba, members of other architectures, a SAC actor, ...).
+    """
+    if any(a is None for a in actors):
+        return None
+    actor = stacked if stacked is not None else (actors[0] if len(actors) == 1 else None)
+    one = getattr(actor, "_one", None)
+    if one is None:
+        return None
+    _, policy_one, args = one
+    return policy_one, tuple(normalizer.float64_stats) + tuple(args)
+
+
+def bound_single_action(single, obs_shape: tuple, obs):
+    """``(obs as float32, action)`` by the bound pass ``single`` of :func:`compiled_single_call`, or None.
+
+    None when ``single`` is None or ``obs`` is not one observation of shape ``obs_shape``: the caller then
+    checks ``obs`` and takes :func:`mean_actor_action`, whose result for one observation this equals.
+    """
+    if single is None:
+        return None
+    x = np.asarray(obs, dtype=np.float32)
+    if x.shape != obs_shape:
+        return None
+    policy_one, args = single
+    return x, policy_one(x, *args)
 
 
 def mean_actor_action(actors: list, stacked, normalizer: ObsNormalizer, obs: np.ndarray) -> np.ndarray:

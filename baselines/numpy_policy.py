@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 from gymnasium import spaces
 
-from .actors import NumpyActor, StackedActors, mean_actor_action
+from .actors import NumpyActor, StackedActors, bound_single_action, compiled_single_call, mean_actor_action
 from .errors import CheckpointError, require
 from .normalization import ObsNormalizer
 from .policy_folder import FORMAT, check_spaces, checked_observation, read_policy_meta, stroke_guard_from_meta
@@ -70,14 +70,20 @@ class NumpyPolicy:
         self.actors = actors
         self.stacked = StackedActors.build(actors) if len(actors) > 1 else None
         self.guard = stroke_guard_from_meta(meta)
+        self._single = compiled_single_call(actors, self.stacked, normalizer)
+        self._obs_shape = tuple(self.observation_space.shape)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
         """Action (A,) or (n, A) float32 for raw observation(s) (D,) or (n, D); returns ``(action, None)``."""
         if not deterministic:
             raise CheckpointError(f"policy {self.name!r} is loaded without stable-baselines3 (numpy copy): only "
                                   "deterministic actions; pip install 'pkm-env[train]' for stochastic ones")
-        obs = checked_observation(self, obs)
-        action = mean_actor_action(self.actors, self.stacked, self.normalizer, obs)
+        bound = bound_single_action(self._single, self._obs_shape, obs)
+        if bound is not None:                                        # one observation, compiled
+            obs, action = bound
+        else:
+            obs = checked_observation(self, obs)
+            action = mean_actor_action(self.actors, self.stacked, self.normalizer, obs)
         if self.guard is not None:
             action = self.guard(obs, action)
         return np.asarray(action, dtype=np.float32), None

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .actors import NumpyActor, StackedActors, mean_actor_action
+from .actors import NumpyActor, StackedActors, bound_single_action, compiled_single_call, mean_actor_action
 from .errors import CheckpointError, require
 from .normalization import ObsNormalizer
 from .policy_folder import check_spaces, checked_observation, stroke_guard_from_meta
@@ -47,6 +47,8 @@ class SavedPolicy:
         self.members_fast = [NumpyActor.build(m) for m in self.members]
         self.stacked = StackedActors.build([self.fast] + self.members_fast) if self.members else None
         self.guard = stroke_guard_from_meta(meta)
+        self._single = compiled_single_call([self.fast] + self.members_fast, self.stacked, normalizer)
+        self._obs_shape = tuple(self.observation_space.shape)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
         """Action for raw observation(s), SB3-style.
@@ -56,16 +58,20 @@ class SavedPolicy:
         actions of plain MLP policies use the numpy forward pass :class:`NumpyActor` (equal to SB3's to
         float32 round-off); the rest goes through ``model.predict``.
         """
-        obs = checked_observation(self, obs)
-        actors = [self.fast] + self.members_fast
-        if deterministic and all(a is not None for a in actors):   # the numpy (or compiled) forward pass
-            action = mean_actor_action(actors, self.stacked, self.normalizer, obs)
+        bound = bound_single_action(self._single, self._obs_shape, obs) if deterministic else None
+        if bound is not None:                                        # one observation, compiled
+            obs, action = bound
         else:
-            z = self.normalizer.normalize(obs)
-            action, _ = self.model.predict(z, deterministic=deterministic)
-            if self.members:
-                action = np.mean([action] + [m.predict(z, deterministic=deterministic)[0] for m in self.members],
-                                 axis=0)
+            obs = checked_observation(self, obs)
+            actors = [self.fast] + self.members_fast
+            if deterministic and all(a is not None for a in actors):   # the numpy (or compiled) forward pass
+                action = mean_actor_action(actors, self.stacked, self.normalizer, obs)
+            else:
+                z = self.normalizer.normalize(obs)
+                action, _ = self.model.predict(z, deterministic=deterministic)
+                if self.members:
+                    action = np.mean([action] + [m.predict(z, deterministic=deterministic)[0]
+                                                 for m in self.members], axis=0)
         if self.guard is not None:
             action = self.guard(obs, action)
         return np.asarray(action, dtype=np.float32), None

@@ -42,3 +42,22 @@ def test_compiled_pass_equals_numpy_for_single_actors_and_ensembles(act):
     raw = rng.normal(0, 3.0, 32).astype(np.float32)
     np.testing.assert_allclose(single_action(stacked, norm, raw), stacked(norm.normalize(raw[None]))[0], atol=2e-6)
     assert single_action(stacked, norm, raw[None]) is None   # several observations: the caller uses numpy
+
+
+def test_activation_pass_of_a_layer_is_the_elementwise_activation_to_the_bit():
+    """With identity weights a layer's output is act(h + b): tanh as :func:`fast_tanh`, ReLU as max(., 0)."""
+    from baselines._mlp_nb import _layer
+
+    rng = np.random.default_rng(1)
+    K, n = 3, 77                                          # odd width: the vector loop and its remainder
+    W = np.broadcast_to(np.eye(n, dtype=np.float32), (K, n, n)).copy()
+    b = rng.normal(0, 1.0, (K, 1, n)).astype(np.float32)
+    h = (rng.normal(0, 4.0, (K, n)) * rng.choice([1e-6, 1.0, 10.0], (K, n))).astype(np.float32)
+    h[0, :4] = [0.0, -0.0, 50.0, -50.0]                   # zeros and both saturated ends
+    pre = h + b[:, 0]                                     # exact: the other terms of each dot product are 0
+    tanh = _layer(h, W, b, 1)
+    assert tanh.dtype == np.float32
+    np.testing.assert_array_equal(tanh, fast_tanh(pre.astype(np.float64)).astype(np.float32))
+    assert np.max(np.abs(tanh - np.tanh(pre))) < 3e-7
+    np.testing.assert_array_equal(_layer(h, W, b, 2), np.maximum(pre, 0.0))
+    np.testing.assert_array_equal(_layer(h, W, b, 0), pre)

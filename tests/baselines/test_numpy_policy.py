@@ -32,6 +32,12 @@ def test_shipped_numpy_copy_equals_the_sb3_model(folder):
     got, _ = numpy_policy.predict(obs)
     np.testing.assert_allclose(got, ref, atol=2e-5)
     assert numpy_policy.predict(obs[0])[0].shape == sb3_policy.action_space.shape
+    for policy in (sb3_policy, numpy_policy):          # one observation at a time: the bound compiled pass
+        one = np.stack([policy.predict(o)[0] for o in obs[:16]])
+        assert one.dtype == np.float32
+        np.testing.assert_allclose(one, ref[:16], atol=2e-5)
+        with pytest.raises(berrors.CheckpointError, match="expects observations of shape"):
+            policy.predict(obs[0, :-1])
 
 
 def test_load_policy_falls_back_to_numpy_without_sb3(tmp_path, monkeypatch):
@@ -61,3 +67,21 @@ def test_corrupt_actor_file_is_a_clear_error(tmp_path):
     (dst / ACTOR_FILE).write_bytes(b"not an npz")
     with pytest.raises(berrors.CheckpointError, match="actor.npz"):
         load_numpy_policy(dst)
+
+
+def test_one_observation_takes_the_bound_compiled_pass_of_the_action_rule():
+    """``predict`` of one observation = :func:`mean_actor_action` to the bit, through the pass bound at load."""
+    pytest.importorskip("numba")
+    from baselines.actors import mean_actor_action
+    from pkm_env.envs import compiled_backend_active
+
+    if not compiled_backend_active():
+        pytest.skip("PKM_ENV_BACKEND=numpy: no compiled pass")
+
+    folder = ZOO / "ensemble-accel-optimal-horizon"            # two members: the stacked pass
+    pol = load_numpy_policy(folder)
+    assert pol._single is not None and pol.stacked is not None
+    rng = np.random.default_rng(3)
+    low, high = pol.observation_space.low, pol.observation_space.high
+    for o in rng.uniform(np.maximum(low, -2.0), np.minimum(high, 2.0), size=(32,) + low.shape).astype(np.float32):
+        np.testing.assert_array_equal(pol.predict(o)[0], mean_actor_action(pol.actors, pol.stacked, pol.normalizer, o))
