@@ -1,0 +1,35 @@
+"""README's compute ratios (policy against planning, per task) are those of the benchmark output it names."""
+
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+# README: "`NAME` 127x / 69x less than `optimal` (373x / 380x less than `ddp-effort`)" or "`NAME` 195x / 107x (...)"
+QUOTE = re.compile(r"`([\w-]+)` (\d+)x / (\d+)x(?: less than `optimal`)? "
+                   r"\((\d+)x / (\d+)x(?: less than `ddp-effort`)?\)")
+# benchmarks/bench_policies.py: "NAME: ... per task; ddp-effort ...: 373x / 380x; optimal ...: 127x / 69x"
+RESULT = re.compile(r"^([\w:-]+): .* per task; ddp-effort [^:]*: (\d+)x / (\d+)x; optimal [^:]*: (\d+)x / (\d+)x$")
+
+
+def _paragraph():
+    text = (ROOT / "README.md").read_text()
+    start = text.index("Compute per task against planning")
+    return text[start:text.index("\n\n", start)].replace("\n", " ")
+
+
+def test_readme_compute_ratios_are_the_named_benchmark_runs():
+    para = _paragraph()
+    files = re.findall(r"`(benchmarks/results/bench_policies_[\w-]+\.txt)`", para)
+    assert len(files) == 1, "the paragraph names exactly one benchmark output"
+    ratios = {}
+    for line in (ROOT / files[0]).read_text().splitlines():
+        m = RESULT.match(line.strip())
+        if m:
+            name, d_mean, d_med, o_mean, o_med = m.groups()
+            ratios[name] = (o_mean, o_med, d_mean, d_med)
+    quotes = QUOTE.findall(para)
+    assert len(quotes) >= 3, "README quotes the compute of the learned policies"
+    for name, *quoted in quotes:
+        assert name in ratios, f"{name} is not in {files[0]}"
+        assert tuple(quoted) == ratios[name], f"README's compute of {name} {quoted} != {files[0]} {ratios[name]}"
