@@ -4,7 +4,8 @@
 ``python -m training.ship training/zoo/bc-ensemble128-ddp-effort-mix --shield --name NAME`` (a shield folder)
 
 Copies ``policy.zip``, ``obs_norm.npz``, ``validation.json`` with its ``learning_curve.png``
-(:mod:`training.learning_curve`) and ``meta.json`` (adding ``name``, the ship command and, with
+(:mod:`training.learning_curve`; an ensemble's ``validation_member<i>.json`` with
+``learning_curve_member<i>.png``) and ``meta.json`` (adding ``name``, the ship command and, with
 ``--stroke-guard``, the :class:`baselines.safety.StrokeGuard` settings that ``load_policy`` then applies),
 and writes ``eval.json`` by :func:`training.evaluate.evaluate_policy` on the ``heldout`` suite (100 random
 tasks, seeds 10000-10099, and both benchmark tasks).
@@ -91,9 +92,20 @@ def main(argv: list[str] | None = None) -> int:
         shutil.copy2(history, out / "validation.json")
         plot_learning_curve(read_history(history), out / "learning_curve.png", title=args.name,
                             x_label=x_label_for(meta.get("algo", "")))
+    for member in sorted(src.glob("validation_member*.json")):   # an ensemble's members' curves
+        index = member.stem.removeprefix("validation_member")
+        shutil.copy2(member, out / member.name)
+        plot_learning_curve(read_history(member), out / f"learning_curve_member{index}.png",
+                            title=f"{args.name}, member {index}", x_label=x_label_for(_member_algo(meta, index)))
     _write_eval(out, args.name, meta)
     export_actor(load_policy(out))                     # the torch-free copy (actor.npz) for the core install
     return 0
+
+
+def _member_algo(meta: dict, index: str) -> str:
+    """The algorithm of an ensemble's member ``index`` (``meta["member_algos"]``), else the ensemble's."""
+    algos = meta.get("member_algos") or []
+    return str(algos[int(index)]) if index.isdigit() and int(index) < len(algos) else str(meta.get("algo", ""))
 
 
 def _write_eval(out: Path, name: str, meta: dict) -> None:

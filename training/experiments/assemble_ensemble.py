@@ -4,12 +4,15 @@
 
 The first folder's observation normaliser is used (all must have the same one); the policy acts with
 the mean of the members' deterministic actions (:func:`baselines.policies.save_policy` ``members``).
-``meta.json`` records every member's command and the summed training time.
+``meta.json`` records every member's command and the summed training time; each member's validation
+history (its ``validation.json``, :func:`training.learning_curve.find_history`) is copied as
+``validation_member<i>.json``, from which ``python -m training.ship`` plots ``learning_curve_member<i>.png``.
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import sys
 from pathlib import Path
 
@@ -17,6 +20,8 @@ import numpy as np
 
 from baselines.errors import CheckpointError, require
 from baselines.policies import load_policy, prepare_output_dir, save_policy
+
+from ..learning_curve import find_history
 
 __all__ = ["main"]
 
@@ -43,11 +48,16 @@ def main(argv: list[str] | None = None) -> int:
     meta = {"name": Path(args.out).name, "algo": f"{metas[0].get('algo', '?')}-ensemble{len(policies)}",
             "env_id": metas[0].get("env_id"), "env_kwargs": metas[0].get("env_kwargs", {"task": "random"}),
             "seed": [m.get("seed") for m in metas], "command": command,
-            "member_commands": [m.get("command", "") for m in metas], "members_from": [str(m) for m in args.members],
+            "member_commands": [m.get("command", "") for m in metas],
+            "member_algos": [m.get("algo") for m in metas], "members_from": [str(m) for m in args.members],
             "training_time_s": float(sum(float(m.get("training_time_s") or 0.0) for m in metas)),
             "evaluation_time_s": float(sum(float(m.get("evaluation_time_s") or 0.0) for m in metas))}
     out = prepare_output_dir(args.out, force=args.force)
     save_policy(policies[0].model, n0, out, meta=meta, members=[pol.model for pol in policies[1:]])
+    for i, member in enumerate(args.members):            # each member's learning curve, next to the ensemble
+        history = find_history(member)
+        if history is not None:
+            shutil.copy2(history, out / f"validation_member{i}.json")
     print(f"ensemble of {len(policies)} written to {out}")
     return 0
 

@@ -39,6 +39,31 @@ def test_assemble_ensemble_acts_with_the_members_mean(tmp_path):
         main([str(a), str(b), "--out", str(tmp_path / "ens")])      # never overwritten without --force
 
 
+def test_an_ensemble_ships_with_each_members_learning_curve(tmp_path, monkeypatch):
+    import json
+
+    from training import ship
+    from training.experiments.assemble_ensemble import main
+
+    a, b, c = _single(tmp_path, "a", 1), _single(tmp_path, "b", 2), _single(tmp_path, "c", 3)
+    history = [{"step": s, "success_rate": r, "mean_min_rigidity": k} for s, r, k in [(0, 0.5, 0.4), (1, 0.9, 0.6)]]
+    (a / "validation.json").write_text(json.dumps(history))
+    (c / "validation.json").write_text(json.dumps(history[:1]))      # b has none
+    assert main([str(a), str(b), str(c), "--out", str(tmp_path / "ens")]) == 0
+    ens = tmp_path / "ens"
+    assert sorted(p.name for p in ens.glob("validation_member*.json")) == ["validation_member0.json",
+                                                                          "validation_member2.json"]
+    assert json.loads((ens / "validation_member0.json").read_text()) == history
+    assert load_policy(ens).meta["member_algos"] == ["bc", "bc", "bc"]
+    monkeypatch.setattr(ship, "_write_eval", lambda out, name, meta: None)    # not the 102 held-out tasks here
+    assert ship.main([str(ens), "--name", "ens-shipped", "--zoo", str(tmp_path / "zoo")]) == 0
+    out = tmp_path / "zoo" / "ens-shipped"
+    for i in (0, 2):
+        assert (out / f"validation_member{i}.json").read_text() == (ens / f"validation_member{i}.json").read_text()
+        assert (out / f"learning_curve_member{i}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not (out / "learning_curve_member1.png").exists() and not (out / "learning_curve.png").exists()
+
+
 def test_shield_demos_records_the_executed_commands(tmp_path):
     pytest.importorskip("minari")
     from baselines.demonstrations import load_transitions
