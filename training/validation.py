@@ -2,13 +2,16 @@
 
 :class:`Evaluator` is what :func:`training.train.train` (behaviour cloning and its fine-tuning) and
 :class:`training.rl_zoo.ValidationCallback` (PPO/SAC through rl-zoo3) call every ``eval_freq`` steps: it
-writes ``validation.json`` and keeps the best policy so far in ``out/best``.
+writes ``validation.json`` and keeps the best policy so far in ``out/best``, whose ``meta.json`` has the
+``validation`` result it was kept for and ``training_time_s``, the wall time from the evaluator's creation (the
+start of the run) to that checkpoint.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import time
 from pathlib import Path
 
 from baselines.normalization import ObsNormalizer
@@ -28,6 +31,7 @@ class Evaluator:
         self.best = -math.inf
         self.history = []
         self.members = []
+        self.t_start = time.perf_counter()
 
     def __call__(self, model, normalizer: ObsNormalizer, step: int, logger=None) -> dict:
         """Evaluate ``model`` at training step ``step``, log to ``logger`` and return the ``random`` summary."""
@@ -42,6 +46,7 @@ class Evaluator:
         if key > self.best:
             self.best = key
             best = prepare_output_dir(self.out / "best", force=True)
-            save_policy(model, normalizer, best, meta=self.meta | {"validation": res}, members=self.members)
+            save_policy(model, normalizer, best, members=self.members,
+                        meta=self.meta | {"validation": res, "training_time_s": time.perf_counter() - self.t_start})
         (self.out / "validation.json").write_text(json.dumps(self.history, indent=2) + "\n")
         return res

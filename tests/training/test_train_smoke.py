@@ -45,6 +45,8 @@ def test_pkm_train_rl_smoke(tmp_path, algo, capsys):
     meta = json.loads((out / "meta.json").read_text())
     assert meta["algo"] == algo and meta["seed"] == 3 and meta["n_timesteps"] >= 256
     assert meta["training_time_s"] > 0
+    best_meta = json.loads((out / "best" / "meta.json").read_text())      # the time to reach the kept checkpoint
+    assert 0 < best_meta["training_time_s"] <= meta["training_time_s"]
     policy = load_policy(out)
     a, _ = policy.predict(np.zeros(32, np.float32))
     assert a.shape == (3,) and np.all(np.abs(a) <= 1)

@@ -4,7 +4,8 @@
 
 The first folder's observation normaliser is used (all must have the same one); the policy acts with
 the mean of the members' deterministic actions (:func:`baselines.policies.save_policy` ``members``).
-``meta.json`` records every member's command and the summed training time; each member's validation
+``meta.json`` records every member's command and algorithm and the summed training time (None when a member
+does not record its own); each member's validation
 history (its ``validation.json``, :func:`training.learning_curve.find_history`) is copied as
 ``validation_member<i>.json``, from which ``python -m training.ship`` plots ``learning_curve_member<i>.png``.
 """
@@ -24,6 +25,12 @@ from baselines.policies import load_policy, prepare_output_dir, save_policy
 from ..learning_curve import find_history
 
 __all__ = ["main"]
+
+
+def _summed(metas: list, key: str) -> float | None:
+    """The sum of the members' ``key`` (seconds), or None if a member does not record it (not 0: unknown)."""
+    values = [m.get(key) for m in metas]
+    return None if any(v is None for v in values) else float(sum(float(v) for v in values))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -50,8 +57,8 @@ def main(argv: list[str] | None = None) -> int:
             "seed": [m.get("seed") for m in metas], "command": command,
             "member_commands": [m.get("command", "") for m in metas],
             "member_algos": [m.get("algo") for m in metas], "members_from": [str(m) for m in args.members],
-            "training_time_s": float(sum(float(m.get("training_time_s") or 0.0) for m in metas)),
-            "evaluation_time_s": float(sum(float(m.get("evaluation_time_s") or 0.0) for m in metas))}
+            "training_time_s": _summed(metas, "training_time_s"),
+            "evaluation_time_s": _summed(metas, "evaluation_time_s")}
     out = prepare_output_dir(args.out, force=args.force)
     save_policy(policies[0].model, n0, out, meta=meta, members=[pol.model for pol in policies[1:]])
     for i, member in enumerate(args.members):            # each member's learning curve, next to the ensemble

@@ -3,6 +3,8 @@
 (``training.experiments.shield_demos``, ``training.experiments.assemble_ensemble``)
 """
 
+import json
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -37,11 +39,14 @@ def test_assemble_ensemble_acts_with_the_members_mean(tmp_path):
     np.testing.assert_allclose(ens.predict(obs)[0], want, atol=1e-6)
     with pytest.raises(Exception, match="exists"):
         main([str(a), str(b), "--out", str(tmp_path / "ens")])      # never overwritten without --force
+    meta_b = json.loads((b / "meta.json").read_text())
+    meta_b.pop("training_time_s")
+    (b / "meta.json").write_text(json.dumps(meta_b))
+    assert main([str(a), str(b), "--out", str(tmp_path / "ens2")]) == 0
+    assert load_policy(tmp_path / "ens2").meta["training_time_s"] is None       # unknown, not 1.5 s
 
 
 def test_an_ensemble_ships_with_each_members_learning_curve(tmp_path, monkeypatch):
-    import json
-
     from training import ship
     from training.experiments.assemble_ensemble import main
 
