@@ -5,9 +5,9 @@
 The first folder's observation normaliser is used (all must have the same one); the policy acts with
 the mean of the members' deterministic actions (:func:`baselines.policies.save_policy` ``members``).
 ``meta.json`` records every member's command and algorithm and the summed training time (None when a member
-does not record its own); each member's validation
-history (its ``validation.json``, :func:`training.learning_curve.find_history`) is copied as
-``validation_member<i>.json``, from which ``python -m training.ship`` plots ``learning_curve_member<i>.png``.
+does not record its own); each member's validation history (its ``validation.json``,
+:func:`training.learning_curve.find_history`) is copied as ``validation_member<i>.json``, from which
+``python -m training.ship`` plots ``learning_curve_member<i>.png``.
 """
 
 from __future__ import annotations
