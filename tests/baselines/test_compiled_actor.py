@@ -61,3 +61,52 @@ def test_activation_pass_of_a_layer_is_the_elementwise_activation_to_the_bit():
     assert np.max(np.abs(tanh - np.tanh(pre))) < 3e-7
     np.testing.assert_array_equal(_layer(h, W, b, 2), np.maximum(pre, 0.0))
     np.testing.assert_array_equal(_layer(h, W, b, 0), pre)
+
+
+def test_layer_gives_the_bits_of_the_fused_scalar_kernel_it_replaced():
+    """The split (vectorised) activation loop = the earlier kernel, which applied it per output in the dot loop."""
+    from numba import njit
+
+    from baselines._mlp_nb import _layer
+
+    @njit(fastmath=True)
+    def tanh_scalar(x):                                   # the earlier _tanh: min/max and a checked division
+        c = 7.90531110763549805
+        x = min(max(x, -c), c)
+        x2 = x * x
+        p = x2 * -2.76076847742355e-16 + 2.00018790482477e-13
+        p = p * x2 - 8.60467152213735e-11
+        p = p * x2 + 5.12229709037114e-08
+        p = p * x2 + 1.48572235717979e-05
+        p = p * x2 + 6.37261928875436e-04
+        p = p * x2 + 4.89352455891786e-03
+        q = x2 * 1.19825839466702e-06 + 1.18534705686654e-04
+        q = q * x2 + 2.26843463243900e-03
+        q = q * x2 + 4.89352518554385e-03
+        return x * p / q
+
+    @njit(fastmath=True)
+    def fused(h, W, b, act):                              # the earlier _layer
+        K, n_out, n_in = W.shape
+        out = np.empty((K, n_out), np.float32)
+        for k in range(K):
+            for j in range(n_out):
+                acc = np.float32(0.0)
+                for i in range(n_in):
+                    acc += W[k, j, i] * h[k, i]
+                v = acc + b[k, 0, j]
+                if act == 1:
+                    v = np.float32(tanh_scalar(np.float64(v)))
+                elif act == 2:
+                    v = max(v, np.float32(0.0))
+                out[k, j] = v
+        return out
+
+    rng = np.random.default_rng(2)
+    for K, n_out, n_in in [(1, 256, 49), (2, 256, 256), (5, 128, 128), (3, 3, 256)]:
+        W = rng.normal(0, 1.0 / np.sqrt(n_in), (K, n_out, n_in)).astype(np.float32)
+        b = rng.normal(0, 0.3, (K, 1, n_out)).astype(np.float32)
+        for _ in range(20):
+            h = rng.normal(0, 2.0, (K, n_in)).astype(np.float32)
+            for act in (0, 1, 2):
+                np.testing.assert_array_equal(_layer(h, W, b, act), fused(h, W, b, act))
