@@ -32,6 +32,7 @@ from pkm_env.errors import InvalidInputError
 from pkm_env.tasks import TEST_SEEDS
 
 from .report.groups import GROUPS, policy_group
+from .report.readme import replace_block
 
 __all__ = ["TEST_DIR", "BEGIN", "END", "wilson_interval", "load_results", "table", "update_doc", "main"]
 
@@ -43,7 +44,7 @@ BEGIN = "<!-- test-set table: written by python -m training.test_set --update-do
 END = "<!-- end of test-set table -->"
 #: the group names of docs/learning.md's tables (the report's own titles are ``report.groups.GROUP_TITLES``)
 DOC_GROUP_NAMES = {"planner": "planner (expert)", "learned": "learned", "filter": "model-based filter alone",
-                "learned+filter": "learned + filter"}
+                   "learned+filter": "learned + filter"}
 _Z = 1.959963984540054           # the standard normal's 97.5 % quantile
 
 
@@ -139,13 +140,14 @@ def table(results: dict | None = None, expert: str = "optimal") -> str:
 
 
 def update_doc(path, text: str) -> bool:
-    """Replace the block between :data:`BEGIN` and :data:`END` in the file ``path`` by ``text``; True if changed."""
+    """Replace the block between :data:`BEGIN` and :data:`END` in the file ``path`` by ``text``; True if changed.
+
+    The README summary's block mechanism (:func:`training.report.readme.replace_block`) with these markers:
+    an :class:`~pkm_env.errors.InvalidInputError` (nothing written) unless each is there once, in order.
+    """
     path = Path(path)
     doc = path.read_text()
-    if BEGIN not in doc or END not in doc:
-        raise InvalidInputError(f"{path}: no test-set block (the lines {BEGIN!r} ... {END!r})")
-    head, rest = doc.split(BEGIN, 1)
-    new = head + BEGIN + "\n" + text + "\n" + END + rest.split(END, 1)[1]
+    new = replace_block(doc, text, source=str(path), start=BEGIN, end=END)
     if new != doc:
         path.write_text(new)
     return new != doc

@@ -12,6 +12,7 @@ from pkm_env.task_bank import training_index
 from pkm_env.tasks import HELDOUT_SEEDS, TEST_SEEDS, VALIDATION_SEEDS
 from training import test_set
 from training.evaluate import suite_tasks
+from training.report.readme import read_block
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -72,7 +73,7 @@ def test_load_results_refuses_incomplete_and_corrupt_files(tmp_path):
 
 def test_docs_block_is_a_fresh_table():
     doc = (ROOT / "docs" / "learning.md").read_text()
-    block = doc.split(test_set.BEGIN, 1)[1].split(test_set.END, 1)[0].strip()
+    block = read_block(doc, "docs/learning.md", start=test_set.BEGIN, end=test_set.END)
     assert block == test_set.table(), "rewrite it: python -m training.test_set --update-doc docs/learning.md"
 
 
@@ -141,3 +142,18 @@ def test_the_docs_reading_of_the_table_quotes_it():
     quoted = set(re.findall(r"(?<![\w.])\d+\.\d+", section.split(test_set.END, 1)[1]))
     quoted |= set(re.findall(r"(?<![\w.])\d+\.\d+", section.split(test_set.BEGIN, 1)[0]))
     assert quoted and quoted <= allowed, sorted(quoted - allowed)
+
+
+def test_update_doc_rewrites_only_its_block_and_refuses_a_file_without_it(tmp_path):
+    doc = tmp_path / "doc.md"
+    doc.write_text(f"before\n{test_set.BEGIN}\nold\n{test_set.END}\nafter\n")
+    assert test_set.update_doc(doc, "| new |") is True
+    assert doc.read_text() == f"before\n{test_set.BEGIN}\n| new |\n{test_set.END}\nafter\n"
+    assert test_set.update_doc(doc, "| new |") is False
+    b, e = test_set.BEGIN, test_set.END
+    broken = ("no block\n", f"{e}\n{b}\n", f"{b}\n{b}\n{e}\n")
+    for text in broken:
+        doc.write_text(text)
+        with pytest.raises(InvalidInputError, match="generated block"):
+            test_set.update_doc(doc, "| new |")
+        assert doc.read_text() == text                   # nothing written

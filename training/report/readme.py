@@ -67,27 +67,30 @@ def _machine() -> str:
     return f"{load} on {cpus} usable CPUs when written"
 
 
-def _spans(text: str, source: str):
-    starts = [m.start() for m in re.finditer(re.escape(START), text)]
-    ends = [m.start() for m in re.finditer(re.escape(END), text)]
+def _spans(text: str, source: str, start: str, end: str):
+    starts = [m.start() for m in re.finditer(re.escape(start), text)]
+    ends = [m.start() for m in re.finditer(re.escape(end), text)]
     if len(starts) != 1 or len(ends) != 1 or starts[0] > ends[0]:
         raise ReadmeBlockError(
-            f"{source}: needs exactly one line {START!r} followed later by one line {END!r} around the "
-            f"summary block; found {len(starts)} start and {len(ends)} end marker(s)"
+            f"{source}: needs exactly one line {start!r} followed later by one line {end!r} around the "
+            f"generated block; found {len(starts)} start and {len(ends)} end marker(s)"
             + (" in the wrong order" if len(starts) == len(ends) == 1 else "")
             + "; add them where the block belongs (nothing outside them is ever changed)")
-    return starts[0] + len(START), ends[0]
+    return starts[0] + len(start), ends[0]
 
 
-def read_block(text: str, source: str = "README") -> str:
-    """The text between the markers (stripped of the newlines next to them); ReadmeBlockError without them."""
-    a, b = _spans(text, source)
+def read_block(text: str, source: str = "README", *, start: str = START, end: str = END) -> str:
+    """The text between the markers (stripped of the newlines next to them); ReadmeBlockError without them.
+
+    ``start``/``end``: the markers (default the README summary's; ``training.test_set`` passes its own).
+    """
+    a, b = _spans(text, source, start, end)
     return text[a:b].strip("\n")
 
 
-def replace_block(text: str, block: str, source: str = "README") -> str:
+def replace_block(text: str, block: str, source: str = "README", *, start: str = START, end: str = END) -> str:
     """``text`` with everything between the markers replaced by ``block`` (one newline each side)."""
-    a, b = _spans(text, source)
+    a, b = _spans(text, source, start, end)
     return text[:a] + "\n" + block.strip("\n") + "\n" + text[b:]
 
 
