@@ -64,26 +64,14 @@ def test_activation_pass_of_a_layer_is_the_elementwise_activation_to_the_bit():
 
 
 def test_layer_gives_the_bits_of_the_fused_scalar_kernel_it_replaced():
-    """The split (vectorised) activation loop = the earlier kernel, which applied it per output in the dot loop."""
+    """The split (vectorised) activation loop = the earlier kernel, which applied it per output in the dot loop.
+
+    The reference inlines the same ``_tanh`` into a loop compiled with numba's default (checked-division)
+    error model, as the earlier kernel was: scalar, one output at a time.
+    """
     from numba import njit
 
-    from baselines._mlp_nb import _layer
-
-    @njit(fastmath=True)
-    def tanh_scalar(x):                                   # the earlier _tanh: min/max and a checked division
-        c = 7.90531110763549805
-        x = min(max(x, -c), c)
-        x2 = x * x
-        p = x2 * -2.76076847742355e-16 + 2.00018790482477e-13
-        p = p * x2 - 8.60467152213735e-11
-        p = p * x2 + 5.12229709037114e-08
-        p = p * x2 + 1.48572235717979e-05
-        p = p * x2 + 6.37261928875436e-04
-        p = p * x2 + 4.89352455891786e-03
-        q = x2 * 1.19825839466702e-06 + 1.18534705686654e-04
-        q = q * x2 + 2.26843463243900e-03
-        q = q * x2 + 4.89352518554385e-03
-        return x * p / q
+    from baselines._mlp_nb import _layer, _tanh
 
     @njit(fastmath=True)
     def fused(h, W, b, act):                              # the earlier _layer
@@ -96,7 +84,7 @@ def test_layer_gives_the_bits_of_the_fused_scalar_kernel_it_replaced():
                     acc += W[k, j, i] * h[k, i]
                 v = acc + b[k, 0, j]
                 if act == 1:
-                    v = np.float32(tanh_scalar(np.float64(v)))
+                    v = np.float32(_tanh(np.float64(v)))
                 elif act == 2:
                     v = max(v, np.float32(0.0))
                 out[k, j] = v
