@@ -1,9 +1,8 @@
 """README's compute ratios (policy against planning, per task) are those of the benchmark output it names."""
 
 import re
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+from .helpers import ROOT, readme_paragraph
 
 # README: "`NAME` 127x / 69x less than `optimal` (373x / 380x less than `ddp-effort`)" or "`NAME` 195x / 107x (...)"
 QUOTE = re.compile(r"`([\w-]+)` (\d+)x / (\d+)x(?: less than `optimal`)? "
@@ -12,14 +11,8 @@ QUOTE = re.compile(r"`([\w-]+)` (\d+)x / (\d+)x(?: less than `optimal`)? "
 RESULT = re.compile(r"^([\w:-]+): .* per task; ddp-effort [^:]*: (\d+)x / (\d+)x; optimal [^:]*: (\d+)x / (\d+)x$")
 
 
-def _paragraph():
-    text = (ROOT / "README.md").read_text()
-    start = text.index("Compute per task against planning")
-    return text[start:text.index("\n\n", start)].replace("\n", " ")
-
-
 def test_readme_compute_ratios_are_the_named_benchmark_runs():
-    para = _paragraph()
+    para = readme_paragraph("Compute per task against planning")
     files = re.findall(r"`(benchmarks/results/bench_policies_[\w-]+\.txt)`", para)
     assert len(files) == 1, "the paragraph names exactly one benchmark output"
     ratios = {}

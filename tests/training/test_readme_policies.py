@@ -7,16 +7,10 @@ fails when a README number no longer matches the file it quotes.
 
 import json
 import re
-from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[2]
+from .helpers import ROOT, readme_paragraph
+
 PAIR = re.compile(r"`(?P<name>[a-z0-9-]+)`[^`%]*?(?P<succ>\d+) % / (?P<rig>0\.\d{3})")
-
-
-def _paragraph() -> str:
-    text = (ROOT / "README.md").read_text()
-    start = text.index("Policies, by group")
-    return text[start:text.index("\n\n", start)]
 
 
 def _summary(name: str) -> dict:
@@ -27,7 +21,7 @@ def _summary(name: str) -> dict:
 
 
 def test_every_pair_in_the_policies_paragraph_is_its_eval_json():
-    pairs = list(PAIR.finditer(_paragraph().replace("\n", " ")))
+    pairs = list(PAIR.finditer(readme_paragraph("Policies, by group")))
     names = {m["name"] for m in pairs}
     assert {"ddp-effort", "optimal", "ppo-accel-minrig", "ppo-accel-minrig-fallback-optimal"} <= names, names
     for m in pairs:

@@ -14,6 +14,8 @@ from training import test_set
 from training.evaluate import suite_tasks
 from training.report.readme import read_block
 
+from .helpers import readme_paragraph
+
 ROOT = Path(__file__).resolve().parents[2]
 
 
@@ -94,9 +96,7 @@ def test_readme_test_set_paragraph_quotes_the_files():
     """README's test-set paragraph: every "`name` NN.N % / 0.xxx" pair is that policy's test-set result."""
     import re
 
-    text = (ROOT / "README.md").read_text()
-    start = text.index("On 1000 further random tasks")
-    para = text[start:text.index("\n\n", start)].replace("\n", " ")
+    para = readme_paragraph("On 1000 further random tasks")
     pairs = list(re.finditer(r"`(?P<name>[a-z0-9-]+)`[^`%]*?(?P<succ>\d+\.\d) % / (?P<rig>0\.\d{3})", para))
     res = test_set.load_results()
     assert {"optimal", "distil-accel-ensemble"} <= {m["name"] for m in pairs}
