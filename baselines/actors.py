@@ -182,6 +182,11 @@ def single_action(actor, normalizer: ObsNormalizer, obs: np.ndarray):
     return policy_one(obs, *normalizer.float64_stats, *args)
 
 
+def _rule_actor(actors: list, stacked):
+    """The one actor :func:`mean_actor_action` runs: the stacked ensemble, the single actor, or None (a mean)."""
+    return stacked if stacked is not None else (actors[0] if len(actors) == 1 else None)
+
+
 def compiled_single_call(actors: list, stacked, normalizer: ObsNormalizer):
     """``(policy_one, args)``: the compiled pass :func:`mean_actor_action` takes for one raw observation, or None.
 
@@ -191,8 +196,7 @@ def compiled_single_call(actors: list, stacked, normalizer: ObsNormalizer):
     """
     if any(a is None for a in actors):
         return None
-    actor = stacked if stacked is not None else (actors[0] if len(actors) == 1 else None)
-    one = getattr(actor, "_one", None)
+    one = getattr(_rule_actor(actors, stacked), "_one", None)
     if one is None:
         return None
     _, policy_one, args = one
@@ -221,7 +225,7 @@ def mean_actor_action(actors: list, stacked, normalizer: ObsNormalizer, obs: np.
     otherwise numpy: the stacked ensemble, the single actor, or the mean over actors of other architectures.
     Used by :class:`~baselines.sb3_policy.SavedPolicy` and :class:`baselines.numpy_policy.NumpyPolicy` alike.
     """
-    actor = stacked if stacked is not None else (actors[0] if len(actors) == 1 else None)
+    actor = _rule_actor(actors, stacked)
     if actor is not None:
         action = single_action(actor, normalizer, obs)
         return actor(normalizer.normalize(obs)) if action is None else action
