@@ -2,7 +2,9 @@
 
 A policy here is any object with ``predict(obs, deterministic=True) -> (action, state)`` (SB3's signature);
 if it also has ``reset(task)``, that is called after each ``env.reset`` with the episode's task, so that a
-planner policy can plan it. The env's own final ``info`` supplies the episode's SPEC scores.
+planner policy can plan it; a plan that starts at its own configuration (the ``truncated`` planner's) says so
+in ``policy.start_zeta`` and the env is reset there (its ``start_zeta`` option). The env's own final ``info``
+supplies the episode's SPEC scores.
 """
 
 from __future__ import annotations
@@ -65,11 +67,13 @@ class Episode:
         return int(self.actions.shape[0])
 
 
-def reset_to_task(env, task_id: str, seed: int | None, *, env_seed: int | None = None):
-    """Reset ``env`` onto the task ``(task_id, seed)``; returns ``(obs, info)``."""
+def reset_to_task(env, task_id: str, seed: int | None, *, env_seed: int | None = None, start_zeta=None):
+    """Reset ``env`` onto the task ``(task_id, seed)`` (at rest at ``start_zeta`` if given); ``(obs, info)``."""
     options = {"task": task_id}
     if seed is not None:
         options["task_seed"] = int(seed)
+    if start_zeta is not None:
+        options["start_zeta"] = np.asarray(start_zeta, float)
     return env.reset(seed=env_seed if env_seed is not None else (seed if seed is not None else 0), options=options)
 
 
@@ -102,8 +106,12 @@ def run_episode(env, policy, task_id: str, seed: int | None = None, *, noise_std
     reset_time = 0.0
     if hasattr(policy, "reset"):
         t0 = time.perf_counter()
-        policy.reset(episode_task(env))
+        task = episode_task(env)
+        policy.reset(task)
         reset_time = time.perf_counter() - t0
+        start_zeta = getattr(policy, "start_zeta", None)
+        if start_zeta is not None and not np.array_equal(start_zeta, task.start_zeta):   # the plan's own start
+            obs, info = reset_to_task(env, task_id, seed, start_zeta=start_zeta)
     low, high = env.action_space.low, env.action_space.high
     obs_l, act_l, lab_l, rew_l, term_l, trunc_l, infos = [obs], [], [], [], [], [], [info]
     infer = 0.0

@@ -1,7 +1,8 @@
 """The one score function of the project (SPEC section 6): a motion zeta(t) along a task, judged.
 
 The environment, the planners, the report and the tests all call :func:`score_motion`; nothing else
-defines what "feasible" or "peak effort" means.
+defines what "feasible" or "peak effort" means. Each limit holds with the one tolerance of
+:mod:`pkm_env.limits` (round-off only), shared with the environment's running scores and terminations.
 
 A singularity crossing is judged by the sign of ``det(A_hat)`` between consecutive samples, never by
 the sampled efforts: the effort is unbounded at the crossing but only within ~1 ms of it.
@@ -17,6 +18,7 @@ import numpy as np
 from ._validation import as_batch, check_finite
 from .disturbance import simulate_disturbed
 from .errors import InvalidInputError
+from .limits import LIMIT_FACTOR
 
 __all__ = ["Scores", "SCORE_KEYS", "score_motion", "MAX_SAMPLE_SPACING"]
 
@@ -27,8 +29,6 @@ SCORE_KEYS = ("peak_effort_ratio", "feasible", "min_rigidity", "mean_rigidity", 
 _DISTURBED_KEYS = SCORE_KEYS[7:]
 #: [s] the coarsest sampling accepted (SPEC section 6: 1 ms or finer)
 MAX_SAMPLE_SPACING = 1e-3
-#: relative slack on the limits, for round-off only
-_LIMIT_RTOL = 1e-9
 
 
 @dataclass(frozen=True, eq=False)
@@ -40,7 +40,8 @@ class Scores:
     peak_effort_ratio : float
         max over time and actuators of ``|tau_k| / limit_k`` (inf at an unreachable sample).
     feasible : bool
-        ``peak_effort_ratio <= 1``, stroke and speed respected, no singularity crossing, all reachable.
+        ``peak_effort_ratio <= 1``, stroke and speed respected (each with the tolerance of
+        :mod:`pkm_env.limits`), no singularity crossing, all reachable.
     min_rigidity, mean_rigidity : float
         Of kappa_inv along the motion (0 at unreachable samples).
     stroke_ok, speed_ok, singularity_crossing, reachable : bool
@@ -82,7 +83,7 @@ class Scores:
         return out
 
 
-def _check_times(t: np.ndarray, duration: float) -> None:
+def _check_times(t: np.ndarray, duration: float, start_time: float = 0.0) -> None:
     if t.ndim != 1 or t.size < 2:
         raise InvalidInputError(f"t: expected shape (N,) with N >= 2, got {t.shape}")
     dt = np.diff(t)
@@ -90,13 +91,13 @@ def _check_times(t: np.ndarray, duration: float) -> None:
         raise InvalidInputError("t: must be strictly increasing")
     if np.max(dt) > MAX_SAMPLE_SPACING * (1 + 1e-6):
         raise InvalidInputError(f"t: spacing must be <= {MAX_SAMPLE_SPACING} s, got {np.max(dt):.3g} s")
-    if abs(t[0]) > 1e-9 or abs(t[-1] - duration) > 1e-9:
-        raise InvalidInputError(f"t: must run from 0 to the task's duration {duration} s, "
+    if abs(t[0] - start_time) > 1e-9 or abs(t[-1] - duration) > 1e-9:
+        raise InvalidInputError(f"t: must run from {start_time:.6g} s to the task's duration {duration} s, "
                                 f"got {t[0]:.6g} .. {t[-1]:.6g} s")
 
 
 def score_motion(robot, task, t, zeta, zetadot, zetaddot, *, disturbance: bool = True,
-                 moment: float | None = None) -> Scores:
+                 moment: float | None = None, start_time: float = 0.0) -> Scores:
     """Score a motion of the redundant joints along a task (SPEC section 6).
 
     Parameters
@@ -105,7 +106,7 @@ def score_motion(robot, task, t, zeta, zetadot, zetaddot, *, disturbance: bool =
     task : Task
         Gives the end-effector path ``X(t)`` via ``task.pose``.
     t : (N,) array_like, [s]
-        Uniform or not, spacing <= 1 ms, from 0 to ``task.duration``.
+        Uniform or not, spacing <= 1 ms, from ``start_time`` (0: the whole path) to ``task.duration``.
     zeta, zetadot, zetaddot : (N, 3) array_like, [m], [m/s], [m/s^2]
         The motion of the redundant joints at ``t`` (assumed consistent; not re-integrated).
     disturbance : bool
@@ -113,6 +114,9 @@ def score_motion(robot, task, t, zeta, zetadot, zetaddot, *, disturbance: bool =
         :func:`pkm_env.disturbance.simulate_disturbed` (forward dynamics: slow). False: disturbed_* NaN.
     moment : float, optional
         [N m] disturbance moment on alpha; default ``robot.params.disturbance_moment``.
+    start_time : float
+        [s] where the motion starts: 0 for a whole task; later for the rest of a task planned from a
+        mid-episode state (judged from there on; the disturbance study needs the whole path).
 
     Returns
     -------
@@ -131,7 +135,14 @@ def score_motion(robot, task, t, zeta, zetadot, zetaddot, *, disturbance: bool =
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"t: expected a numeric array of shape (N,), got {t!r}") from exc
     check_finite("t", t)
-    _check_times(t, task.duration)
+    start_time = float(start_time)
+    if not (math.isfinite(start_time) and 0.0 <= start_time < task.duration):
+        raise InvalidInputError(f"start_time must be in [0, {task.duration}) s (the task's duration), "
+                                f"got {start_time!r}")
+    if disturbance and start_time != 0.0:
+        raise InvalidInputError("disturbance=True needs the whole path (start_time = 0), "
+                                f"got start_time={start_time!r}")
+    _check_times(t, task.duration, start_time)
     n = t.size
     arrs = []
     for name, v in (("zeta", zeta), ("zetadot", zetadot), ("zetaddot", zetaddot)):
@@ -143,7 +154,7 @@ def score_motion(robot, task, t, zeta, zetadot, zetaddot, *, disturbance: bool =
     p = robot.params
     X, Xd, Xdd = task.pose(t)
 
-    stroke_ok = bool(np.all(np.abs(zeta) <= p.zeta_max * (1 + _LIMIT_RTOL)))
+    stroke_ok = bool(np.all(np.abs(zeta) <= p.zeta_max * LIMIT_FACTOR))
     reach = np.all(robot.reachability_margin(X, zeta) >= 0.0, axis=-1)
     efforts = np.full((n, 6), np.inf)
     rigidity = np.zeros(n)
@@ -161,9 +172,9 @@ def score_motion(robot, task, t, zeta, zetadot, zetaddot, *, disturbance: bool =
     reachable = bool(np.all(reach))
     sg = np.sign(det)
     crossing = bool(np.any(sg == 0) or np.any(sg[1:] * sg[:-1] < 0))   # NaN compares False: judged by reachable
-    speed_ok = bool(np.all(speed_ratio <= 1 + _LIMIT_RTOL))
+    speed_ok = bool(np.all(speed_ratio <= LIMIT_FACTOR))
     peak = float(np.max(effort_ratio))
-    feasible = bool(peak <= 1.0 and stroke_ok and speed_ok and not crossing and reachable)
+    feasible = bool(peak <= LIMIT_FACTOR and stroke_ok and speed_ok and not crossing and reachable)
     disturbed = {k: math.nan for k in _DISTURBED_KEYS}
     result = None
     if disturbance:

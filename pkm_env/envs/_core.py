@@ -24,6 +24,8 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..evaluator import evaluate, quintic_path, robot_constants
+from ..execution import check_dt, record_motion
+from ..limits import LIMIT_FACTOR
 from ..task_bank import COL_DURATION, COL_START_ZETA, COL_X_END, COL_X_START
 from . import _reward
 from ._task_slots import TaskSlots
@@ -150,18 +152,6 @@ def observation_bounds(observation: str = DEFAULT_OBSERVATION):
     return lo, hi
 
 
-def check_dt(dt) -> tuple[float, int]:
-    """Validate the control period: a multiple of 1 ms in [1 ms, 0.1 s]. Returns ``(dt, K)``."""
-    try:
-        dt = float(dt)
-    except (TypeError, ValueError):
-        raise InvalidInputError(f"dt must be a number of seconds, got {dt!r}") from None
-    K = int(round(dt / SUB_DT)) if math.isfinite(dt) else 0
-    if not (1 <= K <= 100 and abs(K * SUB_DT - dt) <= 1e-12):
-        raise InvalidInputError(f"dt must be a multiple of 0.001 s in [0.001, 0.1] s, got {dt!r}")
-    return dt, K
-
-
 def check_weights(reward_weights) -> dict:
     """Merge user weights into :data:`DEFAULT_REWARD_WEIGHTS`; unknown keys or bad values raise."""
     w = dict(DEFAULT_REWARD_WEIGHTS)
@@ -241,14 +231,19 @@ class Core:
                 zh[:, :m], vh[:, :m] = self.zeta_hist, self.v_hist
             self.zeta_hist, self.v_hist = zh, vh
 
-    def reset(self, idx: np.ndarray, tasks: list):
-        """Put the envs ``idx`` (int array) at the start of ``tasks`` (one per index), at rest."""
+    def reset(self, idx: np.ndarray, tasks: list, start_zeta=None):
+        """Put the envs ``idx`` (int array) at the start of ``tasks`` (one per index), at rest.
+
+        ``start_zeta`` (len(idx), 3) [m]: start there instead of at the tasks' ``start_zeta`` (validated
+        by the caller).
+        """
         distinct = {id(t): t for t in tasks}
         rows = list(distinct.values()) if len(distinct) == 1 else tasks     # one task for all: broadcast
         self.X0[idx] = np.array([t.X_start for t in rows])
         self.dX[idx] = np.array([t.X_end - t.X_start for t in rows])
         self.T[idx] = np.array([t.duration for t in rows])
-        z0 = np.broadcast_to(np.array([t.start_zeta for t in rows]), (len(idx), 3))
+        z0 = np.array([t.start_zeta for t in rows]) if start_zeta is None else np.asarray(start_zeta, float)
+        z0 = np.broadcast_to(z0, (len(idx), 3))
         for i, t in zip(idx, tasks):
             self.tasks[i] = t
         self._reset_rest(idx, z0)
@@ -267,7 +262,7 @@ class Core:
             self.X0[idx], self.dX[idx] = xs, g[:, COL_X_END:COL_X_END + 3] - xs
             self.T[idx] = g[:, COL_DURATION]
             return self._reset_rest(idx, g[:, COL_START_ZETA:COL_START_ZETA + 3])
-        _nbv.reset_rows_nb(self._kv, R, rows, idx, self.params.zeta_max * (1 + 1e-9), self.X0, self.dX, self.T,
+        _nbv.reset_rows_nb(self._kv, R, rows, idx, self.params.zeta_max * LIMIT_FACTOR, self.X0, self.dX, self.T,
                            self.zeta, self.zd, self.step_idx, self.ratio, self.clipped_total, self.L0, self.kappa,
                            self.det, self.margin, self.s_peak, self.s_kmin, self.s_ksum, self.s_count, self.s_stroke,
                            self.s_speed, self.s_cross, self.s_reach)
@@ -303,7 +298,7 @@ class Core:
         self.s_kmin[idx] = self.kappa[idx]
         self.s_ksum[idx] = self.kappa[idx]
         self.s_count[idx] = 1
-        self.s_stroke[idx] = np.all(np.abs(z0) <= self.params.zeta_max * (1 + 1e-9), axis=-1)
+        self.s_stroke[idx] = np.all(np.abs(z0) <= self.params.zeta_max * LIMIT_FACTOR, axis=-1)
         self.s_speed[idx] = True
         self.s_cross[idx] = self.det[idx] == 0.0
         self.s_reach[idx] = reach
@@ -376,8 +371,11 @@ class Core:
         sub = self.evaluate_substeps(ramp)
         kmin_before = self.s_kmin.copy()
         self.accumulate_scores(sub)
-        stroke_exit = (np.abs(sub.zeta) > self.params.zeta_max).any(axis=(1, 2))
-        unreachable = ~sub.reach.all(-1)
+        # the episode ends where the scores fail: at a sub-sample of the path (t <= duration) outside the
+        # stroke (with the tolerance of pkm_env.limits) or where a chain cannot close
+        valid = sub.t <= self.T[:, None] + _T_EPS
+        stroke_exit = (valid[..., None] & (np.abs(sub.zeta) > self.params.zeta_max * LIMIT_FACTOR)).any(axis=(1, 2))
+        unreachable = (valid & ~sub.reach).any(-1)
         # new state
         self.det[:] = sub.det[:, -1]
         self.zeta[:] = sub.zeta[:, -1]
@@ -463,9 +461,9 @@ class Core:
         self.s_ksum += np.where(valid, sub.kappa, 0.0).sum(-1)
         self.s_count += valid.sum(-1)
         zmax = self.params.zeta_max
-        self.s_stroke &= ~(valid[..., None] & (np.abs(sub.zeta) > zmax * (1 + 1e-9))).any(axis=(1, 2))
-        sp_ok = (sub.theta_ratio <= 1 + 1e-9).all(-1)
-        sp_ok &= (np.abs(sub.zetadot) <= self.vmax * (1 + 1e-9)).all(-1)
+        self.s_stroke &= ~(valid[..., None] & (np.abs(sub.zeta) > zmax * LIMIT_FACTOR)).any(axis=(1, 2))
+        sp_ok = (sub.theta_ratio <= LIMIT_FACTOR).all(-1)
+        sp_ok &= (np.abs(sub.zetadot) <= self.vmax * LIMIT_FACTOR).all(-1)
         self.s_speed &= ~(valid & ~sp_ok).any(-1)
         self.s_cross |= (valid & sub.crossing).any(-1)
         self.s_reach &= ~(valid & ~sub.reach).any(-1)
@@ -569,7 +567,7 @@ class Core:
         """:meth:`fast_scores` of the envs ``idx`` (int array) as a dict of (len(idx),) arrays."""
         peak, stroke, speed = self.s_peak[idx], self.s_stroke[idx], self.s_speed[idx]
         cross, reach, nan = self.s_cross[idx], self.s_reach[idx], np.full(len(idx), math.nan)
-        return {"peak_effort_ratio": peak, "feasible": (peak <= 1.0) & stroke & speed & ~cross & reach,
+        return {"peak_effort_ratio": peak, "feasible": (peak <= LIMIT_FACTOR) & stroke & speed & ~cross & reach,
                 "min_rigidity": self.s_kmin[idx], "mean_rigidity": self.s_ksum[idx] / self.s_count[idx],
                 "stroke_ok": stroke, "speed_ok": speed, "singularity_crossing": cross,
                 "disturbed_final_error_mm": nan, "disturbed_final_error_deg": nan,
@@ -629,11 +627,6 @@ class Core:
     def motion(self, i: int):
         """The 1 ms record ``t, zeta, zetadot, zetaddot`` of env ``i``'s motion on ``task.sample_times()``."""
         task = self.tasks[i]
-        t = task.sample_times(SUB_DT)
         S = int(self.step_idx[i])
-        kk = np.clip(np.ceil(t / self.dt - _T_EPS).astype(int) - 1, 0, S - 1)
-        zh, vh = self.zeta_hist[i], self.v_hist[i]
-        acc = (vh[kk + 1] - vh[kk]) / self.dt
-        tau = (t - kk * self.dt)[:, None]
-        zeta = zh[kk] + vh[kk] * tau + 0.5 * acc * tau * tau
-        return t, zeta, vh[kk] + acc * tau, acc
+        return tuple(record_motion(task.sample_times(SUB_DT), 0.0, self.dt, self.zeta_hist[i, :S + 1],
+                                   self.v_hist[i, :S + 1]))

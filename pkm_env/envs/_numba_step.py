@@ -22,8 +22,10 @@ import math
 import numpy as np
 from numba import njit
 
+from .. import limits as _limits
 from ..evaluator import RobotConstants, cache
 from ..evaluator.numba_backend import FM, make_unpacker, quintic_nb, rotate, sample, sgn, unpack_robot
+from ..limits import LIMIT_FACTOR
 from . import _reward
 
 __all__ = ["step_nb", "rest_nb", "apply_action_nb", "reward_nb"]
@@ -238,7 +240,7 @@ def step_nb(kv, sv, offsets, action, zeta, zd, step_idx, X0, dX, T, kappa_s, det
     """
     kc, sc = unpack_robot(kv), unpack_step(sv)
     zmax, vmax = kc.zeta_max, sc.vmax
-    ztol, vtol = zmax * (1 + 1e-9), vmax * (1 + 1e-9)
+    ztol, vtol = zmax * LIMIT_FACTOR, vmax * LIMIT_FACTOR
     izmax, ivmax = 1.0 / zmax, 1.0 / vmax
     it0, it1, it2 = kc.inv_theta_speed0, kc.inv_theta_speed1, kc.inv_theta_speed2
     n, K = action.shape[0], offsets.shape[0]
@@ -284,17 +286,16 @@ def step_nb(kv, sv, offsets, action, zeta, zd, step_idx, X0, dX, T, kappa_s, det
                 W[(RA0 + 4) * B + j] = max(W[(RA0 + 4) * B + j], r4)
                 W[(RA0 + 5) * B + j] = max(W[(RA0 + 5) * B + j], r5)
                 smax = max(max(max(max(max(max(0.0, r0), r1), r2), r3), r4), r5)
-                W[UNR * B + j] = 1.0 if not reach else W[UNR * B + j]
+                valid = W[TS * B + j] + s <= W[TI * B + j] + 1e-9
+                W[UNR * B + j] = 1.0 if valid and not reach else W[UNR * B + j]
                 W[KMIN * B + j] = min(W[KMIN * B + j], kap)
                 sd = sgn(det)
                 cr = sd == 0.0 or sd * W[PREV * B + j] < 0.0
                 W[CROSS * B + j] = 1.0 if cr else W[CROSS * B + j]
                 W[PREV * B + j] = sd
                 az0, az1, az2 = abs(z0), abs(z1), abs(z2)
-                exit_ = az0 > zmax or az1 > zmax or az2 > zmax
-                W[SEXIT * B + j] = 1.0 if exit_ else W[SEXIT * B + j]
-                valid = W[TS * B + j] + s <= W[TI * B + j] + 1e-9
                 out = az0 > ztol or az1 > ztol or az2 > ztol
+                W[SEXIT * B + j] = 1.0 if valid and out else W[SEXIT * B + j]   # the termination: as the score
                 W[SSTROKE * B + j] = 0.0 if valid and out else W[SSTROKE * B + j]
                 W[ZUSE * B + j] = max(W[ZUSE * B + j], max(max(az0, az1), az2) * izmax)
                 tr0, tr1, tr2 = abs(td0) * it0, abs(td1) * it1, abs(td2) * it2
@@ -303,7 +304,7 @@ def step_nb(kv, sv, offsets, action, zeta, zd, step_idx, X0, dX, T, kappa_s, det
                                                                    tr1 if tr1 == tr1 else 1.0),
                                                                tr2 if tr2 == tr2 else 1.0))
                 W[SUSE * B + j] = max(W[SUSE * B + j], su)
-                sp_ok = (tr0 <= 1 + 1e-9 and tr1 <= 1 + 1e-9 and tr2 <= 1 + 1e-9
+                sp_ok = (tr0 <= LIMIT_FACTOR and tr1 <= LIMIT_FACTOR and tr2 <= LIMIT_FACTOR
                          and az0 <= vtol and az1 <= vtol and az2 <= vtol)
                 W[VPEAK * B + j] = max(W[VPEAK * B + j], smax) if valid else W[VPEAK * B + j]
                 W[SKMIN * B + j] = min(W[SKMIN * B + j], kap) if valid else W[SKMIN * B + j]
@@ -321,4 +322,4 @@ def step_nb(kv, sv, offsets, action, zeta, zd, step_idx, X0, dX, T, kappa_s, det
                         record, zh, vh, O, acc_mode)
 
 
-cache.guard(__name__.rsplit(".", 1)[-1], [rest_nb, step_nb], depends=[_reward.__file__])
+cache.guard(__name__.rsplit(".", 1)[-1], [rest_nb, step_nb], depends=[_reward.__file__, _limits.__file__])

@@ -21,8 +21,10 @@ import math
 import numpy as np
 from numba import njit
 
+from .. import limits as _limits
 from ..evaluator import cache
 from ..evaluator.numba_backend import FM, sample, unpack_robot
+from ..limits import LIMIT_FACTOR
 from ..task_bank import COL_DURATION, COL_START_ZETA, COL_X_END, COL_X_START
 
 __all__ = ["draw_nb", "reset_rows_nb", "scores_nb"]
@@ -34,8 +36,9 @@ def reset_rows_nb(kv, rows, ridx, idx, ztol, X0, dX, T, zeta, zd, step_idx, rati
     """Reset the envs ``idx`` (m,) int64 to the tasks of the bank rows ``rows[ridx]`` ((N, 14) float64, (m,)).
 
     ``kv``: ``np.array(kc)`` of the :class:`pkm_env.evaluator.RobotConstants`; ``ztol`` [m]: the stroke
-    with its tolerance, ``zeta_max (1 + 1e-9)``. The other arguments are ``Core``'s state arrays, written
-    at ``idx``: the path (X0, dX, T), the rest state (zeta at the task's start, zetadot 0, step 0), the
+    with its tolerance, ``zeta_max * LIMIT_FACTOR`` (:mod:`pkm_env.limits`). The other arguments are
+    ``Core``'s state arrays, written at ``idx``: the path (X0, dX, T), the rest state (zeta at the task's
+    start, zetadot 0, step 0), the
     efforts per unit zetaddot at t = 0 (L0), kappa, det, the reach margins and the running scores. The
     loop body is ``_numba_step.rest_nb``'s, written out (the same code compiles to the same round-off).
     """
@@ -110,7 +113,7 @@ def scores_nb(idx, terminated, s_peak, s_kmin, s_ksum, s_count, s_stroke, s_spee
         i = idx[j]
         peak, stroke, speed, cross, reach = s_peak[i], s_stroke[i], s_speed[i], s_cross[i], s_reach[i]
         F[0, i], F[1, i], F[2, i] = peak, s_kmin[i], s_ksum[i] / s_count[i]
-        Bo[0, i] = peak <= 1.0 and stroke and speed and not cross and reach and not terminated[i]
+        Bo[0, i] = peak <= LIMIT_FACTOR and stroke and speed and not cross and reach and not terminated[i]
         Bo[1, i], Bo[2, i], Bo[3, i] = stroke, speed, cross
         for r in range(4, 11):
             Bo[r, i] = True
@@ -122,4 +125,4 @@ def scores_nb(idx, terminated, s_peak, s_kmin, s_ksum, s_count, s_stroke, s_spee
     return alive
 
 
-cache.guard(__name__.rsplit(".", 1)[-1], [draw_nb, reset_rows_nb, scores_nb])
+cache.guard(__name__.rsplit(".", 1)[-1], [draw_nb, reset_rows_nb, scores_nb], depends=[_limits.__file__])

@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 from .. import start_search
 from ..errors import InvalidInputError
+from ..execution import State, check_state
 from ..robot import Robot
 from ..scores import score_motion
 from ..task_bank import COLUMNS, EXCLUDED_SEEDS, get_bank, training_seeds
@@ -25,6 +26,8 @@ __all__ = ["Redundant3PRRR", "draw_training_seed", "select_task", "TaskCache", "
            "terminated_scores", "check_task_sampling", "sampled_rows"]
 
 EPISODE_SCORE_MODES = ("exact", "fast", None)
+#: keys of ``reset(options=...)`` (``start_zeta``: the single env only)
+RESET_OPTIONS = ("task", "task_seed", "start_zeta")
 CROSSCHECK_MODES = (None, "pymunk")
 
 
@@ -170,9 +173,13 @@ def check_bank(task_bank, task_bank_dir):
 def select_task(spec, options, rng: np.random.Generator, cache: TaskCache, pool: int | None = None) -> Task:
     """The task of an episode from the constructor's ``task`` and ``reset(options=...)``."""
     options = {} if options is None else dict(options)
-    unknown = set(options) - {"task", "task_seed"}
+    unknown = set(options) - set(RESET_OPTIONS)
     if unknown:
-        raise InvalidInputError(f"reset options: unknown key(s) {sorted(unknown)}; valid: 'task', 'task_seed'")
+        raise InvalidInputError(f"reset options: unknown key(s) {sorted(unknown)}; valid: "
+                                f"{', '.join(map(repr, RESET_OPTIONS))}")
+    seed = options.get("task_seed")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0):
+        raise InvalidInputError(f"reset options: task_seed must be an integer >= 0, got {seed!r}")
     spec = options.get("task", spec)
     if isinstance(spec, Task):
         return spec
@@ -397,11 +404,15 @@ class Redundant3PRRR(gym.Env):
     `s` of the `random` tasks from the bank's *hard* ones, those whose `branch_bound` (the SPEC section 5
     bound on the minimum rigidity the start branch allows) is below `b`, and the rest from all of it,
     with one uniform draw per task as without it. `reset(options={"task": id_or_Task, "task_seed": s})`
-    picks the task of one episode (a seed outside the bank, e.g. a held-out one, is built by the same search).
+    picks the task of one episode (a seed outside the bank, e.g. a held-out one, is built by the same search;
+    `s` an integer >= 0). `options={"start_zeta": z}` starts the episode at rest at `z` (3,) [m] instead of
+    the task's `start_zeta` (a planner's own start, e.g. the `truncated` one's; within the stroke and
+    reachable at the path's first pose, else an error that names it).
 
     ## Episode End
     - Termination: a zeta leaves the stroke (`info["termination_reason"] == "stroke"`) or a chain cannot
-      close (`"unreachable"`) at some sub-sample.
+      close (`"unreachable"`) at a 1 ms sub-sample of the path (`t <= duration`), judged as the score
+      `stroke_ok` is, with the one tolerance of `pkm_env.limits` (round-off only).
     - Truncation: the end of the path, after `ceil(duration / dt)` steps (150 for the two benchmark
       tasks). The env truncates itself; the registered `max_episode_steps=300` (the longest `random`
       task) only bounds it. The final `info["episode_scores"]` holds the SPEC section 6 scores of the
@@ -471,7 +482,10 @@ class Redundant3PRRR(gym.Env):
         """Start an episode at the task's start configuration; see the class docstring."""
         super().reset(seed=seed)
         task = select_task(self.task_spec, options, self.np_random, self._tasks, self.task_pool)
-        self._core.reset(self._idx0, [task])
+        start_zeta = (options or {}).get("start_zeta")
+        if start_zeta is not None:           # another start configuration (a planner's own, e.g. truncated)
+            start_zeta = check_state(self.robot, task, State(0.0, start_zeta, np.zeros(3)), self.dt).zeta
+        self._core.reset(self._idx0, [task], start_zeta=None if start_zeta is None else start_zeta[None])
         if self._crosscheck is not None:
             self._crosscheck.reset(0)
         if self.render_mode == "human":

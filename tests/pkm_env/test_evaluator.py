@@ -215,5 +215,6 @@ def test_every_kernel_module_that_inlines_the_evaluator_is_guarded():
             pytest.skip("numba's cache directory is not writable here")
         stamp = index.parent / f"{mod.__name__.rsplit('.', 1)[-1]}.evaluator-stamp"
         assert stamp.is_file(), mod.__name__
-        depends = [pkm_env.envs._reward.__file__] if mod in (_numba_step, _numba_obs) else []
+        depends = ([pkm_env.envs._reward.__file__] if mod in (_numba_step, _numba_obs) else [])
+        depends += [pkm_env.limits.__file__] if mod in (_numba_step, _numba_vector) else []   # the tolerances
         assert not cache.guard(mod.__name__.rsplit(".", 1)[-1], [fn], depends=depends), mod.__name__
