@@ -1,10 +1,16 @@
-"""Each planner as a policy of the env: plan the episode's task on ``reset(task)``, replay its zetadot.
+"""Each planner as a policy of the env: plan the episode's task on ``reset(task)``, replay its actions.
 
 The env (``pkm_env/Redundant3PRRR-v0``) takes at each control step ``k`` (``dt``, default 10 ms) the
-command ``a_k`` in [-1, 1]^3 and reaches ``zetadot = a_k v_max`` linearly over the step. Replaying the
-plan therefore means commanding, for the step ending at ``t_{k+1}``, the planned ``zetadot(t_{k+1})``.
-An optional first-order tracking term brings the env's zeta back onto the plan with the time constant
-``tracking_time_s`` (off by default: a plain replay stays within micrometres of the plan):
+command ``a_k`` in [-1, 1]^3 and reaches ``zetadot = a_k v_max`` linearly over the step. A plan
+(:class:`planners.PlanResult`) is a sequence of such actions at the env's ``dt``, and its motion is the
+one the env executes with them (:mod:`pkm_env.execution`): the plain replay (the default) sends
+``plan.actions[k]`` at step ``k`` and the env performs, bit for bit, the motion the plan was scored on. A
+plan that starts at its own configuration (``truncated``) gives it as :attr:`PlannerPolicy.start_zeta`,
+where :func:`baselines.rollout.run_episode` starts the env. ``"mpc"`` runs in closed loop instead: it
+re-plans from the measured state every few steps (:class:`planners.mpc.RecedingHorizon`; in the nominal env
+the same actions as ``plan("mpc")``). An optional first-order tracking term brings
+the env's zeta back onto the plan with the time constant ``tracking_time_s`` (for noisy rollouts, where the
+env leaves the plan):
 
 ``a_k = [zetadot_p(t_{k+1}) + (zeta_p(t_{k+1}) - zeta_pred) / tracking_time_s] / v_max``, with
 ``zeta_pred = zeta_k + dt (zetadot_k + zetadot_p(t_{k+1})) / 2`` the zeta the plain replay would reach,
@@ -25,11 +31,14 @@ current episode, how many of the three axes were clipped (``label_clip_share`` t
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 import pkm_env
 from pkm_env.envs.action_modes import check_action_mode
-from planners import get_planner, plan
+from pkm_env.execution import State, step_ends
+from planners import CLOSED_LOOP, closed_loop, get_planner, plan
 
 from .acceleration_labels import AccelerationLabeler
 
@@ -94,17 +103,56 @@ class PlannerPolicy:
         self.planning_time_s = 0.0
         self._k = 0
         self._cache_key = None
+        self.controller = None              # "mpc": its closed-loop controller (planners.mpc.RecedingHorizon)
+        self._state = None
 
     def reset(self, task) -> None:
-        """Plan ``task`` (a :class:`pkm_env.tasks.Task`) and rewind to its first step."""
+        """Plan ``task`` (a :class:`pkm_env.tasks.Task`) and rewind to its first step.
+
+        ``"mpc"`` (:data:`planners.CLOSED_LOOP`) does not plan here: its controller
+        (:class:`planners.mpc.RecedingHorizon`) plans at the first step and re-plans from the measured state in
+        closed loop (:meth:`predict`).
+        """
+        self._task, self._k, self.clipped_history = task, 0, []
+        if self.planner in CLOSED_LOOP:
+            self.controller = closed_loop(self.planner, self.robot, task, self.dt, **self.options)
+            self._state = State(0.0, np.array(task.start_zeta, float), np.zeros(3))
+            self.planning_time_s = 0.0
+            return
         key = (task.task_id, task.seed, task.duration, tuple(task.X_start), tuple(task.X_end))
         if self._cache_key != key:       # the same task again (e.g. noisy copies of a demonstration): no replan
-            self.plan_result = plan(self.planner, self.robot, task, **self.options)
+            self.plan_result = plan(self.planner, self.robot, task, dt=self.dt, **self.options)
             self._cache_key = key
         self.planning_time_s = self.plan_result.planning_time_s
-        self._task = task
-        self._k = 0
-        self.clipped_history = []
+
+    @property
+    def start_zeta(self):
+        """(3,) [m] where the current plan starts (the env's start unless the planner picks its own), or None."""
+        return None if self.plan_result is None or self.controller is not None else self.plan_result.start.zeta
+
+    def _closed_loop(self, obs) -> np.ndarray:
+        """``"mpc"``: the controller's action from the measured state (the observation's zeta and zetadot).
+
+        The observation holds them in float32; where it agrees with the state the policy's own commands
+        predict (to float32 resolution), the prediction is used (the nominal env: the same numbers as
+        ``plan("mpc")``); where it does not (noise, another robot), the observation.
+        """
+        obs = np.asarray(obs, dtype=float)
+        if self.action_mode != "velocity":
+            raise pkm_env.InvalidInputError("the mpc policy commands the env's velocity mode")
+        measured_z, measured_v = obs[OBS_ZETA] * self.zmax, obs[OBS_ZETADOT] * self.vmax
+        st = self._state
+        if not (np.allclose(measured_z, st.zeta, rtol=0, atol=2e-7 * self.zmax)
+                and np.allclose(measured_v, st.zetadot, rtol=0, atol=2e-7 * self.vmax)):
+            st = State(st.t, measured_z, measured_v)
+        t0 = time.perf_counter()
+        a = self.controller.action(self._k, st)
+        self.planning_time_s += time.perf_counter() - t0
+        z, zd = step_ends(st.zeta, st.zetadot, np.clip(a.astype(np.float64), -1.0, 1.0)[None] * self.vmax, self.dt)
+        self._k += 1
+        self._state = State(self._k * self.dt, z[-1], zd[-1])
+        self.clipped_history.append(0)
+        return a
 
     @property
     def label_clip_share(self) -> float:
@@ -123,8 +171,15 @@ class PlannerPolicy:
 
         Returns ``(action (3,) float32 in [-1, 1], None)``. Advances the internal step counter.
         """
+        if self.controller is not None:
+            return self._closed_loop(obs), None
         if self.plan_result is None:
             raise RuntimeError("PlannerPolicy.predict before reset(task): the policy has no plan")
+        if self._labeler is None and self.tracking_time_s is None:     # the plain replay: the plan's own actions
+            k = min(self._k, len(self.plan_result.actions) - 1)
+            self.clipped_history.append(0)
+            self._k += 1
+            return np.array(self.plan_result.actions[k], dtype=np.float32), None
         obs = np.asarray(obs, dtype=float)
         t1 = (self._k + 1) * self.dt
         zeta_p, zd_p = self._at(t1)

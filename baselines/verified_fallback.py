@@ -21,8 +21,8 @@ with what the env will do with it: :class:`VerifiedFallback` keeps a copy of the
 **The first plan** (``reset(task)``): the network's rollout from the start, accepted without planning if it
 verifies and its minimum rigidity is at least ``accept_fraction`` times the task's ``branch_bound`` (the
 grid bound of SPEC section 5). Otherwise each planner of ``planners`` in turn (:data:`planners.PLANNERS`,
-from the task's start) until one verifies, its plan replayed as env actions: ``velocity`` mode commands
-the planned zetadot at each step's end (as :class:`baselines.planner_policy.PlannerPolicy`),
+from the task's start) until one verifies, its plan replayed as env actions: ``velocity`` mode sends the
+plan's own actions (:attr:`planners.PlanResult.actions`, as :class:`baselines.planner_policy.PlannerPolicy`),
 ``acceleration`` mode the action that selects the planned step acceleration inside the admissible
 interval (:func:`action_for_acceleration`). The first plan is the more rigid of the verified network
 rollout and the verified planner plan. If nothing verifies, the least violating complete candidate runs
@@ -224,7 +224,7 @@ class VerifiedFallback:
         self._stats["planner_calls"] += 1
         t0 = time.perf_counter()
         try:
-            res = plan(name, self.robot, task, **self.config.planner_options.get(name, {}))
+            res = plan(name, self.robot, task, dt=self.dt, **self.config.planner_options.get(name, {}))
         except (ValueError, ArithmeticError, RuntimeError, ImportError):   # a NaN iterate, casadi missing, ...
             self._stats["planner_failures"] += 1
             return None
@@ -235,10 +235,10 @@ class VerifiedFallback:
         if not np.isfinite(zd_end).all():
             self._stats["planner_failures"] += 1
             return None
-        if self._accel is None:                     # velocity: command the planned zetadot at each step's end
-            vmax = self.robot.params.zeta_speed_limit
-            actions = np.clip(zd_end / vmax, -1.0, 1.0).astype(np.float32)
-            return self._rollout(f"planner:{name}", lambda obs, k: actions[k], early_exit=False)
+        if self._accel is None:                     # velocity: the plan's own env actions
+            actions = res.actions
+            return self._rollout(f"planner:{name}", lambda obs, k: actions[min(k, len(actions) - 1)],
+                                 early_exit=False)
         return self._rollout(f"planner:{name}", lambda obs, k: self._accel_action(zd_end[k], k), early_exit=False)
 
     def _accel_action(self, zd_target, k):

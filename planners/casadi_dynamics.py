@@ -9,19 +9,42 @@ install hint.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 __all__ = ["require_casadi", "casadi_inverse_dynamics"]
 
 
 def require_casadi():
-    """The ``casadi`` module, or an ImportError naming the extra ``bench``."""
+    """The ``casadi`` module, or an ImportError naming the extra ``bench``.
+
+    CasADi's own OpenBLAS (under IPOPT's linear solver, MUMPS) is set to one thread on first use: its
+    round-off, and so the plans, then do not depend on the machine's core count or on ``OMP_NUM_THREADS``,
+    and two planning processes on two cores do not oversubscribe them.
+    """
     try:
         import casadi
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise ImportError('the IPOPT reference needs casadi: pip install "pkm-env[bench]" (or pip install casadi)'
                           ) from exc
+    _single_threaded_blas(casadi)
     return casadi
+
+
+@functools.lru_cache(maxsize=1)
+def _single_threaded_blas(casadi) -> bool:
+    """Set the OpenBLAS that CasADi ships (``libcasadi-tp-openblas``) to one thread; False if none is found."""
+    import ctypes
+    from pathlib import Path
+
+    for lib in sorted(Path(casadi.__file__).parent.glob("libcasadi-tp-openblas.so*")):
+        try:
+            ctypes.CDLL(str(lib)).openblas_set_num_threads(1)
+        except (OSError, AttributeError):  # pragma: no cover - another build of casadi
+            continue
+        return True
+    return False
 
 
 def casadi_inverse_dynamics(params):

@@ -50,7 +50,7 @@ class StageModel:
     Parameters
     ----------
     dt : (N,) array_like [s]
-        Interval lengths; node k is at ``t[k] = sum(dt[:k])``.
+        Interval lengths; node k is at ``t[k] = t0 + sum(dt[:k])``.
     reference : (N + 1, 3) array_like [m]
         The reference ``zeta_r`` at the nodes.
     w_track, w_acc, w_terminal, w_terminal_speed : float
@@ -65,6 +65,8 @@ class StageModel:
     w_rigidity, rigidity_floor : float
         Weight [1/s] of ``max(floor - r, 0)^2`` with ``r = 3 / cond_F(A_hat)`` (the IKR's smooth
         rigidity, >= kappa_inv) at the nodes: keeps the plan away from singularities.
+    t0 : float
+        [s] the time of node 0 (0 for a whole task; later for the rest of a task from a mid-episode state).
 
     """
 
@@ -72,11 +74,12 @@ class StageModel:
 
     def __init__(self, dt, reference, *, w_track=1e4, w_acc=1.0, w_terminal=1e3, w_terminal_speed=1e2,
                  robot=None, task=None, w_effort=0.0, w_speed=0.0, w_stroke=0.0, rho=0.98,
-                 w_rigidity=0.0, rigidity_floor=0.0):
+                 w_rigidity=0.0, rigidity_floor=0.0, t0=0.0):
         self.dt = np.asarray(dt, dtype=float)
         self.reference = np.asarray(reference, dtype=float)
         self.N = self.dt.size
-        self.t = np.concatenate([[0.0], np.cumsum(self.dt)])
+        self.t0 = float(t0)
+        self.t = self.t0 + np.concatenate([[0.0], np.cumsum(self.dt)])
         self.w_track, self.w_acc = float(w_track), float(w_acc)
         self.w_terminal, self.w_terminal_speed = float(w_terminal), float(w_terminal_speed)
         self.robot, self.task = robot, task

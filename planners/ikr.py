@@ -86,7 +86,7 @@ def plan_ikr(robot, task, *, gain: float = DEFAULTS["gain"], w_stroke: float = D
              d_stroke: float = DEFAULTS["d_stroke"], w_reach: float = DEFAULTS["w_reach"],
              d_reach: float = DEFAULTS["d_reach"], fd_step: float = DEFAULTS["fd_step"],
              substeps: int = DEFAULTS["substeps"], ramp_s: float = DEFAULTS["ramp_s"],
-             max_rate: float = DEFAULTS["max_rate"], zeta0=None):
+             max_rate: float = DEFAULTS["max_rate"], zeta0=None, t_start: float = 0.0):
     """Integrate ``zetadot = gain * grad phi`` along ``task``; returns a dict of the plan's fields.
 
     Parameters
@@ -106,6 +106,9 @@ def plan_ikr(robot, task, *, gain: float = DEFAULTS["gain"], w_stroke: float = D
         gradient times a high gain; 1 m/s is ~6 times the speed limit, so the reference still exceeds it).
     zeta0 : (3,) array_like, optional
         [m] start; default ``task.start_zeta``.
+    t_start : float
+        [s] where the flow starts (0: the whole path; later: the rest of the path from ``zeta0`` there,
+        sampled at the task's 1 ms samples from ``t_start``).
 
     """
     _require_positive(gain=gain, d_stroke=d_stroke, d_reach=d_reach, fd_step=fd_step, max_rate=max_rate)
@@ -115,11 +118,12 @@ def plan_ikr(robot, task, *, gain: float = DEFAULTS["gain"], w_stroke: float = D
     p = robot.params
     opts = dict(w_stroke=w_stroke, d_stroke=d_stroke, w_reach=w_reach, d_reach=d_reach)
     t = task.sample_times(PLAN_DT)
+    t = t[t >= float(t_start) - 1e-9]
     n = t.size
     h = (t[1] - t[0]) / int(substeps)
     z = np.array(task.start_zeta if zeta0 is None else zeta0, dtype=float)
     zmax = p.zeta_max
-    Xs = task.pose(np.arange((n - 1) * int(substeps) + 1) * h)[0]
+    Xs = task.pose(t[0] + np.arange((n - 1) * int(substeps) + 1) * h)[0]
 
     def rate(j, zz):
         # the projected gradient flow, limited so that a step of h cannot leave the stroke

@@ -25,7 +25,7 @@ import planners
 
 from .casadi_dynamics import casadi_inverse_dynamics, require_casadi
 from .ddp import rollout
-from .optimal import interval_grid, node_motion, plan_optimal
+from .optimal import plan_optimal
 from .optimal_nlp import build, kinematics_function
 
 __all__ = ["casadi_inverse_dynamics", "solve_ipopt", "IpoptResult", "maxmin_reference", "independent_check"]
@@ -186,26 +186,24 @@ def maxmin_reference(robot, task, *, n_intervals: int = 120, starts=("optimal", 
     (``n_intervals``, ``time_limit_s``, ``starts``).
     """
     t = task.sample_times(1e-3)
-    n = t.size - 1
-    N = min(int(n_intervals), n)
-    counts, dt, tp = interval_grid(n, N, t[1] - t[0])
-    tn = tp[0::2]
+    N = min(int(n_intervals), t.size - 1)
     t0 = time.perf_counter()
-    build(robot.params, N, "linear", "ipopt", 1e-4, float(tol), int(max_iter), (), time_limit_s is not None)
+    build(robot.params, N, "linear", "ipopt", 1e-4, float(tol), int(max_iter), (), True, elastic=True)
     setup = time.perf_counter() - t0
-    opts = dict(n_intervals=N, rho_effort=1.0, rho_speed=1.0, rho_stroke=1.0, linear_tol=linear_tol, tol=tol,
-                max_iter=max_iter, max_outer=max_outer, solver_options=(), time_limit_s=time_limit_s,
-                time_limit_clock="cpu")
+    # a grid of whole milliseconds (dt = 1 ms: finer than the env's 10 ms steps), the limits at their full values
+    opts = dict(dt=1e-3, n_intervals=N, rho_effort=1.0, rho_speed=1.0, rho_stroke=1.0, linear_tol=linear_tol,
+                tol=tol, max_iter=max_iter, max_outer=max_outer, solver_options=(), time_limit_s=time_limit_s,
+                time_limit_clock="cpu", max_total_iter=10**6)
     runs, cands, total = [], [], 0.0
     for name in starts:
         t1 = time.perf_counter()
         if name in ("dp", "hold"):
             start_s = 0.0
-            out = plan_optimal(robot, task, start=name, fallback=False, **opts)
+            out = plan_optimal(robot, task, guesses=(name,), **opts)
         else:
             res = planners.plan(name, robot, task)
             start_s = time.perf_counter() - t1
-            out = plan_optimal(robot, task, warm=node_motion(res.t, res.zeta, res.zetadot, tn), fallback=False, **opts)
+            out = plan_optimal(robot, task, warm=res, guesses=(), **opts)
         wall = time.perf_counter() - t1
         total += wall
         d = out["diagnostics"]

@@ -106,12 +106,15 @@ def path_bound(robot, task, *, n_samples: int = 100, grid_points: int = 21, star
                        grid_best=np.max(K, axis=1))
 
 
-def dp_start(robot, task, times, *, grid_points: int = 25, slack: float = 0.02):
-    """Grid motion (len(times), 3) [m] from ``task.start_zeta`` maximising min kappa_inv (module docstring).
+def dp_start(robot, task, times, *, grid_points: int = 25, slack: float = 0.02, zeta0=None):
+    """Grid motion (len(times), 3) [m] from ``zeta0`` maximising min kappa_inv (module docstring).
 
-    times : (S,) [s] increasing sample times from 0; between consecutive samples each zeta moves at most
-    ``floor(v_max dt / spacing)`` grid cells (at least one). Returns ``(zeta (S, 3), kappa_min)``.
+    times : (S,) [s] increasing sample times (from 0, or from the time of a mid-episode ``zeta0``); between
+    consecutive samples each zeta moves at most ``floor(v_max dt / spacing)`` grid cells (at least one).
+    ``zeta0`` (3,) [m]: the zeta at ``times[0]`` (default ``task.start_zeta``). Returns ``(zeta (S, 3),
+    kappa_min)``.
     """
+    zeta0 = np.asarray(task.start_zeta if zeta0 is None else zeta0, float)
     from scipy.ndimage import maximum_filter
 
     p = robot.params
@@ -120,7 +123,7 @@ def dp_start(robot, task, times, *, grid_points: int = 25, slack: float = 0.02):
     spacing = ax[1] - ax[0]
     times = np.asarray(times, float)
     X = task.pose(times)[0]
-    start = tuple(int(np.argmin(np.abs(ax - z))) for z in task.start_zeta)
+    start = tuple(int(np.argmin(np.abs(ax - z))) for z in zeta0)
     radius = [max(1, int(np.floor(p.zeta_speed_limit * dt / spacing))) for dt in np.diff(times)]
     # kappa only in the box of cells reachable from the start by sample j (elsewhere 0: no motion gets there,
     # so both passes give the same result as with kappa everywhere, at a fraction of the evaluations)
@@ -160,12 +163,12 @@ def dp_start(robot, task, times, *, grid_points: int = 25, slack: float = 0.02):
         ptrs.append(bptr)
     cur = int(np.argmax(S))
     if not np.isfinite(S.ravel()[cur]):
-        return np.tile(task.start_zeta, (len(times), 1)), kmin
+        return np.tile(zeta0, (len(times), 1)), kmin
     path = [cur]
     for bptr in reversed(ptrs):
         cur = int(bptr.ravel()[cur])
         path.append(cur)
     path = path[::-1]
     zeta = Z[np.array(path)]
-    zeta[0] = task.start_zeta
+    zeta[0] = zeta0
     return zeta, kmin

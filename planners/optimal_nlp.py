@@ -44,11 +44,12 @@ _WARM_MAX_ITER = 60
 
 
 def _deadline_callback(n_x: int, n_g: int, n_p: int):
-    """An IPOPT iteration callback that stops the solve once ``clock()`` passes its ``deadline``.
+    """An IPOPT iteration callback that stops the solve after ``max_iter`` iterations or at a ``deadline``.
 
-    IPOPT's own ``max_wall_time`` is fixed when the solver is built; this one is set per call (the
-    attributes ``deadline`` [s], ``inf`` for none, and ``clock``, ``time.perf_counter`` for wall time or
-    ``time.process_time`` for CPU time). A stopped solve returns the status ``User_Requested_Stop`` and its
+    IPOPT's own ``max_iter`` and ``max_wall_time`` are fixed when the solver is built; these are set per
+    call (the attributes ``max_iter``, ``deadline`` [s], ``inf`` for none, and ``clock``,
+    ``time.perf_counter`` for wall time or ``time.process_time`` for CPU time; ``calls`` counts the
+    iterations of the current solve). A stopped solve returns the status ``User_Requested_Stop`` and its
     last iterate.
     """
     ca = require_casadi()
@@ -57,6 +58,8 @@ def _deadline_callback(n_x: int, n_g: int, n_p: int):
         def __init__(self):
             ca.Callback.__init__(self)
             self.deadline = float("inf")
+            self.max_iter = float("inf")
+            self.calls = 0
             self.clock = time.perf_counter
             self.construct("deadline", {})
 
@@ -77,7 +80,8 @@ def _deadline_callback(n_x: int, n_g: int, n_p: int):
             return ca.Sparsity(0, 0) if n is None else ca.Sparsity.dense(n)
 
         def eval(self, arg):
-            return [1 if self.clock() > self.deadline else 0]
+            self.calls += 1
+            return [1 if self.calls > self.max_iter or self.clock() > self.deadline else 0]
 
     return Deadline()
 
@@ -86,7 +90,8 @@ def kinematics_function(params):
     """CasADi Function ``(zeta, X) -> (rows (3, 3), d2 (3,))``: rows of ``A_hat / l3`` and squared chain spans.
 
     Algebraic (no atan2): ``theta = atan2(r) + sigma acos-form``, ``B = A + l2 u(theta)``,
-    ``u(beta) = (C - B) / l3``.
+    ``u(beta) = (C - B) / l3``. NaN where a chain cannot close: IPOPT then cuts its step back (a barrier
+    at the reach limit), so every start must be reachable at the rigidity points.
     """
     ca = require_casadi()
     p = params
@@ -201,10 +206,12 @@ class MaxMinNLP:
     """
 
     def __init__(self, params, N: int, *, effort_model: str = "linear", solver: str = "ipopt", w_acc: float = 1e-4,
-                 tol: float = 1e-6, max_iter: int = 300, print_level: int = 0, options=(), deadline: bool = False):
+                 tol: float = 1e-6, max_iter: int = 300, print_level: int = 0, options=(), deadline: bool = False,
+                 elastic: bool = False):
         ca = require_casadi()
         t0 = time.perf_counter()
         self.params, self.N, self.solver_name, self.effort_model = params, int(N), solver, effort_model
+        self.elastic = bool(elastic)
         N = self.N
         P = 2 * N + 1
         self.n_points = P
@@ -217,12 +224,16 @@ class MaxMinNLP:
         if effort_model == "linear":
             lin_ref, lin_r0, lin_J = ca.MX.sym("ref", 9, E), ca.MX.sym("r0", 6, E), ca.MX.sym("J", 6 * 9, E)
             pars += [ca.reshape(lin_ref, -1, 1), ca.reshape(lin_r0, -1, 1), ca.reshape(lin_J, -1, 1)]
+        penalty = ca.MX.sym("penalty")
+        if self.elastic:
+            pars.append(penalty)
         par = ca.vertcat(*pars)
         xs = ca.MX.sym("x", 6, N + 1)
         us = ca.MX.sym("u", 3, N)
         lam = ca.MX.sym("lam", P)
         tau = ca.MX.sym("tau")
-        w = ca.vertcat(ca.reshape(xs, -1, 1), ca.reshape(us, -1, 1), lam, tau)
+        slack = ca.MX.sym("slack", E if self.elastic else 0)
+        w = ca.vertcat(ca.reshape(xs, -1, 1), ca.reshape(us, -1, 1), lam, tau, slack)
         h = ca.repmat(ca.reshape(dt, 1, -1), 3, 1)
         z, zd = xs[:3, :N], xs[3:, :N]
         g_dyn = ca.vertcat(xs[:3, 1:] - (z + h * zd + 0.5 * h * h * us), xs[3:, 1:] - (zd + h * us))
@@ -245,8 +256,14 @@ class MaxMinNLP:
         else:
             g_eff = fe(ze, zde, ue, lin_ref, lin_r0, lin_J)
         f = -tau + w_acc * ca.sum1(ca.sum2(h * us**2))
-        groups = [("dyn", ca.reshape(g_dyn, -1, 1)), ("point", ca.reshape(g_pt, -1, 1)),
-                  ("effort", ca.reshape(g_eff, -1, 1)), ("mid_stroke", ca.reshape(zm, -1, 1))]
+        groups = [("dyn", ca.reshape(g_dyn, -1, 1)), ("point", ca.reshape(g_pt, -1, 1))]
+        if self.elastic:      # |r| <= rho + s per effort point (s >= 0, one per point), s priced in the objective
+            srow = ca.repmat(ca.reshape(slack, 1, -1), 6, 1)
+            groups += [("effort", ca.reshape(g_eff - srow, -1, 1)), ("effort_lo", ca.reshape(g_eff + srow, -1, 1))]
+            f = f + penalty * ca.sum1(slack)
+        else:
+            groups += [("effort", ca.reshape(g_eff, -1, 1))]
+        groups += [("mid_stroke", ca.reshape(zm, -1, 1))]
         self._slices, g, start = {}, [], 0
         for name, v in groups:
             self._slices[name] = slice(start, start + v.shape[0])
@@ -282,20 +299,35 @@ class MaxMinNLP:
         self.setup_time_s = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ layout
-    def pack(self, xs, us, lam, tau):
-        """Flat ``w`` from states (N + 1, 6), controls (N, 3), lam (P,), tau."""
+    @property
+    def n_slack(self) -> int:
+        """Elastic slacks of the effort points (``3 N``; 0 for a solver built without ``elastic``)."""
+        return 3 * self.N if self.elastic else 0
+
+    def pack(self, xs, us, lam, tau, slack=None):
+        """Flat ``w`` from states (N + 1, 6), controls (N, 3), lam (P,), tau (and the slacks, default 0)."""
+        s = np.zeros(self.n_slack) if slack is None else np.asarray(slack, float).ravel()
         return np.concatenate([np.asarray(xs, float).ravel(), np.asarray(us, float).ravel(),
-                               np.asarray(lam, float).ravel(), [float(tau)]])
+                               np.asarray(lam, float).ravel(), [float(tau)], s])
 
     def unpack(self, w):
         """States (N + 1, 6), controls (N, 3), lam (P,) and tau from a flat ``w``."""
         N = self.N
         w = np.asarray(w, float).ravel()
         a, b = 6 * (N + 1), 6 * (N + 1) + 3 * N
-        return w[:a].reshape(N + 1, 6), w[a:b].reshape(N, 3), w[b:b + self.n_points], float(w[-1])
+        return (w[:a].reshape(N + 1, 6), w[a:b].reshape(N, 3), w[b:b + self.n_points],
+                float(w[b + self.n_points]))
+
+    def slack(self, w) -> np.ndarray:
+        """The elastic slacks (3 N,) of a flat ``w`` (effort points in :attr:`effort_pose_index` order)."""
+        w = np.asarray(w, float).ravel()
+        return w[w.size - self.n_slack:]
 
     def bounds(self, x0, *, rho_effort, rho_speed, rho_stroke, margin, terminal_rest):
-        """``lbx, ubx, lbg, ubg`` for a start ``x0`` (6,); the fractions ``rho_*`` must be in (0, 1]."""
+        """``lbx, ubx, lbg, ubg`` for a start ``x0`` (6,); the fractions ``rho_*`` must be in (0, 1].
+
+        ``margin`` [m]: the reach margin, one for all rigidity points or one per point (P,).
+        """
         for name, rho in (("rho_effort", rho_effort), ("rho_speed", rho_speed), ("rho_stroke", rho_stroke)):
             if not 0.0 < rho <= 1.0:
                 raise ValueError(f"{name} = {rho!r}: the fraction of the limit must be in (0, 1]")
@@ -308,8 +340,9 @@ class MaxMinNLP:
         xl[0] = xu[0] = x0
         if terminal_rest:
             xl[N, 3:] = xu[N, 3:] = 0.0
-        lbx = np.concatenate([xl.ravel(), np.full(3 * N, -np.inf), np.full(P, 1e-6), [0.0]])
-        ubx = np.concatenate([xu.ravel(), np.full(3 * N, np.inf), np.full(P, np.inf), [1.0]])
+        ns = self.n_slack
+        lbx = np.concatenate([xl.ravel(), np.full(3 * N, -np.inf), np.full(P, 1e-6), [0.0], np.zeros(ns)])
+        ubx = np.concatenate([xu.ravel(), np.full(3 * N, np.inf), np.full(P, np.inf), [1.0], np.full(ns, np.inf)])
         lbg = np.zeros(self.n_g)
         ubg = np.full(self.n_g, np.inf)
         lbg[self._slices["dyn"]] = 0.0
@@ -317,33 +350,49 @@ class MaxMinNLP:
         s = self._slices["mid_stroke"]
         lbg[s], ubg[s] = -rho_stroke * zeta_max, rho_stroke * zeta_max
         s = self._slices["effort"]
-        lbg[s], ubg[s] = -rho_effort, rho_effort
+        lbg[s], ubg[s] = (-np.inf if self.elastic else -rho_effort), rho_effort
+        if self.elastic:
+            lbg[self._slices["effort_lo"]] = -rho_effort
         pt = np.zeros((P, 10), dtype=bool)
         pt[:, 6:9] = True
         idx = np.arange(self._slices["point"].start, self._slices["point"].stop).reshape(P, 10)[pt]
-        lbg[idx] = (abs(p.l2 - p.l3) + margin) ** 2
-        ubg[idx] = (p.l2 + p.l3 - margin) ** 2
+        m = np.repeat(np.broadcast_to(np.asarray(margin, float), (P,)), 3)       # per point, its 3 chains
+        lbg[idx] = (abs(p.l2 - p.l3) + m) ** 2
+        ubg[idx] = (p.l2 + p.l3 - m) ** 2
         return lbx, ubx, lbg, ubg
 
     def solve(self, w0, dt, poses, x0, sign, *, rho_effort, rho_speed, rho_stroke, margin, terminal_rest,
-              linear=None, lam_g0=None, lam_x0=None, deadline=None, clock=time.perf_counter):
+              linear=None, lam_g0=None, lam_x0=None, deadline=None, clock=time.perf_counter, penalty: float = 10.0,
+              max_iter=None, box=None):
         """Solve from ``w0``; returns ``(w, info)`` with the solver's status, iterations and times.
 
         dt : (N,) [s]; poses : (P, 9) ``X, Xdot, Xddot`` at the rigidity points; x0 : (6,) the start;
         sign : +1 or -1, the branch; ``linear = (ref (E, 9), r0 (E, 6), J (E, 6, 9))`` for the linear
         effort model; ``deadline`` [s on ``clock``, wall time by default]: stop IPOPT there (the solver must
-        be built with ``deadline=True``; the status is then ``User_Requested_Stop``).
+        be built with ``deadline=True``; the status is then ``User_Requested_Stop``); ``penalty``: the price of
+        a unit of elastic slack in the objective (a solver built with ``elastic=True``); ``max_iter``: stop
+        after that many iterations (below the built cap; needs ``deadline=True`` too); ``box``: further
+        bounds ``(lo, hi)`` on the states (N + 1, 6) and controls (N, 3) (a trust region, an acceleration
+        box), intersected with the limits (the start state stays fixed).
         """
-        if deadline is not None and self._deadline is None:
-            raise ValueError("deadline needs a solver built with deadline=True")
+        if (deadline is not None or max_iter is not None) and self._deadline is None:
+            raise ValueError("deadline and max_iter need a solver built with deadline=True")
         parts = [np.asarray(dt, float), np.asarray(poses, float).ravel(), [float(sign)]]
         if self.effort_model == "linear":
             ref, r0, J = (np.asarray(a, float) for a in linear)
             # CasADi reshapes column-major: J (6, 9) per point flattens column by column
             parts += [ref.ravel(), r0.ravel(), np.transpose(J, (0, 2, 1)).ravel()]
+        if self.elastic:
+            parts.append([float(penalty)])
         par = np.concatenate(parts)
         lbx, ubx, lbg, ubg = self.bounds(np.asarray(x0, float), rho_effort=rho_effort, rho_speed=rho_speed,
                                          rho_stroke=rho_stroke, margin=margin, terminal_rest=terminal_rest)
+        if box is not None:
+            n_xu = 6 * (self.N + 1) + 3 * self.N
+            lo, hi = (np.concatenate([np.asarray(a[0], float).ravel(), np.asarray(a[1], float).ravel()]) for a in box)
+            lo[:6], hi[:6] = lbx[:6], ubx[:6]
+            lbx[:n_xu], ubx[:n_xu] = np.maximum(lbx[:n_xu], lo), np.minimum(ubx[:n_xu], hi)
+            ubx[:n_xu] = np.maximum(ubx[:n_xu], lbx[:n_xu])
         w0 = np.clip(np.asarray(w0, float), lbx, ubx)
         kw = dict(x0=w0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
         if lam_g0 is not None:
@@ -354,12 +403,18 @@ class MaxMinNLP:
         solver = self._warm_solver if warm else self._solver
         if self._deadline is not None:
             self._deadline.deadline = float("inf") if deadline is None else float(deadline)
+            self._deadline.max_iter = float("inf") if max_iter is None else int(max_iter)
+            self._deadline.calls = 0
             self._deadline.clock = clock
         t0 = time.perf_counter()
         sol = solver(**kw)
         wall = time.perf_counter() - t0
         st = solver.stats()
-        info = dict(status=str(st.get("return_status")), success=bool(st.get("success")),
+        status = str(st.get("return_status"))
+        if status == "User_Requested_Stop" and self._deadline is not None and self._deadline.calls > \
+                self._deadline.max_iter:
+            status = "Iteration_Cap"          # stopped by max_iter (not by the deadline)
+        info = dict(status=status, success=bool(st.get("success")),
                     iterations=int(st.get("iter_count", -1)), solve_time_s=wall, objective=float(sol["f"]),
                     lam_g=np.asarray(sol["lam_g"]).ravel(), lam_x=np.asarray(sol["lam_x"]).ravel())
         return np.asarray(sol["x"]).ravel(), info
@@ -367,11 +422,12 @@ class MaxMinNLP:
 
 @functools.lru_cache(maxsize=32)
 def build(params, N: int, effort_model: str = "linear", solver: str = "ipopt", w_acc: float = 1e-4,
-          tol: float = 1e-6, max_iter: int = 300, options: tuple = (), deadline: bool = False) -> MaxMinNLP:
+          tol: float = 1e-6, max_iter: int = 300, options: tuple = (), deadline: bool = False,
+          elastic: bool = False) -> MaxMinNLP:
     """The cached :class:`MaxMinNLP` for these parameters (built on first use in the process).
 
     ``options``: extra solver options as a tuple of ``(name, value)`` pairs (hashable, for the cache);
     ``deadline``: build the per-call wall-time limit (see :meth:`MaxMinNLP.solve`).
     """
     return MaxMinNLP(params, N, effort_model=effort_model, solver=solver, w_acc=w_acc, tol=tol, max_iter=max_iter,
-                     options=options, deadline=deadline)
+                     options=options, deadline=deadline, elastic=elastic)

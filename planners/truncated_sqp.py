@@ -6,7 +6,8 @@
 (the paper's max torque, made unit free, in epigraph form), ``|zeta| <= zeta_max`` (bounds; the quintic
 stays between its end values), every chain reachable with a margin of at least ``reach_margin`` along the
 whole path, no sign change of ``det(A_hat)`` between samples, and the zeta speed limit (the quintic's
-peak rate ``1.875 |zeta_f - zeta_i| / T``). The planner chooses its own start (multi-start SLSQP).
+peak rate ``1.875 |zeta_f - zeta_i| / T``). The planner chooses its own start (multi-start SLSQP): its
+result's ``start`` is ``zeta_i`` at rest, where the env is started to execute it.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
+from pkm_env.execution import State
 from pkm_env.tasks import quintic, rigidity_grid, zeta_grid
 
 from . import _require_positive
@@ -143,7 +145,9 @@ def plan_truncated(robot, task, *, n_samples: int = 76, reach_margin: float = 2e
     else:
         x, success, message = best[0][:6], True, str(best[2].message)
     zeta, zetadot, zetaddot = quintic_motion(task, t, x[:3], x[3:6])
+    # the plan starts at rest at its own zeta_i (the paper's choice): the env is started there to execute it
     return dict(t=t, zeta=zeta, zetadot=zetadot, zetaddot=zetaddot, nit=nit, success=success, message=message,
+                start=State(0.0, np.array(x[:3], float), np.zeros(3)),
                 planning_time_s=time.perf_counter() - t0,
                 settings=dict(n_samples=int(n_samples), reach_margin=reach_margin, speed_limit=speed_limit,
                               maxiter=int(maxiter), ftol=ftol, n_starts=len(starts)),

@@ -11,20 +11,24 @@ from pkm_env.scores import score_motion
 
 
 def test_replayed_plan_is_the_plan(robot):
-    """The env's motion under the replayed ddp-effort plan equals the plan; so do its scores."""
+    """The env's motion under the replayed ddp-effort plan is the plan's motion (one judge); so are its scores."""
     env = gym.make("pkm_env/Redundant3PRRR-v0", task="rotate-singular", episode_scores="exact")   # 1 ms record
     policy = PlannerPolicy("ddp-effort")
     ep = run_episode(env, policy, "rotate-singular")
     p = policy.plan_result
     assert ep.truncations[-1] and not ep.terminations.any() and len(ep) == 150
+    np.testing.assert_array_equal(ep.actions, p.actions)                       # the plan's own actions
     np.testing.assert_allclose(ep.motion["t"], p.t)
-    assert np.abs(ep.motion["zeta"] - p.zeta).max() < 1e-4                     # [m]: within 0.1 mm
+    assert np.abs(ep.motion["zeta"] - p.zeta).max() < 1e-12                    # [m]: round-off only
+    assert np.abs(ep.motion["zetadot"] - p.zetadot).max() < 1e-12
     plan_scores = score_motion(robot, env.unwrapped.task, p.t, p.zeta, p.zetadot, p.zetaddot,
                                disturbance=False).as_dict()
     env_scores = ep.final_info["episode_scores"]
     assert env_scores["feasible"] == plan_scores["feasible"]
-    assert env_scores["peak_effort_ratio"] == pytest.approx(plan_scores["peak_effort_ratio"], rel=0.05)
-    assert env_scores["min_rigidity"] == pytest.approx(plan_scores["min_rigidity"], abs=0.01)
+    assert env_scores["peak_effort_ratio"] == pytest.approx(plan_scores["peak_effort_ratio"], rel=1e-9)
+    assert env_scores["min_rigidity"] == pytest.approx(plan_scores["min_rigidity"], abs=1e-9)
+    # the planner's own 1 ms motion, which the actions replay at 10 ms steps, stays within 0.1 mm of it
+    assert np.abs(p.native.zeta - p.zeta).max() < 1e-4
     # a reset onto the same task replays the kept plan
     plan_before = policy.plan_result
     run_episode(env, policy, "rotate-singular")

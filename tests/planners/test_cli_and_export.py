@@ -67,7 +67,7 @@ def test_plan_command_writes_npz_and_csv(tmp_path, capsys):
 
 def test_epos2_points_against_the_model(robot):
     task = pkm_env.make_task("rotate-singular")
-    plan = planners.plan("ikr", robot, task)
+    plan = planners.plan("truncated", robot, task)        # within the speed limit: a smooth executed motion
     pts = epos2_points(robot, task, plan, period_ms=10)
     assert pts["t"].size == 151 and np.sum(pts["time_step_ms"]) == 1500 and pts["time_step_ms"][-1] == 0
     X, _, _ = task.pose(pts["t"])
@@ -88,7 +88,7 @@ def test_epos2_points_against_the_model(robot):
 
 def test_epos2_end_off_the_period_grid(robot, tmp_path):
     task = pkm_env.make_task("random", seed=0)          # 2.213 s: the end is not on a 10 ms grid
-    plan = planners.plan("ikr", robot, task)
+    plan = planners.plan("ddp-effort", robot, task)
     pts = epos2_points(robot, task, plan, period_ms=10)
     assert pts["t"][-1] == pytest.approx(task.duration)
     assert np.sum(pts["time_step_ms"]) == round(task.duration * 1000)

@@ -1,6 +1,8 @@
 """The paper's three findings (section 5) on both benchmark tasks with the default robot, with margins.
 
-See docs/planners.md for the table these assertions summarise.
+See docs/planners.md for the table these assertions summarise. The findings are about the paper's methods,
+so they judge each planner's own motion (``PlanResult.native``, before it becomes env actions: the env's
+velocity command cannot exceed the speed limit that the high-gain IKR exceeds).
 """
 
 import functools
@@ -13,10 +15,10 @@ BENCH = ["rotate-singular", "line-singular"]
 
 
 @pytest.fixture
-def scored(planned):
+def scored(native_plan):
     @functools.lru_cache(maxsize=None)
     def get(name, task_id, disturbance=False):
-        robot, task, res = planned(name, task_id)
+        robot, task, res = native_plan(name, task_id)
         return score_motion(robot, task, res.t, res.zeta, res.zetadot, res.zetaddot, disturbance=disturbance)
     return get
 
@@ -35,7 +37,7 @@ def test_high_gain_ikr_keeps_rigidity(scored, task_id):
     assert s.min_rigidity > 0.9 and not s.singularity_crossing
 
 
-def test_high_gain_ikr_exceeds_zeta_force_limit_on_line_singular(planned, scored):
+def test_high_gain_ikr_exceeds_zeta_force_limit_on_line_singular(scored):
     s = scored("ikr", "line-singular")
     assert s.peak_effort_ratio > 2.0                      # the paper: ~1000 N against 500 N
     assert s.effort_ratio[:, 3:].max() == s.peak_effort_ratio   # it is a zeta force

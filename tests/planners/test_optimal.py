@@ -8,7 +8,7 @@ from pkm_env.scores import score_motion
 
 pytest.importorskip("casadi")
 
-from planners.optimal import effort_model, interval_grid, node_motion  # noqa: E402
+from planners.optimal import effort_model, node_motion, step_grid  # noqa: E402
 from planners.optimal_bound import dp_start, path_bound  # noqa: E402
 from planners.optimal_nlp import effort_constraints, kinematics_function, point_constraints, psd_coefficients  # noqa: E402,E501
 
@@ -26,9 +26,13 @@ def test_plan_respects_every_limit_at_1ms(planned, task_id):
     np.testing.assert_allclose(res.zetadot[0], 0.0, atol=1e-12)
     # the samples are one piecewise-constant-acceleration motion (the environment's convention)
     dt = np.diff(res.t)[:, None]
-    np.testing.assert_allclose(res.zetadot[1:], res.zetadot[:-1] + dt * res.zetaddot[:-1], atol=1e-10)
-    np.testing.assert_allclose(res.zeta[1:], res.zeta[:-1] + dt * res.zetadot[:-1] + 0.5 * dt**2 * res.zetaddot[:-1],
+    np.testing.assert_allclose(res.zetadot[1:], res.zetadot[:-1] + dt * res.zetaddot[1:], atol=1e-10)
+    np.testing.assert_allclose(res.zeta[1:], res.zeta[:-1] + dt * res.zetadot[:-1] + 0.5 * dt**2 * res.zetaddot[1:],
                                atol=1e-10)
+    # a plan in env actions: one per control step, and the acceleration changes only at step boundaries
+    assert res.native is None and res.actions.shape == (150, 3) and res.actions.dtype == np.float32
+    acc = res.zetaddot[1:].reshape(150, 10, 3)
+    assert np.abs(acc - acc[:, :1]).max() < 1e-9
 
 
 @pytest.mark.parametrize("task_id", TASKS)
@@ -180,9 +184,12 @@ def test_effort_model_jacobian_against_central_differences(robot, rng):
     np.testing.assert_allclose(out, r0[k] + J[k] @ np.r_[np.full(3, 1e-3), np.zeros(6)], atol=1e-12)
 
 
-def test_interval_grid_and_node_motion_round_trip():
-    counts, dt, tp = interval_grid(1500, 40, 1e-3)
+def test_step_grid_and_node_motion_round_trip():
+    counts, dt, tp = step_grid(1500, 40, 1e-3)
     assert counts.sum() == 1500 and counts.max() - counts.min() <= 1 and tp[-1] == pytest.approx(1.5)
+    c10, h10, tp10 = step_grid(200, 30, 0.01, t0=0.4)        # whole env steps from a mid-episode start
+    assert c10.sum() == 200 and np.all(np.isin(c10, (6, 7))) and tp10[0] == 0.4 and tp10[-1] == pytest.approx(2.4)
+    np.testing.assert_allclose(h10, 0.01 * c10)
     t = np.linspace(0, 1.5, 1501)
     zeta = np.stack([np.sin(t), t**2, np.cos(t)], 1)
     xs, us = node_motion(t, zeta, np.stack([np.cos(t), 2 * t, -np.sin(t)], 1), tp[0::2])
@@ -228,12 +235,12 @@ def test_nlp_assembly_matches_the_numpy_model(robot, model):
     import casadi as ca
 
     from planners._common import zoh_rollout
-    from planners.optimal import _lam_tau, _point_states, _true_ratios
     from planners.optimal_nlp import MaxMinNLP
+    from planners.optimal_sqp import lam_tau, point_states, true_ratios
 
     task = pkm_env.make_task("rotate-singular")
     N = 3
-    counts, dt, tp = interval_grid(1500, N, 1e-3)
+    counts, dt, tp = step_grid(1500, N, 1e-3)
     poses = np.concatenate(task.pose(tp), axis=1)
     us = np.array([[0.3, 0.2, 0.1], [-0.1, 0.0, 0.2], [0.05, -0.2, 0.0]])
     xs = [np.r_[task.start_zeta, np.zeros(3)]]
@@ -241,8 +248,8 @@ def test_nlp_assembly_matches_the_numpy_model(robot, model):
         z, zd = zoh_rollout(xs[-1][:3], xs[-1][3:], us[k:k + 1], dt[k])
         xs.append(np.r_[z[-1], zd[-1]])
     xs = np.array(xs)
-    zp, ze, zde, ue = _point_states(xs, us, dt)
-    lam, tau = _lam_tau(robot, poses[:, :3], zp)
+    zp, ze, zde, ue = point_states(xs, us, dt)
+    lam, tau = lam_tau(robot, poses[:, :3], zp)
     nlp = MaxMinNLP(robot.params, N, effort_model=model)
     pe = poses[nlp.effort_pose_index]
     parts = [dt, poses.ravel(), [float(task.branch_sign)]]
@@ -253,7 +260,7 @@ def test_nlp_assembly_matches_the_numpy_model(robot, model):
     out = np.asarray(g(nlp.pack(xs, us, lam, tau), np.concatenate(parts))).ravel()
     np.testing.assert_allclose(out[nlp._slices["dyn"]], 0.0, atol=1e-12)
     eff = out[nlp._slices["effort"]].reshape(-1, 6)
-    np.testing.assert_allclose(eff, _true_ratios(robot, pe, ze, zde, ue), rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(eff, true_ratios(robot, pe, ze, zde, ue), rtol=1e-7, atol=1e-9)
     pt = out[nlp._slices["point"]].reshape(-1, 10)
     assert np.all(pt[:, :6] >= 0) and np.all(pt[:, 9] > 0)
     np.testing.assert_allclose(out[nlp._slices["mid_stroke"]].reshape(-1, 3), zp[1::2], atol=1e-14)
@@ -273,3 +280,23 @@ def test_reference_from_optimal_is_not_worse(planned):
                      ref["plan"]["zetaddot"], disturbance=False)
     assert s.feasible and s.min_rigidity == pytest.approx(ref["min_rigidity"], abs=1e-12)
     assert ref["check"]["peak_effort_ratio"] == pytest.approx(s.peak_effort_ratio, rel=1e-8)
+
+
+def test_reach_projection_against_a_scan(robot, rng):
+    """:func:`project_reachable`: the nearest zeta (chain by chain) where the chain closes with the margin."""
+    from planners.optimal_sqp import project_reachable
+
+    X = np.c_[rng.uniform(-0.15, 0.15, (60, 2)), rng.uniform(-1.0, 1.0, 60)]
+    Z = rng.uniform(-0.3, 0.3, (60, 3))
+    P = project_reachable(robot.params, X, Z, 1e-3)
+    grid = np.linspace(-0.3, 0.3, 3001)
+    for j in range(60):
+        for i in range(3):
+            zz = np.tile(P[j], (grid.size, 1))
+            zz[:, i] = grid
+            ok = grid[robot.reachability_margin(np.tile(X[j], (grid.size, 1)), zz)[:, i] >= 1e-3 - 1e-12]
+            if ok.size:
+                assert abs(P[j, i] - ok[np.argmin(np.abs(ok - Z[j, i]))]) <= 2e-4
+                assert robot.reachability_margin(X[j], P[j])[i] >= 1e-3 - 1e-12
+    kept = np.all(robot.reachability_margin(X, Z) >= 1e-3, axis=-1)
+    np.testing.assert_array_equal(P[kept], Z[kept])             # already reachable: unchanged

@@ -12,15 +12,16 @@ from pkm_env.scores import score_motion
 pytest.importorskip("casadi")
 
 from planners._common import zoh_rollout  # noqa: E402
-from planners.optimal import _fit_motion, interval_grid, plan_optimal  # noqa: E402
+from planners.optimal import plan_optimal, step_grid  # noqa: E402
 from planners.optimal_bound import _branch_kappa, _zeta_grid, dp_start  # noqa: E402
 from planners.optimal_nlp import psd_coefficients, shifted_psd_conditions  # noqa: E402
+from planners.optimal_sqp import _fit_motion  # noqa: E402
 
 
 def test_fit_motion_is_consistent_and_recovers_a_motion(rng):
     """Unequal intervals: a motion rolled out interval by interval is fitted back (eps -> 0), and any fit
     is a motion of the double integrator from rest."""
-    counts, dt, tp = interval_grid(1003, 7, 1e-3)
+    counts, dt, tp = step_grid(1003, 7, 1e-3)
     tn = tp[0::2]
     zeta0 = np.array([0.01, -0.02, 0.03])
     us = rng.normal(0, 1.0, (7, 3))
@@ -29,11 +30,11 @@ def test_fit_motion_is_consistent_and_recovers_a_motion(rng):
         z, zd = zoh_rollout(xs[-1][:3], xs[-1][3:], us[k:k + 1], dt[k])
         xs.append(np.r_[z[-1], zd[-1]])
     xs = np.array(xs)
-    xf, uf = _fit_motion(zeta0, xs[:, :3], dt, tn, 1e-14)
+    xf, uf = _fit_motion(np.r_[zeta0, np.zeros(3)], xs[:, :3], dt, tn, 1e-14)
     np.testing.assert_allclose(uf, us, rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(xf, xs, atol=1e-9)
     # a target that is no motion (noise): the fit still is one
-    xg, ug = _fit_motion(zeta0, xs[:, :3] + rng.normal(0, 1e-3, xs[:, :3].shape), dt, tn, 1e-6)
+    xg, ug = _fit_motion(np.r_[zeta0, np.zeros(3)], xs[:, :3] + rng.normal(0, 1e-3, xs[:, :3].shape), dt, tn, 1e-6)
     h = dt[:, None]
     np.testing.assert_allclose(xg[0], np.r_[zeta0, np.zeros(3)], atol=1e-15)
     np.testing.assert_allclose(xg[1:, 3:], xg[:-1, 3:] + h * ug, atol=1e-12)
@@ -83,10 +84,10 @@ def test_shifted_psd_conditions_equal_the_coefficients_of_both_matrices(rng):
 @pytest.mark.parametrize("clock", ["wall", "cpu"])
 def test_time_limit_stops_and_is_recorded(robot, clock):
     task = pkm_env.make_task("line-singular", robot=robot)
-    out = plan_optimal(robot, task, fallback=False, time_limit_s=1e-3, time_limit_clock=clock)
+    out = plan_optimal(robot, task, time_limit_s=1e-3, time_limit_clock=clock)
     d = out["diagnostics"]
     assert d["timed_out"] and out["settings"]["time_limit_s"] == 1e-3
-    assert {e["status"] for e in d["log"]} <= {"time_limit", "User_Requested_Stop"}
+    assert {e["status"] for e in d["log"]} <= {"time_limit", "User_Requested_Stop"} and d["log"]
     # the iterate is still certified at 1 ms: success says what score_motion says
     s = score_motion(robot, task, out["t"], out["zeta"], out["zetadot"], out["zetaddot"], disturbance=False)
     assert out["success"] == bool(s.feasible)
@@ -107,11 +108,17 @@ def test_independent_check_agrees_with_score_motion(planned, task_id):
     assert c["min_rigidity"] == pytest.approx(s.min_rigidity, abs=1e-7)
 
 
-def test_iteration_budget_stops_after_the_first_solve(robot):
+def test_iteration_budget_stops_the_running_solve(robot):
+    """The budget is shared by every solve of the call and stops a running one (deterministically)."""
     task = pkm_env.make_task("rotate-singular", robot=robot)
-    out = plan_optimal(robot, task, fallback=False, max_total_iter=1)
+    out = plan_optimal(robot, task, max_total_iter=5)
     d = out["diagnostics"]
-    assert d["iteration_budget_spent"] and not d["timed_out"]
-    solves = [e for e in d["log"] if e["status"] not in ("iteration_budget",)]
-    assert len(solves) == 1 and d["log"][-1]["status"] == "iteration_budget"
-    assert out["nit"] == solves[0]["iterations"]
+    assert d["iteration_budget_spent"] and not d["timed_out"] and out["nit"] == 5
+    solves = [e for e in d["log"] if e["status"] != "iteration_budget"]
+    assert solves[0]["status"] == "Iteration_Cap" and solves[0]["iterations"] == 5
+    assert out["nit"] == sum(e["iterations"] for e in solves)
+    assert not out["success"] and out["message"].startswith("no feasible motion found")
+    ev = d["starts_tried"]
+    assert [e["start"] for e in ev] == ["dp"] and ev[0]["iterations"] == 5       # the evidence of the verdict
+    again = plan_optimal(robot, task, max_total_iter=5)
+    np.testing.assert_array_equal(again["actions"], out["actions"])             # the same plan, bit for bit

@@ -16,7 +16,7 @@ NAMES = ["truncated", "ikr", "ddp", "ddp-effort"] + _OPTIMAL
 
 
 def test_registry_and_errors(robot):
-    assert set(planners.PLANNERS) == {"truncated", "ikr", "ddp", "ddp-effort", "optimal"}
+    assert set(planners.PLANNERS) == {"truncated", "ikr", "ddp", "ddp-effort", "optimal", "mpc"}
     task = pkm_env.make_task("rotate-singular")
     with pytest.raises(InvalidInputError, match="truncated, ikr, ddp, ddp-effort"):
         planners.plan("nope", robot, task)
@@ -38,19 +38,28 @@ def test_plan_inside_stroke_and_consistent(planned, name, task_id):
     assert np.max(np.abs(res.zeta)) <= robot.params.zeta_max + 1e-12
     assert res.planning_time_s > 0 and res.nit >= 1
     dt = np.diff(res.t)[:, None]
+    # the motion the env executes: zetaddot constant over each control step (sample i + 1's step), exact
+    np.testing.assert_allclose(np.diff(res.zetadot, axis=0), dt * res.zetaddot[1:], atol=1e-12)
+    np.testing.assert_allclose(np.diff(res.zeta, axis=0), dt * res.zetadot[:-1] + 0.5 * dt**2 * res.zetaddot[1:],
+                               atol=1e-12)
+    assert res.actions.shape == (150, 3) and res.dt == 0.01 and np.max(np.abs(res.actions)) <= 1.0
+    own = res.native                # the planner's own motion (None for a planner of env actions)
     if name == "truncated":       # exact quintic: compare with the trapezoidal rule to O(dt^3)
-        np.testing.assert_allclose(np.diff(res.zeta, axis=0), 0.5 * dt * (res.zetadot[1:] + res.zetadot[:-1]),
+        np.testing.assert_allclose(np.diff(own.zeta, axis=0), 0.5 * dt * (own.zetadot[1:] + own.zetadot[:-1]),
                                    atol=1e-9)
     elif name == "ikr":           # central differences of the integrated positions
-        np.testing.assert_allclose(res.zetadot, np.gradient(res.zeta, res.t, axis=0), atol=1e-12)
-        np.testing.assert_allclose(res.zetaddot, np.gradient(res.zetadot, res.t, axis=0), atol=1e-9)
-    else:                         # constant zetaddot per interval: exact kinematics
-        np.testing.assert_allclose(np.diff(res.zetadot, axis=0), dt * res.zetaddot[:-1], atol=1e-12)
-        np.testing.assert_allclose(np.diff(res.zeta, axis=0),
-                                   dt * res.zetadot[:-1] + 0.5 * dt**2 * res.zetaddot[:-1], atol=1e-12)
+        np.testing.assert_allclose(own.zetadot, np.gradient(own.zeta, own.t, axis=0), atol=1e-12)
+        np.testing.assert_allclose(own.zetaddot, np.gradient(own.zetadot, own.t, axis=0), atol=1e-9)
+    elif own is not None:         # constant zetaddot per interval: exact kinematics
+        np.testing.assert_allclose(np.diff(own.zetadot, axis=0), dt * own.zetaddot[:-1], atol=1e-12)
+        np.testing.assert_allclose(np.diff(own.zeta, axis=0),
+                                   dt * own.zetadot[:-1] + 0.5 * dt**2 * own.zetaddot[:-1], atol=1e-12)
     if name != "truncated":       # IKR and DDP start at rest at the task's start configuration
         np.testing.assert_allclose(res.zeta[0], task.start_zeta, atol=1e-12)
-        np.testing.assert_allclose(res.zetadot[0], 0.0, atol=1e-9 if name != "ikr" else 1e-4)
+        np.testing.assert_allclose(res.zetadot[0], 0.0, atol=1e-12)
+    else:                         # truncated at rest at its own zeta_i, where the env is started to execute it
+        np.testing.assert_allclose(res.zeta[0], res.start.zeta, atol=1e-12)
+        np.testing.assert_allclose(res.zetadot[0], 0.0, atol=1e-12)
 
 
 @pytest.mark.parametrize("task_id", BENCH)

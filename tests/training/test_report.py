@@ -274,4 +274,5 @@ def test_sharing_the_ikr_reference_gives_the_ddp_plan_it_would_make_alone():
     np.testing.assert_array_equal(ddp.zeta, alone.zeta)
     np.testing.assert_array_equal(ddp.zetaddot, alone.zetaddot)
     assert ddp.compute_time_s >= ikr.compute_time_s             # the reference's planning time is counted
-    np.testing.assert_array_equal(ddp.reference[1], ikr.zeta)   # and it is the reference drawn in Fig. 5
+    # and it is the reference drawn in Fig. 5: the IKR's own motion (its plan before it became env actions)
+    np.testing.assert_array_equal(ddp.reference[1], shared["ikr"].native.zeta)

@@ -141,8 +141,9 @@ class PlannerMethod(Method):
         ikr = self._shared_reference(shared)
         options = dict(self.options)
         extra_time, note = 0.0, ""
-        if ikr is not None:
-            options["reference"] = {"t": ikr.t, "zeta": ikr.zeta, "zetadot": ikr.zetadot, "zetaddot": ikr.zetaddot,
+        if ikr is not None:                # the IKR's own motion (its PlanResult's native), as the planner's own
+            own = ikr.native
+            options["reference"] = {"t": own.t, "zeta": own.zeta, "zetadot": own.zetadot, "zetaddot": own.zetaddot,
                                     "planning_time_s": ikr.planning_time_s}
             extra_time, note = float(ikr.planning_time_s), " (IKR reference from the ikr run, its time added)"
         res = planners.plan(self.name, robot, task, **options)
@@ -151,7 +152,7 @@ class PlannerMethod(Method):
         ref = _find_reference(res.diagnostics, res.t)
         source = "its reference as stored by the planner" if ref is not None else ""
         if ref is None and ikr is not None:
-            ref = (np.asarray(ikr.t), np.asarray(ikr.zeta))
+            ref = (np.asarray(ikr.native.t), np.asarray(ikr.native.zeta))
             source = "the high-gain IKR plan (`ikr`, same gain) it tracked"
         return Motion(self.name, np.asarray(res.t), np.asarray(res.zeta), np.asarray(res.zetadot),
                       np.asarray(res.zetaddot), float(res.planning_time_s) + extra_time, "planning",
