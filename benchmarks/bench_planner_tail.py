@@ -27,21 +27,14 @@ import planners
 from pkm_env.fileio import atomic_write
 from pkm_env.scores import score_motion
 from pkm_env.tasks import TEST_SEEDS
-
-
-def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
-    """The Wilson score interval of ``k`` successes in ``n`` trials."""
-    p = k / n
-    c = (p + z * z / (2 * n)) / (1 + z * z / n)
-    h = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return c - h, c + h
+from training.test_set import wilson_interval
 
 
 def summary(rows: list) -> dict:
     """Success (with its interval), min rigidity of the successes and the time per task (median, p99, max)."""
     t = np.array([r["planning_time_s"] for r in rows])
     ok = [r for r in rows if r["feasible"]]
-    lo, hi = wilson(len(ok), len(rows))
+    lo, hi = wilson_interval(len(ok), len(rows))
     return dict(n=len(rows), success=len(ok) / len(rows), success_interval=[lo, hi],
                 mean_min_rigidity_of_successes=float(np.mean([r["min_rigidity"] for r in ok])) if ok else math.nan,
                 median_s=float(np.median(t)), p99_s=float(np.percentile(t, 99)), max_s=float(t.max()),

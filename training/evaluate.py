@@ -341,7 +341,8 @@ def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturban
 def main(argv: list[str] | None = None) -> int:
     """Command line: evaluate a policy folder or planner name on a suite and write the JSON."""
     parser = argparse.ArgumentParser(prog="python -m training.evaluate", description=__doc__.splitlines()[0])
-    parser.add_argument("policy", help="saved policy folder, a planner name (truncated, ikr, ddp, ddp-effort), "
+    parser.add_argument("policy", help="saved policy folder, a planner name (truncated, ikr, ddp, ddp-effort, "
+                        "optimal, mpc), "
                         "shield:hold (the lookahead shield alone) or fallback:FOLDER (the folder's policy behind "
                         "the verified fallback)")
     parser.add_argument("--suite", default="heldout", choices=SUITES)

@@ -9,7 +9,9 @@ and prints, per policy, in the report's groups: the success rate with its Wilson
 terminated rate, the mean min rigidity (terminated = 0, as ``summarise``); against the expert on the same
 tasks, the paired success difference and the rigidity ratio, each with a 95 % interval (normal
 approximation of the paired differences for the success; a seeded paired bootstrap, 2000 resamples, for
-the ratio); and for a filtered policy its override rate (SPEC section 8). 100 held-out tasks give a
+the ratio); for a filtered policy its override rate (SPEC section 8); and the compute per task as
+median, p99 and max (SPEC section 6; from the evaluation run, ``--workers 2`` on the 2-core machine: a loaded
+machine, so the times are upper figures). 100 held-out tasks give a
 success rate to about +-5 points; 1000 to about +-1.5, which is what a 5-point target needs. For reports
 only: nothing is selected on these tasks.
 
@@ -74,7 +76,9 @@ def load_results(directory=TEST_DIR) -> dict:
     """The test-set files of ``directory``, by name: arrays over the tasks in seed order.
 
     ``{name: {"policy", "group", "seeds" (n,), "success" (n,) bool, "terminated" (n,), "rigidity" (n,),
-    "override_rate"}}``: ``rigidity`` is each task's min rigidity, 0 where the episode terminated;
+    "compute_s" (n,), "override_rate"}}``: ``rigidity`` is each task's min rigidity, 0 where the episode
+    terminated; ``compute_s`` its compute [s] (planning, or all ``predict`` calls plus ``reset``; NaN if the file
+    has none);
     ``override_rate`` the file's share of steps where a filter overrode the network (the verified fallback's
     fallback share), or None. Raises :class:`~pkm_env.errors.InvalidInputError` for a file whose tasks are
     not all the test set's seeds, or one that is not an evaluation file.
@@ -100,6 +104,7 @@ def load_results(directory=TEST_DIR) -> dict:
                      "success": np.array([bool(t["success"]) for t in tasks])[order],
                      "terminated": np.array([bool(t["terminated"]) for t in tasks])[order],
                      "rigidity": np.array(rig)[order],
+                     "compute_s": np.array([float(t.get("compute_s", math.nan)) for t in tasks])[order],
                      "override_rate": ((data.get("summary") or {}).get("random") or {}).get("override_rate")}
     return out
 
@@ -118,7 +123,8 @@ def table(results: dict | None = None, expert: str = "optimal") -> str:
         raise InvalidInputError(f"expert {expert!r}: no test-set file; have {sorted(results)}")
     ref = results[expert]
     lines = [f"| group | policy | success [95 % interval] | terminated | mean min rigidity | success - {expert}'s "
-             f"[95 %] | rigidity / {expert}'s [95 %] | override rate |", "|---|---|---|---|---|---|---|---|"]
+             f"[95 %] | rigidity / {expert}'s [95 %] | override rate | compute per task median / p99 / max [s] |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for name, r in sorted(results.items(), key=lambda kv: (GROUPS.index(kv[1]["group"]), -kv[1]["success"].mean(),
                                                             kv[0])):
         n, k = len(r["success"]), int(r["success"].sum())
@@ -135,6 +141,9 @@ def table(results: dict | None = None, expert: str = "optimal") -> str:
             row += [f"{100 * d.mean():+.1f} [{100 * (d.mean() - _Z * se):+.1f}, {100 * (d.mean() + _Z * se):+.1f}]",
                     f"{100 * r['rigidity'].mean() / ref['rigidity'].mean():.1f} % [{100 * rlo:.1f}, {100 * rhi:.1f}]"]
         row.append("" if r.get("override_rate") is None else f"{100 * r['override_rate']:.1f} %")
+        c = r.get("compute_s")
+        row.append("" if c is None or not np.all(np.isfinite(c)) else
+                   f"{np.median(c):.3g} / {np.percentile(c, 99):.3g} / {np.max(c):.3g}")
         lines.append("| " + " | ".join(row) + " |")
     return "\n".join(lines)
 

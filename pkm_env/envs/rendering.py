@@ -1,4 +1,4 @@
-"""pygame-ce drawing of the 3PRRR: guides, chains, end-effector, path, rigidity and effort bars.
+"""pygame-ce drawing of the 3PRRR: guides, chains, end-effector, path, time, rigidity and effort bars.
 
 ``rgb_array`` draws on an off-screen ``pygame.Surface`` (no display, no SDL video driver needed);
 ``human`` opens a window (a real pygame-ce display; ``tests/pkm_env/test_rendering.py`` runs it under SDL's
@@ -53,6 +53,7 @@ class Renderer:
         self.params, self.mode, self.fps = params, mode, fps
         self.surface = self.pygame.Surface((WIDTH, HEIGHT))
         self.window = self.clock = None
+        self._fonts = None
 
     def _px(self, xy):
         xy = np.asarray(xy, dtype=float)
@@ -90,9 +91,13 @@ class Renderer:
             draw.circle(s, (0, 0, 0), B[j], 4)
         draw.polygon(s, _EE, C.tolist())
         draw.circle(s, (0, 0, 0), self._px(X[:2]), 3)
-        # bars: rigidity, then the six effort ratios (limit line at 1.0)
+        # bars: rigidity, then the six effort ratios (limit line at 1.0), labelled
         y0 = WIDTH + 8
         kappa = float(core.kappa[i])
+        self._text(f"t = {t:.2f} s of {task.duration:.2f} s", (10, 8))
+        self._text(f"rigidity {kappa:.2f}", (12, y0 - 4), small=True)
+        for j, name in enumerate(("tau1", "tau2", "tau3", "F1", "F2", "F3")):
+            self._text(name, (152 + j * 52, y0 - 4), small=True)
         draw.rect(s, (220, 220, 220), pg.Rect(10, y0, 120, 40))
         color = _OK if kappa >= core.rigidity_threshold else _BAD
         draw.rect(s, color, pg.Rect(10, y0 + 40 - int(40 * kappa), 120, int(40 * kappa)))
@@ -103,6 +108,19 @@ class Renderer:
             draw.rect(s, _OK if r <= 1.0 else _BAD, pg.Rect(x, y0 + 40 - hgt, 40, hgt))
             draw.line(s, _LIMIT, (x, y0 + 40 - 26), (x + 40, y0 + 40 - 26), 1)
         return self._finish()
+
+    def _text(self, text: str, xy, small: bool = False):
+        """Draw ``text`` at ``xy`` [px] (top left) with pygame's default font; nothing if fonts are unavailable."""
+        pg = self.pygame
+        if self._fonts is None:
+            try:
+                pg.font.init()
+                self._fonts = (pg.font.Font(None, 22), pg.font.Font(None, 16))
+            except Exception:  # pragma: no cover - a pygame build without its font module
+                self._fonts = ()
+        if self._fonts:
+            label = self._fonts[1 if small else 0].render(text, True, (40, 40, 40))
+            self.surface.blit(label, (int(xy[0]), int(xy[1]) - (label.get_height() if small else 0)))
 
     def _finish(self):
         pg = self.pygame

@@ -1,12 +1,14 @@
-"""Shared helpers of the tests that check README.md's figures against the files they quote."""
+"""Shared helpers of the tests that check the figures of the docs against the files they quote."""
 
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+#: the page of every method's figures (the README's first screen has the generated leaderboard only)
+RESULTS = ROOT / "docs" / "results.md"
 
 
-def readme_paragraph(opening: str) -> str:
-    """README.md's paragraph that starts with ``opening``, up to the next blank line, on one line."""
-    text = (ROOT / "README.md").read_text()
+def results_paragraph(opening: str, path=RESULTS) -> str:
+    """The paragraph of ``path`` (docs/results.md) that starts with ``opening``, to the next blank line, on one line."""
+    text = Path(path).read_text()
     start = text.index(opening)
     return text[start:text.index("\n\n", start)].replace("\n", " ")

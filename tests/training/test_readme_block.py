@@ -1,10 +1,10 @@
-"""README.md's summary block is what ``pkm report --quick --update-readme`` writes, and still matches a fresh run.
+"""docs/report.md's summary block is what ``pkm report --quick --update-readme`` writes, and still matches a fresh run.
 
 The staleness test regenerates the block the way the command does (every planner, every zoo folder and the
 reference on both benchmark tasks, with the disturbed simulations; only the figures, which the block does
 not show, are not drawn) and compares it with README's block: the same groups, rows and columns in the
 same order, numbers equal to their printed precision, the wall-time column left out. When it fails, run
-``pkm report --quick --update-readme`` and commit README.md.
+``pkm report --quick --update-readme`` and commit docs/report.md.
 """
 
 import math
@@ -110,7 +110,7 @@ def test_readme_block_matches_a_fresh_quick_run():
     fresh = readme_block(entries, BENCHMARK_TASKS, findings)
     shipped = read_block(README.read_text(), str(README))
     diff = block_differences(shipped, fresh)
-    assert not diff, ("README.md's summary block no longer matches a fresh `pkm report --quick`; run "
+    assert not diff, ("docs/report.md's summary block no longer matches a fresh `pkm report --quick`; run "
                       "`pkm report --quick --update-readme` and commit README.md:\n" + "\n".join(diff[:20]))
     assert all(not math.isnan(e.record["override_rate"]) for e in entries
                if e.record["group"] in ("filter", "learned+filter"))

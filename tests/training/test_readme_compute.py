@@ -1,8 +1,8 @@
-"""README's compute ratios (policy against planning, per task) are those of the benchmark output it names."""
+"""docs/results.md's compute ratios (policy against planning, per task) are those of the benchmark output named."""
 
 import re
 
-from .helpers import ROOT, readme_paragraph
+from .helpers import ROOT, results_paragraph
 
 # README: "`NAME` 127x / 69x less than `optimal` (373x / 380x less than `ddp-effort`)" or "`NAME` 195x / 107x (...)"
 QUOTE = re.compile(r"`([\w-]+)` (\d+)x / (\d+)x(?: less than `optimal`)? "
@@ -12,7 +12,7 @@ RESULT = re.compile(r"^([\w:-]+): .* per task; ddp-effort [^:]*: (\d+)x / (\d+)x
 
 
 def test_readme_compute_ratios_are_the_named_benchmark_runs():
-    para = readme_paragraph("Compute per task against planning")
+    para = results_paragraph("Compute per task against planning")
     files = re.findall(r"`(benchmarks/results/bench_policies_[\w-]+\.txt)`", para)
     assert len(files) == 1, "the paragraph names exactly one benchmark output"
     ratios = {}
@@ -22,7 +22,7 @@ def test_readme_compute_ratios_are_the_named_benchmark_runs():
             name, d_mean, d_med, o_mean, o_med = m.groups()
             ratios[name] = (o_mean, o_med, d_mean, d_med)
     quotes = QUOTE.findall(para)
-    assert len(quotes) >= 3, "README quotes the compute of the learned policies"
+    assert len(quotes) >= 3, "docs/results.md quotes the compute of the learned policies"
     for name, *quoted in quotes:
         assert name in ratios, f"{name} is not in {files[0]}"
-        assert tuple(quoted) == ratios[name], f"README's compute of {name} {quoted} != {files[0]} {ratios[name]}"
+        assert tuple(quoted) == ratios[name], f"docs/results.md: {name} {quoted} != {files[0]} {ratios[name]}"

@@ -14,7 +14,7 @@ from training import test_set
 from training.evaluate import suite_tasks
 from training.report.readme import read_block
 
-from .helpers import readme_paragraph
+from .helpers import results_paragraph
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -93,10 +93,10 @@ def test_gzipped_files_are_read_and_a_name_twice_is_refused(tmp_path):
 
 
 def test_readme_test_set_paragraph_quotes_the_files():
-    """README's test-set paragraph: every "`name` NN.N % / 0.xxx" pair is that policy's test-set result."""
+    """docs/results.md's test-set paragraph: every "`name` NN.N % / 0.xxx" pair is that policy's test-set result."""
     import re
 
-    para = readme_paragraph("On 1000 further random tasks")
+    para = results_paragraph("On 1000 further random tasks")
     pairs = list(re.finditer(r"`(?P<name>[a-z0-9-]+)`[^`%]*?(?P<succ>\d+\.\d) % / (?P<rig>0\.\d{3})", para))
     res = test_set.load_results()
     assert {"optimal", "distil-accel-ensemble"} <= {m["name"] for m in pairs}
@@ -104,6 +104,19 @@ def test_readme_test_set_paragraph_quotes_the_files():
         r = res[m["name"]]
         assert m["succ"] == f"{100 * r['success'].mean():.1f}", m["name"]
         assert m["rig"] == f"{r['rigidity'].mean():.3f}", m["name"]
+
+
+def test_compute_column_is_median_p99_and_max(tmp_path):
+    _file(tmp_path, "optimal", [True] * 1000, [0.7] * 1000)
+    data = json.loads((tmp_path / "optimal.json").read_text())
+    times = np.r_[np.full(989, 0.2), np.full(10, 1.0), 2.5]            # the 99th percentile lies in the 1.0 s
+    for t, c in zip(data["tasks"], times):
+        t["compute_s"] = float(c)
+    (tmp_path / "optimal.json").write_text(json.dumps(data))
+    res = test_set.load_results(tmp_path)
+    np.testing.assert_array_equal(np.sort(res["optimal"]["compute_s"]), np.sort(times))
+    row = [line for line in test_set.table(res).splitlines() if "`optimal`" in line][0]
+    assert row.rstrip().endswith(f"| 0.2 / {np.percentile(times, 99):.3g} / 2.5 |")
 
 
 def test_a_filtered_row_shows_its_override_rate(tmp_path):
@@ -114,7 +127,7 @@ def test_a_filtered_row_shows_its_override_rate(tmp_path):
     (tmp_path / "wrapped.json").write_text(json.dumps(data))
     table = test_set.table(test_set.load_results(tmp_path))
     rows = {line.split("|")[2].strip(): line for line in table.splitlines()[2:]}
-    assert rows["`wrapped`"].rstrip().endswith("| 74.2 % |") and rows["`optimal`"].rstrip().endswith("|  |")
+    assert rows["`wrapped`"].rstrip().endswith("| 74.2 % |  |") and rows["`optimal`"].rstrip().endswith("|  |  |")
 
 
 @pytest.mark.parametrize("spec, group", [

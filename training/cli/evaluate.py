@@ -25,7 +25,7 @@ from ._planning import add_option_argument, add_task_options, check_writable, pa
 def configure(parser) -> None:
     """Add the options of ``pkm evaluate``."""
     parser.add_argument("--planner", required=True,
-                        help="truncated, ikr, ddp, ddp-effort, the path of a saved policy folder, or "
+                        help="truncated, ikr, ddp, ddp-effort, optimal, mpc, the path of a saved policy folder, or "
                              "fallback:FOLDER (that policy behind the verified fallback)")
     add_task_options(parser, required=False)
     parser.add_argument("--suite", default=None, metavar="NAME",

@@ -44,9 +44,9 @@ def configure(parser) -> None:
     add_fan_out_arguments(parser, workers=None, workers_help="the usable CPUs, at most 4; numbers do not depend on it")
     parser.add_argument("--no-disturbance", action="store_true", help="skip the disturbed forward simulations")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
-    parser.add_argument("--update-readme", nargs="?", const="README.md", default=None, metavar="PATH",
+    parser.add_argument("--update-readme", nargs="?", const="docs/report.md", default=None, metavar="PATH",
                         help="with --quick and the default methods: rewrite the summary block of PATH (default: "
-                             "README.md) between its '<!-- report-summary:start -->' and "
+                             "docs/report.md) between its '<!-- report-summary:start -->' and "
                              "'<!-- report-summary:end -->' lines, nothing else")
 
 

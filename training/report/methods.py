@@ -3,7 +3,7 @@
 Three kinds:
 
 - ``planner``: every name in :data:`planners.PLANNERS` (``truncated``, ``ikr``, ``ddp``, ``ddp-effort``,
-  ``optimal``; the last needs casadi and is reported unavailable without it),
+  ``optimal``, ``mpc``; the last two need casadi and are reported unavailable without it),
   run through :func:`planners.plan`; its compute cost is the planning wall time.
 - ``policy``: every shipped policy, i.e. every folder ``training/zoo/<name>/`` holding a ``meta.json``
   (and the ``policy.zip`` it describes, or the base policy a filter folder names), loaded with
@@ -41,7 +41,8 @@ __all__ = ["Motion", "Method", "PlannerMethod", "PolicyMethod", "FixedMethod", "
 ZOO_DIR = Path(__file__).resolve().parents[1] / "zoo"
 #: display names of the planners (the paper's names)
 PLANNER_LABELS = {"truncated": "truncated (SQP)", "ikr": "IKR (high gain)", "ddp": "global (DDP)",
-                  "ddp-effort": "global (DDP + effort limits)", "optimal": "max-min rigidity (hard limits)"}
+                  "ddp-effort": "global (DDP + effort limits)", "optimal": "max-min rigidity (hard limits)",
+                  "mpc": "max-min rigidity, re-planned (MPC)"}
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,13 +1,13 @@
-"""The README's summary block: written by ``pkm report --quick --update-readme``, checked against a fresh run.
+"""The report's summary block: written by ``pkm report --quick --update-readme``, checked against a fresh run.
 
-The block sits between :data:`START` and :data:`END` in ``README.md``. :func:`readme_block` renders it
-from a report's entries and findings (the summary tables in their groups, then the findings);
-:func:`replace_block` puts it in place (only between the markers: every other byte of the file stays);
-:func:`block_differences` compares two blocks the way ``tests/training/test_readme_block.py`` does: the
-same groups, rows and columns in the same order, equal text, numbers equal to their printed precision,
-the time column (wall clock) and the numbers of the prose lines (the machine's load when written) left
-out, and rows of near-singular motions (peak effort > 2 x the limit, where round-off in the actions moves
-the numbers) compared on feasibility and rigidity only.
+The block sits between :data:`START` and :data:`END` in ``docs/report.md`` (:data:`README`, the name kept).
+:func:`readme_block` renders it from a report's entries and findings (the summary tables in their groups, then
+the findings); :func:`replace_block` puts it in place (only between the markers: every other byte of the file
+stays); :func:`block_differences` compares two blocks the way ``tests/training/test_readme_block.py`` does:
+the same groups, rows and columns in the same order, equal text, numbers equal to their printed precision, the
+time column (wall clock) and the numbers of the prose lines (the machine's load when written) left out, and
+rows of near-singular motions (peak effort > 2 x the limit, where round-off in the actions moves the numbers)
+compared on feasibility and rigidity only.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ __all__ = ["START", "END", "ReadmeBlockError", "readme_block", "replace_block", 
 #: the markers around the block (each on a line of its own)
 START = "<!-- report-summary:start -->"
 END = "<!-- report-summary:end -->"
-#: the project's README
-README = Path(__file__).resolve().parents[2] / "README.md"
+#: the file that holds the block: docs/report.md (the README's first screen keeps the leaderboard instead)
+README = Path(__file__).resolve().parents[2] / "docs" / "report.md"
 #: a row whose peak effort / limit is above this is near-singular: only feasibility and rigidity compared
 ILL_CONDITIONED_PEAK = 2.0
 #: numbers closer than this (in their printed unit) are equal: the disturbed final errors of exact plans

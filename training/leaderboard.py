@@ -1,0 +1,127 @@
+"""The leaderboard: every method on the 1000-task test set, in the report's groups, best first.
+
+``pkm leaderboard [--check]`` (or ``python -m training.leaderboard``) reads the test-set evaluation files
+(:data:`training.test_set.TEST_DIR`, written by ``python -m training.evaluate METHOD --suite test``) and
+writes ``docs/leaderboard.md`` and the README's block between :data:`BEGIN` and :data:`END`. One row per
+method, in groups (planners, learned: a network alone, a model-based filter alone, learned + filter),
+each sorted by success: the success with its Wilson 95 % interval, the mean min rigidity (a failed task
+counts 0), the paired success gap to the best planner with its 95 % interval, the median compute per task
+and, for a filter, its override rate (SPEC section 8). ``--check`` writes nothing and exits 1 when either
+file is stale (a test does the same).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from pkm_env.errors import InvalidInputError
+
+from .report.groups import GROUP_TITLES, GROUPS
+from .report.readme import replace_block
+from .test_set import _Z, TEST_DIR, load_results, wilson_interval
+
+__all__ = ["BEGIN", "END", "DOC", "README", "best_planner", "leaderboard", "page", "write", "main"]
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "leaderboard.md"
+README = ROOT / "README.md"
+BEGIN = "<!-- leaderboard: written by pkm leaderboard; do not edit -->"
+END = "<!-- end of leaderboard -->"
+_COMMAND = "pkm leaderboard"
+
+
+def best_planner(results: dict) -> str:
+    """The planner with the highest test-set success (ties: the larger mean min rigidity, then the name)."""
+    names = [n for n, r in results.items() if r["group"] == "planner"]
+    if not names:
+        raise InvalidInputError("the leaderboard needs a planner's test-set file to compare against; have "
+                                f"{sorted(results)}")
+    return sorted(names, key=lambda n: (-results[n]["success"].mean(), -results[n]["rigidity"].mean(), n))[0]
+
+
+def leaderboard(results: dict | None = None) -> str:
+    """The markdown table (one per group, under its title) of ``results`` (:func:`load_results` by default)."""
+    results = load_results(TEST_DIR) if results is None else results
+    ref_name = best_planner(results)
+    ref = results[ref_name]
+    out = []
+    for group in GROUPS:
+        rows = [(n, r) for n, r in results.items() if r["group"] == group]
+        if not rows:
+            continue
+        rows.sort(key=lambda nr: (-nr[1]["success"].mean(), -nr[1]["rigidity"].mean(), nr[0]))
+        out += [f"**{GROUP_TITLES[group]}**", "",
+                f"| rank | method | success [95 %] | mean min rigidity | success - `{ref_name}` [95 %] | "
+                "median compute per task [s] | override rate |", "|---|---|---|---|---|---|---|"]
+        for rank, (name, r) in enumerate(rows, 1):
+            n, k = len(r["success"]), int(r["success"].sum())
+            lo, hi = wilson_interval(k, n)
+            if name == ref_name:
+                gap = "(the best planner)"
+            else:
+                d = r["success"].astype(float) - ref["success"].astype(float)
+                se = d.std(ddof=1) / math.sqrt(n)
+                gap = f"{100 * d.mean():+.1f} [{100 * (d.mean() - _Z * se):+.1f}, {100 * (d.mean() + _Z * se):+.1f}]"
+            c = r["compute_s"]
+            compute = f"{np.median(c):.3g}" if np.all(np.isfinite(c)) else "-"
+            override = "" if r.get("override_rate") is None else f"{100 * r['override_rate']:.1f} %"
+            out.append(f"| {rank} | `{name}` | {100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] | "
+                       f"{r['rigidity'].mean():.3f} | {gap} | {compute} | {override} |")
+        out.append("")
+    return "\n".join(out).rstrip() + "\n"
+
+
+def page(table: str) -> str:
+    """``docs/leaderboard.md``: the table with how it is made and how to enter it."""
+    return (f"# Leaderboard: the 1000-task test set\n\n"
+            f"Written by `{_COMMAND}` from the evaluation files in `training/evaluations/test/` (random tasks of "
+            f"seeds 20000-20999, never used to select anything); a test fails when this page or the README's copy "
+            f"no longer matches them. Success: the episode ends at the end of the path with every limit kept "
+            f"(SPEC section 6); the interval is Wilson's. The gap to the best planner is paired (the same tasks), "
+            f"with a normal 95 % interval. Compute per task: planning, or all `predict` calls plus `reset`, as "
+            f"measured in the evaluation run (two processes on the 2-core machine). A filter's override rate is "
+            f"the share of control steps where it replaced the network's command.\n\n"
+            f"To enter: `python -m training.evaluate YOUR_POLICY_FOLDER --suite test --workers 2 --out "
+            f"training/evaluations/test/NAME.json`, `gzip -n` it, then `{_COMMAND}`.\n\n{table}")
+
+
+def write(check: bool = False) -> list[str]:
+    """Write (or with ``check`` only compare) ``docs/leaderboard.md`` and the README block; the stale files."""
+    table = leaderboard()
+    stale = []
+    want = page(table)
+    if not DOC.is_file() or DOC.read_text() != want:
+        stale.append(str(DOC))
+        if not check:
+            DOC.write_text(want)
+    readme = README.read_text()
+    new = replace_block(readme, table.rstrip("\n"), source=str(README), start=BEGIN, end=END)
+    if new != readme:
+        stale.append(str(README))
+        if not check:
+            README.write_text(new)
+    return stale
+
+
+def main(argv=None) -> int:
+    """Command line: write the leaderboard (``--check``: exit 1 if a file is stale, writing nothing)."""
+    parser = argparse.ArgumentParser(prog="pkm leaderboard", description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="write nothing; exit 1 when a file is stale")
+    args = parser.parse_args(argv)
+    try:
+        stale = write(check=args.check)
+    except InvalidInputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    for path in stale:
+        print(f"{path}: {'stale' if args.check else 'written'}")
+    return 1 if args.check and stale else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
