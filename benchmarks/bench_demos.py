@@ -4,7 +4,7 @@
     python benchmarks/bench_demos.py --episodes 40 --workers 2 --modes serial,ray,process --json out.json
     python benchmarks/bench_demos.py --cli                  # whole commands in fresh processes instead
 
-In-process (default): one Python process calls :func:`baselines.demonstrations.record_demonstrations`
+In-process (default): one Python process calls :func:`baselines.recording.record_demonstrations`
 serially, then on a local Ray instance with ``--workers`` CPUs (``ray.init`` timed separately: a running
 cluster does not pay it), then on ``--workers`` local processes (their start-up included). With
 ``--cli`` every mode is the command ``python -m training.cli demos ...`` in a fresh process, Ray's start
@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from baselines.demonstrations import find_dataset, record_demonstrations
+from baselines.demonstrations import find_dataset
+from baselines.recording import record_demonstrations
 
 
 def _arrays(root):

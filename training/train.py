@@ -27,19 +27,17 @@ from baselines.demonstrations import Transitions, dataset_metadata, find_dataset
 from baselines.distillation import distil
 from baselines.errors import require
 from baselines.normalization import ObsNormalizer
-from baselines.policies import SB3_CLASSES, load_policy, prepare_output_dir, save_policy
-from pkm_env.envs.observations import DEFAULT_OBSERVATION, EXTENDS
+from baselines.policies import SB3_CLASSES, prepare_output_dir, save_policy
 from pkm_env.errors import InvalidInputError
 from pkm_env.task_bank import training_index, training_seeds
 
 from .config import ENV_ID, OUR_KEYS, load_config
+from .init_policy import load_init_policy, load_teacher
 from .validation import Evaluator
 
 __all__ = ["ALGOS", "train", "make_vec_env", "check_dataset_action_mode"]
 
 ALGOS = ("bc", "ppo", "sac", "tqc", "distil")
-#: env kwargs that define what a policy's observations and actions mean: equal for a fine-tuned policy
-SPACE_KEYS = ("action_mode", "observation", "dt", "robot_params")
 
 
 def make_vec_env(n_envs: int, env_kwargs: dict, seed: int):
@@ -274,94 +272,6 @@ def _distil_stage(model, normalizer, teacher, hp: dict, seed: int, out: Path, en
     return curve
 
 
-def _load_teacher(folder, env_kwargs: dict):
-    """The saved teacher policy of ``algo="distil"`` (any policy folder, an ensemble too), checked for the config."""
-    if not folder:
-        raise InvalidInputError("algo 'distil' needs the config key 'distil_teacher' (a saved policy folder)")
-    teacher = load_policy(folder)
-    _require_same_spaces("distil_teacher", folder, teacher.meta.get("env_kwargs") or {}, env_kwargs)
-    return teacher
-
-
-def _require_same_spaces(role: str, folder, theirs: dict, ours: dict, *, skip=(), hints=None) -> None:
-    """:class:`InvalidInputError` unless the saved policy's :data:`SPACE_KEYS` env kwargs equal the config's.
-
-    What the observations and actions mean must agree; the reward settings may differ. ``skip``: keys not
-    compared; ``hints``: ``{key: text}`` appended to that key's message.
-    """
-    for key in SPACE_KEYS:
-        if key not in skip and theirs.get(key) != ours.get(key):
-            raise InvalidInputError(f"{role}: {str(folder)!r} was trained with {key}={theirs.get(key)!r}, "
-                                    f"the config's env_kwargs have {key}={ours.get(key)!r}; these must agree"
-                                    + (hints or {}).get(key, ""))
-
-
-def _load_init_policy(model, folder, env_kwargs: dict, venv=None, seed: int = 0) -> ObsNormalizer:
-    """Copy the weights of the saved PPO policy ``folder`` into ``model``; returns its observation normaliser.
-
-    The folder must be a PPO policy folder trained with the same :data:`SPACE_KEYS` env settings (the
-    reward settings may differ) and the same network (``policy_kwargs``); otherwise a clear error. One
-    exception: a config whose ``observation`` set extends the saved one (``"horizon"`` after
-    ``"lookahead"``, :data:`pkm_env.envs.observations.EXTENDS`) widens the network: the first layers'
-    weights of the appended entries start at 0, so the widened policy acts exactly as the saved one, and
-    their normalisation statistics are measured on ``venv`` (the unnormalised training envs) driven by it.
-    """
-    saved = load_policy(folder)
-    if getattr(saved, "model", None) is None or type(saved.model).__name__ != "PPO":
-        raise InvalidInputError(f"init_policy: {str(folder)!r} is not a saved PPO policy folder")
-    theirs, ours = saved.meta.get("env_kwargs") or {}, env_kwargs
-    theirs_obs = theirs.get("observation") or DEFAULT_OBSERVATION
-    ours_obs = ours.get("observation") or DEFAULT_OBSERVATION
-    widen = theirs_obs != ours_obs and EXTENDS.get(ours_obs) == theirs_obs
-    _require_same_spaces("init_policy", folder, theirs, ours, skip=("observation",) if widen else (),
-                         hints={"observation": " (or the config's observation set must extend the saved one)"})
-    state = saved.model.policy.state_dict()
-    if widen:
-        state = _widened_state(state, model.policy.state_dict())
-    try:
-        model.policy.load_state_dict(state)
-    except RuntimeError as exc:
-        raise InvalidInputError(f"init_policy: the network of {str(folder)!r} differs from the config's "
-                                f"policy_kwargs: {exc}") from exc
-    if not widen:
-        return saved.normalizer
-    return _widened_normalizer(model, saved.normalizer, venv, seed)
-
-
-def _widened_state(saved: dict, target: dict) -> dict:
-    """``saved`` with each first-layer weight (out, d_old) padded by zero columns to ``target``'s (out, d_new)."""
-    out = {}
-    for key, w in saved.items():
-        t = target.get(key)
-        if t is not None and w.shape != t.shape:     # (a missing key: load_state_dict names it)
-            if w.ndim != 2 or w.shape[0] != t.shape[0] or w.shape[1] > t.shape[1]:
-                raise InvalidInputError(f"init_policy: cannot widen {key} of shape {tuple(w.shape)} to "
-                                        f"{tuple(t.shape)}")
-            pad = t.new_zeros(t.shape)
-            pad[:, :w.shape[1]] = w
-            w = pad
-        out[key] = w
-    return out
-
-
-def _widened_normalizer(model, normalizer: ObsNormalizer, venv, seed: int, steps: int = 300) -> ObsNormalizer:
-    """``normalizer`` with the statistics of the appended entries measured on ``venv`` driven by ``model``."""
-    d_old, d_new = normalizer.dim, int(model.observation_space.shape[0])
-    wide = ObsNormalizer(np.concatenate([normalizer.mean, np.zeros(d_new - d_old)]),
-                         np.concatenate([normalizer.var, np.ones(d_new - d_old)]), normalizer.clip,
-                         normalizer.epsilon)
-    venv.seed(seed)
-    obs = venv.reset()
-    seen = [obs]
-    for _ in range(steps):                      # the new entries have 0 weights: the saved policy acts
-        action, _ = model.predict(wide.normalize(obs), deterministic=True)
-        obs, *_ = venv.step(action)
-        seen.append(obs)
-    fit = ObsNormalizer.fit(np.concatenate(seen)[:, d_old:], clip=normalizer.clip)
-    return ObsNormalizer(np.concatenate([normalizer.mean, fit.mean]), np.concatenate([normalizer.var, fit.var]),
-                         normalizer.clip, normalizer.epsilon)
-
-
 def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset=None,
           n_timesteps: int | None = None, progress: bool = True, command: str = "", threads: int = 1) -> Path:
     """Train ``algo`` with the hyperparameters of ``config`` and save the policy folder ``out``.
@@ -418,7 +328,7 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
         check_dataset_action_mode(dataset, dict(hp.get("env_kwargs") or {}))
     teacher = None
     if algo == "distil":                         # fail before creating anything
-        teacher = _load_teacher(hp.get("distil_teacher"), dict(hp.get("env_kwargs") or {}))
+        teacher = load_teacher(hp.get("distil_teacher"), dict(hp.get("env_kwargs") or {}))
         _distil_seeds(hp)
     out = prepare_output_dir(out, force=force)
     th.set_num_threads(threads)
@@ -441,7 +351,7 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,
                 tensorboard_log=str(out / "tb"), **kwargs)
     if init_policy:                             # PPO fine-tuning of a saved policy: its weights and statistics
-        normalizer = _load_init_policy(model, init_policy, env_kwargs, venv=venv.venv, seed=seed)
+        normalizer = load_init_policy(model, init_policy, env_kwargs, venv=venv.venv, seed=seed)
         normalizer.to_vecnormalize(venv)
         venv.training = False                   # keep the policy's observation statistics
     elif teacher is not None:                   # a student from scratch sees the teacher's inputs

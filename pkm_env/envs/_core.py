@@ -24,86 +24,38 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..evaluator import evaluate, quintic_path, robot_constants
-from ..execution import check_dt, record_motion
+from ..execution import check_dt
 from ..limits import LIMIT_FACTOR
 from ..task_bank import COL_DURATION, COL_START_ZETA, COL_X_END, COL_X_START
 from . import _reward
+from ._core_observation import (
+    EFFORT_RATIO_CAP,
+    OBS_SIZE,
+    PREVIEW_TIMES,
+    ObservationMixin,
+    observation_bounds,
+)
+from ._core_outputs import STEP_KEYS, info_arrays, info_row
+from ._core_scores import ScoresMixin
+from ._reward import DEFAULT_REWARD_WEIGHTS, check_weights
 from ._task_slots import TaskSlots
 from .action_modes import DEFAULT_ACTION_MODE, KAPPA_GUARD, REACH_GUARD, AccelerationMode, check_action_mode
-from .observations import (
-    DEFAULT_OBSERVATION,
-    GRADIENT_SCALE,
-    GRADIENT_STEP,
-    HORIZON_SAMPLES,
-    HORIZON_SIZE,
-    LOOKAHEAD_SIZE,
-    check_observation,
-    horizon_bounds,
-    horizon_features,
-    includes,
-    lookahead_bounds,
-    lookahead_features,
-)
+from .observations import DEFAULT_OBSERVATION, check_observation, includes
 
 __all__ = ["Core", "DEFAULT_REWARD_WEIGHTS", "OBS_SIZE", "PREVIEW_TIMES", "EFFORT_RATIO_CAP", "ActionRamp",
-           "SubSamples", "numba_available"]
+           "SubSamples", "numba_available", "check_weights", "observation_bounds", "STEP_KEYS"]
 
 #: [s] sub-sample spacing: the SPEC section 6 sampling of the scores
 SUB_DT = 1e-3
-#: [s] horizons of the path preview in the observation
-PREVIEW_TIMES = (0.05, 0.1, 0.2, 0.4)
-#: effort ratios are capped here in the observation, reward and cost (they are inf at a singularity)
-EFFORT_RATIO_CAP = 10.0
-#: weights of the reward terms (see the env's docstring)
-DEFAULT_REWARD_WEIGHTS = {"rigidity": 1.0, "low_rigidity": 1.0, "effort": 1.0, "effort_shaping": 0.1,
-                          "stroke": 1.0, "speed": 0.5, "smoothness": 0.1, "termination": 20.0, "min_rigidity": 0.0,
-                          "reach_margin": 0.0}
-#: scales of the observation (documented in the env's table)
-POSE_SCALE = np.array([0.15, 0.15, math.pi / 3])
-PREVIEW_SCALE = np.array([0.1, 0.1, 0.5])
-MARGIN_SCALE = 0.1
-OBS_SIZE = 3 + 3 + 3 + 3 * len(PREVIEW_TIMES) + 1 + 1 + 3 + 6
 _T_EPS = 1e-9
-#: outputs of a step, in the column order of :meth:`Core.step`, with their Python types
-STEP_KEYS = {"reward": float, "terminated": bool, "truncated": bool, "stroke_exit": bool, "unreachable": bool,
-             **{"reward_" + key: float for key in DEFAULT_REWARD_WEIGHTS},
-             "cost": float, "cost_effort": float, "cost_rigidity": float, "peak_effort_ratio": float,
-             "min_rigidity": float, "singularity_crossed": bool, "action_clipped": int,
-             "action_clipped_total": int, "t": float, "action_infeasible": bool}
-_BOOL_KEYS = [k for k, v in STEP_KEYS.items() if v is bool]
-_INT_KEYS = [k for k, v in STEP_KEYS.items() if v is int]
-_BOOL_ROWS = np.array([j for j, v in enumerate(STEP_KEYS.values()) if v is bool])
-_INT_ROWS = np.array([j for j, v in enumerate(STEP_KEYS.values()) if v is int])
-#: (key, block, row) of :meth:`Core.info_arrays`: block 0 the float rows, 1 the bool rows, 2 the int rows
-_INFO_LAYOUT = [(k, 1, _BOOL_ROWS.tolist().index(j)) if v is bool else
-                ((k, 2, _INT_ROWS.tolist().index(j)) if v is int else (k, 0, j))
-                for j, (k, v) in enumerate(STEP_KEYS.items())]
-
 try:  # the optional compiled step (extra "fast"); PKM_ENV_BACKEND=numpy forces the numpy code
     if os.environ.get("PKM_ENV_BACKEND", "").lower() == "numpy":
         raise ImportError
     from ..evaluator.interval_nb import interval_nb as _interval_nb
-    from . import _numba_lookahead as _nbl
-    from . import _numba_obs as _nbo
     from . import _numba_step as _nb
     from . import _numba_vector as _nbv
 except ImportError:
-    _nb = _nbo = _nbv = _nbl = _interval_nb = None
-
-
-_LOOKAHEAD_BOUNDS = lookahead_bounds()
-_HORIZON_BOUNDS = horizon_bounds()
-
-
-def _bounded(extra, lo, hi) -> np.ndarray:
-    """(n, k) float64 features -> float32 clipped to ``[lo, hi]`` (k,), NaN -> 0 (every range holds 0).
-
-    Equal to ``np.clip(np.nan_to_num(extra, nan=0.0), lo, hi)`` (+-inf to the bound) at a third of its cost
-    (it runs at every step): ``np.maximum`` keeps NaN, which is then set to 0.
-    """
-    out = np.minimum(np.maximum(extra, lo), hi).astype(np.float32)
-    np.copyto(out, 0.0, where=np.isnan(out))
-    return out
+    _nb = _nbv = _interval_nb = None
 
 
 def numba_available() -> bool:
@@ -137,34 +89,7 @@ class SubSamples(NamedTuple):
     crossing: np.ndarray    #: (n, K) bool, det(A_hat) changed sign (or is 0) at the sub-sample
 
 
-def observation_bounds(observation: str = DEFAULT_OBSERVATION):
-    """``low, high`` float32 of the observation space: (OBS_SIZE,) + the lookahead (+ horizon) entries."""
-    lo = np.concatenate([[-1.1] * 3, [-1.0] * 3, [-1.5] * 3, [-5.0] * (3 * len(PREVIEW_TIMES)), [0.0], [0.0],
-                         [-1.0] * 3, [0.0] * 6]).astype(np.float32)
-    hi = np.concatenate([[1.1] * 3, [1.0] * 3, [1.5] * 3, [5.0] * (3 * len(PREVIEW_TIMES)), [1.0], [1.0],
-                         [2.0] * 3, [EFFORT_RATIO_CAP] * 6]).astype(np.float32)
-    if includes(observation, "lookahead"):
-        llo, lhi = lookahead_bounds()
-        lo, hi = np.concatenate([lo, llo]), np.concatenate([hi, lhi])
-    if includes(observation, "horizon"):
-        hlo, hhi = horizon_bounds()
-        lo, hi = np.concatenate([lo, hlo]), np.concatenate([hi, hhi])
-    return lo, hi
-
-
-def check_weights(reward_weights) -> dict:
-    """Merge user weights into :data:`DEFAULT_REWARD_WEIGHTS`; unknown keys or bad values raise."""
-    w = dict(DEFAULT_REWARD_WEIGHTS)
-    for key, v in (reward_weights or {}).items():
-        if key not in w:
-            raise InvalidInputError(f"reward_weights: unknown term {key!r}; valid: {', '.join(w)}")
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-            raise InvalidInputError(f"reward_weights[{key!r}] must be a finite number >= 0, got {v!r}")
-        w[key] = float(v)
-    return w
-
-
-class Core:
+class Core(ObservationMixin, ScoresMixin):
     """``n`` environments as arrays (see the module docstring). Not a public class."""
 
     def __init__(self, params, n: int, dt: float, rigidity_threshold: float, reward_weights: dict,
@@ -341,29 +266,8 @@ class Core:
             self._O[j] = out[key]
         return self._O
 
-    @staticmethod
-    def info_arrays(O: np.ndarray, zero: np.ndarray | None = None) -> dict:
-        """The step outputs as a dict of typed (n,) arrays (bool, int or float per :data:`STEP_KEYS`).
-
-        ``zero``: (m,) int, envs whose outputs are set to 0 (False) (the vector env's just-reset envs).
-        Every entry is a row of one of three fresh blocks (float, bool, int), independent of ``O``.
-        """
-        F = O.copy()
-        if zero is not None and zero.size:
-            F[:, zero] = 0.0
-        Bo, In = F[_BOOL_ROWS] != 0.0, F[_INT_ROWS].astype(np.int64)
-        blocks = (F, Bo, In)
-        return {key: blocks[b][r] for key, b, r in _INFO_LAYOUT}
-
-    @staticmethod
-    def info_row(O: np.ndarray, i: int) -> dict:
-        """Env ``i``'s step outputs as a dict of Python scalars."""
-        info = dict(zip(STEP_KEYS, O[:, i].tolist()))
-        for key in _BOOL_KEYS:
-            info[key] = info[key] != 0.0
-        for key in _INT_KEYS:
-            info[key] = int(info[key])
-        return info
+    info_arrays = staticmethod(info_arrays)
+    info_row = staticmethod(info_row)
 
     def _step_numpy(self, action: np.ndarray) -> dict:
         """The step in numpy (the reference for the numba backend): the four stages."""
@@ -486,49 +390,6 @@ class Core:
         out.update({"peak_effort_ratio": peak, "min_rigidity": kmin, "singularity_crossed": crossing})
         return out
 
-    # ----------------------------------------------------------- observation
-    def observation(self) -> np.ndarray:
-        """(n, OBS_SIZE + extra) float32: the env docstring's table (a new array), + lookahead (+ horizon)."""
-        obs = self._basic_observation()
-        t = self.step_idx * self.dt
-        if self._with_lookahead:
-            if self.backend == "numba":
-                extra = np.empty((self.n, LOOKAHEAD_SIZE))
-                _nbl.lookahead_nb(self._kv, self.zeta, self.zd, self.X0, self.dX, self.T, t, self.det,
-                                  np.asarray(PREVIEW_TIMES, float), self.params.zeta_max, GRADIENT_STEP,
-                                  GRADIENT_SCALE, MARGIN_SCALE, extra)
-            else:
-                extra = lookahead_features(self.params, self.zeta, self.zd, self.X0, self.dX, self.T, t, self.det,
-                                           PREVIEW_TIMES, self.params.zeta_max)
-            obs = np.concatenate([obs, _bounded(extra, *_LOOKAHEAD_BOUNDS)], axis=1)
-        if self._with_horizon:
-            if self.backend == "numba":
-                extra = np.empty((self.n, HORIZON_SIZE))
-                _nbl.horizon_nb(self._kv, self.zeta, self.X0, self.dX, self.T, t, self.det, HORIZON_SAMPLES,
-                                GRADIENT_STEP, GRADIENT_SCALE, MARGIN_SCALE, extra)
-            else:
-                extra = horizon_features(self.params, self.zeta, self.X0, self.dX, self.T, t, self.det)
-            obs = np.concatenate([obs, _bounded(extra, *_HORIZON_BOUNDS)], axis=1)
-        return obs
-
-    def _basic_observation(self) -> np.ndarray:
-        if self.backend == "numba":
-            obs = np.empty((self.n, OBS_SIZE), np.float32)
-            _nbo.observation_nb(self._kv, self._sv, self.preview, POSE_SCALE, PREVIEW_SCALE, MARGIN_SCALE, self._lo,
-                                self._hi,
-                               self.zeta, self.zd, self.step_idx, self.X0, self.dX, self.T, self.kappa,
-                               self.margin, self.ratio, obs)
-            return obs
-        t = self.step_idx * self.dt
-        X, _, _ = quintic_path(self.X0, self.dX, self.T, t[:, None] + self.preview)   # (n, 5, 3)
-        obs = np.concatenate([
-            self.zeta / self.params.zeta_max, self.zd / self.vmax, X[:, 0] / POSE_SCALE,
-            ((X[:, 1:] - X[:, :1]) / PREVIEW_SCALE).reshape(self.n, -1),
-            np.minimum(t / self.T, 1.0)[:, None], self.kappa[:, None], self.margin / MARGIN_SCALE, self.ratio,
-        ], axis=1)
-        lo, hi = observation_bounds()
-        return np.clip(np.nan_to_num(obs, nan=0.0), lo, hi).astype(np.float32)
-
     # ----------------------------------------------------------------- state
     _STATE = ("zeta", "zd", "step_idx", "X0", "dX", "T", "kappa", "det", "margin", "ratio", "L0",
               "clipped_total", "s_peak", "s_kmin", "s_ksum", "s_count", "s_stroke", "s_speed", "s_cross",
@@ -557,76 +418,3 @@ class Core:
             else:
                 arr[i] = state[name]
         self.tasks[i] = state["task"]
-
-    # ---------------------------------------------------------------- scores
-    def fast_scores(self, i: int) -> dict:
-        """SPEC section 6 scores of env ``i``'s completed episode from the running accumulators (Python scalars)."""
-        return {key: v[0].item() for key, v in self.fast_scores_arrays(np.array([i])).items()}
-
-    def fast_scores_arrays(self, idx: np.ndarray) -> dict:
-        """:meth:`fast_scores` of the envs ``idx`` (int array) as a dict of (len(idx),) arrays."""
-        peak, stroke, speed = self.s_peak[idx], self.s_stroke[idx], self.s_speed[idx]
-        cross, reach, nan = self.s_cross[idx], self.s_reach[idx], np.full(len(idx), math.nan)
-        return {"peak_effort_ratio": peak, "feasible": (peak <= LIMIT_FACTOR) & stroke & speed & ~cross & reach,
-                "min_rigidity": self.s_kmin[idx], "mean_rigidity": self.s_ksum[idx] / self.s_count[idx],
-                "stroke_ok": stroke, "speed_ok": speed, "singularity_crossing": cross,
-                "disturbed_final_error_mm": nan, "disturbed_final_error_deg": nan,
-                "disturbed_max_error_mm": nan, "disturbed_max_error_deg": nan}
-
-    #: keys of :meth:`fast_scores_masked`: its float rows, its bool rows and the disturbance entries (NaN)
-    _SCORE_FLOATS = ("peak_effort_ratio", "min_rigidity", "mean_rigidity")
-    _SCORE_BOOLS = ("feasible", "stroke_ok", "speed_ok", "singularity_crossing")
-    _SCORE_ORDER = ("peak_effort_ratio", "feasible", "min_rigidity", "mean_rigidity", "stroke_ok", "speed_ok",
-                    "singularity_crossing")
-    _DISTURBED = ("disturbed_final_error_mm", "disturbed_final_error_deg", "disturbed_max_error_mm",
-                  "disturbed_max_error_deg")
-
-    def fast_scores_masked(self, idx: np.ndarray, terminated: np.ndarray) -> dict:
-        """:meth:`fast_scores_arrays` of the envs ``idx`` (m,) int as (n,) arrays with Gymnasium's ``_key`` masks.
-
-        The vector env's ``info["episode_scores"]``: entries of other envs are 0 (False) and masked out;
-        after a termination (``terminated`` (n,) bool) ``feasible`` is False and the ``disturbed_*``
-        entries (NaN: no disturbance study) are masked out, and left out where every env in ``idx``
-        terminated. Compiled (:func:`._numba_vector.scores_nb`) where available.
-        """
-        nk = len(self._SCORE_ORDER)
-        F, Bo, alive = (self._score_blocks if self.backend == "numba" else self._score_blocks_numpy)(idx, terminated)
-        rows = {**{k: F[j] for j, k in enumerate(self._SCORE_FLOATS)},
-                **{k: Bo[j] for j, k in enumerate(self._SCORE_BOOLS)}}
-        out = {}
-        for j, key in enumerate(self._SCORE_ORDER):
-            out[key], out["_" + key] = rows[key], Bo[4 + j]
-        if alive:
-            for j, key in enumerate(self._DISTURBED):
-                out[key], out["_" + key] = F[3 + j], Bo[4 + nk + j]
-        return out
-
-    def _score_blocks(self, idx, terminated):
-        """The blocks of :meth:`fast_scores_masked` (:func:`._numba_vector.scores_nb`): ``F, Bo, alive``."""
-        n, nd = self.n, len(self._DISTURBED)
-        F, Bo = np.empty((3 + nd, n)), np.empty((4 + len(self._SCORE_ORDER) + nd, n), dtype=bool)
-        alive = _nbv.scores_nb(idx, terminated, self.s_peak, self.s_kmin, self.s_ksum, self.s_count, self.s_stroke,
-                               self.s_speed, self.s_cross, self.s_reach, F, Bo)
-        return F, Bo, alive
-
-    def _score_blocks_numpy(self, idx, terminated):
-        """:meth:`_score_blocks` from :meth:`fast_scores_arrays` (numpy)."""
-        n, nk, nd = self.n, len(self._SCORE_ORDER), len(self._DISTURBED)
-        F, Bo = np.zeros((3 + nd, n)), np.zeros((4 + nk + nd, n), dtype=bool)
-        v = self.fast_scores_arrays(idx)
-        for j, key in enumerate(self._SCORE_FLOATS):
-            F[j, idx] = v[key]
-        for j, key in enumerate(self._SCORE_BOOLS):
-            Bo[j, idx] = v[key]
-        Bo[0] &= ~terminated
-        Bo[4:4 + nk, idx] = True
-        has = Bo[4] & ~terminated       # a terminated episode has no disturbance study (as the single env)
-        F[3:, has], Bo[4 + nk:] = math.nan, has
-        return F, Bo, int(has.sum())
-
-    def motion(self, i: int):
-        """The 1 ms record ``t, zeta, zetadot, zetaddot`` of env ``i``'s motion on ``task.sample_times()``."""
-        task = self.tasks[i]
-        S = int(self.step_idx[i])
-        return tuple(record_motion(task.sample_times(SUB_DT), 0.0, self.dt, self.zeta_hist[i, :S + 1],
-                                   self.v_hist[i, :S + 1]))

@@ -7,11 +7,20 @@ calls it per env): the reward formula exists once. The terms are documented in t
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["StepConstants", "step_constants", "reward_terms", "REWARD_OUTPUTS", "REACH_MARGIN_BAND"]
+from ..errors import InvalidInputError
+
+__all__ = ["StepConstants", "step_constants", "reward_terms", "REWARD_OUTPUTS", "REACH_MARGIN_BAND",
+           "DEFAULT_REWARD_WEIGHTS", "check_weights"]
+
+#: weights of the reward terms (see the env's docstring)
+DEFAULT_REWARD_WEIGHTS = {"rigidity": 1.0, "low_rigidity": 1.0, "effort": 1.0, "effort_shaping": 0.1,
+                          "stroke": 1.0, "speed": 0.5, "smoothness": 0.1, "termination": 20.0, "min_rigidity": 0.0,
+                          "reach_margin": 0.0}
 
 #: [m] reach margin below which the ``reach_margin`` term acts (a chain at ~1-1.5 mm per step of the
 #: margin's fall gets about 7-10 steps of warning before it cannot close)
@@ -75,3 +84,15 @@ def reward_terms(sc, kmin, peak, stroke_use, speed_use, smoothness, terminated, 
     t9 = -sc.w_reach_margin * np.minimum(np.maximum(1.0 - reach_margin / REACH_MARGIN_BAND, 0.0), 2.0)
     reward = t0 + t1 + t2 + t3 + t4 + t5 + t6 + t7 + t8 + t9
     return reward, t0, t1, t2, t3, t4, t5, t6, t7, t8, t9, excess + low, excess, low
+
+
+def check_weights(reward_weights) -> dict:
+    """Merge user weights into :data:`DEFAULT_REWARD_WEIGHTS`; unknown keys or bad values raise."""
+    w = dict(DEFAULT_REWARD_WEIGHTS)
+    for key, v in (reward_weights or {}).items():
+        if key not in w:
+            raise InvalidInputError(f"reward_weights: unknown term {key!r}; valid: {', '.join(w)}")
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+            raise InvalidInputError(f"reward_weights[{key!r}] must be a finite number >= 0, got {v!r}")
+        w[key] = float(v)
+    return w

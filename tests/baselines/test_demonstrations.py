@@ -13,10 +13,10 @@ from baselines.demonstrations import (  # noqa: E402
     load_transitions,
     recording_kwargs,
     recover_environment,
-    training_seeds,
     write_dataset,
 )
 from baselines.errors import DatasetError  # noqa: E402
+from baselines.recording import training_seeds  # noqa: E402
 from baselines.rollout import run_episode  # noqa: E402
 
 from .conftest import SineScript  # noqa: E402

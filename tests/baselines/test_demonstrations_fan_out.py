@@ -10,7 +10,8 @@ import pytest
 
 pytest.importorskip("minari")
 
-from baselines.demonstrations import PARTIAL_DIR, find_dataset  # noqa: E402
+from baselines.demonstrations import find_dataset  # noqa: E402
+from baselines.recording import PARTIAL_DIR  # noqa: E402
 from training.cli import main  # noqa: E402
 
 #: wall-time columns: the only ones that differ between two runs (serial or not)

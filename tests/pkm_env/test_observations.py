@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from pkm_env.envs import _core
+from pkm_env.envs import _core, _core_observation
 from pkm_env.envs.observations import (
     GRADIENT_SCALE,
     GRADIENT_STEP,
@@ -181,6 +181,6 @@ def test_appended_entries_are_clipped_with_nan_and_inf_mapped_as_nan_to_num_woul
     lo, hi = bounds
     x = np.random.default_rng(1).normal(0.0, 4.0, (64, lo.size))
     x.flat[::7], x.flat[::11], x.flat[::13] = np.nan, np.inf, -np.inf
-    out = _core._bounded(x, lo, hi)
+    out = _core_observation._bounded(x, lo, hi)
     assert out.dtype == np.float32
     np.testing.assert_array_equal(out, np.clip(np.nan_to_num(x, nan=0.0), lo, hi).astype(np.float32))

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from baselines.demonstrations import record_demonstrations
 from baselines.parallel import add_fan_out_arguments, fan_out_options
+from baselines.recording import record_demonstrations
 from pkm_env.envs.observations import OBSERVATIONS
 from pkm_env.errors import InvalidInputError
 

@@ -5,7 +5,7 @@
 
 Rolls the policy folder (normally a shield folder: :class:`baselines.shield.LookaheadShield` around a
 clone) out on ``random`` training tasks ``seed, seed + 1, ...`` (skipping the held-out and validation
-seeds, :func:`baselines.demonstrations.training_seeds`) and writes the episodes with
+seeds, :func:`baselines.recording.training_seeds`) and writes the episodes with
 :func:`baselines.demonstrations.write_dataset`: the labels are the commands the shield let through or
 chose, so behaviour cloning on them (``pkm train --algo bc --dataset DIR``) distils the shield's choices
 into the network. ``--noise-std``: DART-style Gaussian noise on the executed commands, labels clean.
@@ -20,9 +20,10 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-from baselines.demonstrations import training_seeds, write_dataset
+from baselines.demonstrations import write_dataset
 from baselines.errors import require
 from baselines.policies import load_policy, prepare_output_dir
+from baselines.recording import training_seeds
 from baselines.rollout import run_episode
 from pkm_env.envs import register_envs
 
