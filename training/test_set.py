@@ -1,6 +1,6 @@
 """The large test set's table: each policy's success and rigidity on 1000 random tasks, with 95 % intervals.
 
-``python -m training.test_set [--expert optimal] [--update-doc docs/learning.md]``
+``python -m training.test_set [--expert optimal] [--update-doc docs/results.md]``
 
 Reads the evaluation files of ``training/evaluations/test/`` (written by ``python -m training.evaluate
 POLICY --suite test --out training/evaluations/test/NAME.json``: seeds 20000-20999,
@@ -44,7 +44,7 @@ TEST_DIR = ROOT / "training" / "evaluations" / "test"
 #: the markers of the generated block in a markdown file
 BEGIN = "<!-- test-set table: written by python -m training.test_set --update-doc; do not edit -->"
 END = "<!-- end of test-set table -->"
-#: the group names of docs/learning.md's tables (the report's own titles are ``report.groups.GROUP_TITLES``)
+#: the group names of docs/results.md's tables (the report's own titles are ``report.groups.GROUP_TITLES``)
 DOC_GROUP_NAMES = {"planner": "planner (expert)", "learned": "learned", "filter": "model-based filter alone",
                    "learned+filter": "learned + filter"}
 _Z = 1.959963984540054           # the standard normal's 97.5 % quantile

@@ -1,4 +1,4 @@
-"""docs/learning.md's results table: every row's held-out numbers and group are those of its evaluation file.
+"""docs/results.md's held-out results table: every row's held-out numbers and group are those of its evaluation file.
 
 A zoo folder's row comes from ``training/zoo/<name>/eval.json`` (its group from its ``meta.json``, as the
 report groups it), a planner's or a filter spec's (``fallback:NAME``) from
@@ -19,7 +19,7 @@ DOC_GROUP = {"learned": "learned", "filter": "model-based filter alone", "learne
 
 
 def _rows():
-    doc = (ROOT / "docs" / "learning.md").read_text()
+    doc = (ROOT / "docs" / "results.md").read_text()
     start = doc.index(HEADER)
     for line in doc[start:doc.index("\n\n", start)].splitlines()[2:]:
         yield [c.strip() for c in line.strip().strip("|").split("|")]
@@ -32,7 +32,7 @@ def test_every_row_is_its_evaluation_file():
         folder = ROOT / "training" / "zoo" / name
         path = folder / "eval.json" if folder.is_dir() else \
             ROOT / "training" / "evaluations" / f"{name.replace(':', '-')}-heldout.json"
-        assert path.is_file(), f"docs/learning.md row {name!r}: no evaluation file {path}"
+        assert path.is_file(), f"docs/results.md row {name!r}: no evaluation file {path}"
         s = json.loads(path.read_text())["summary"]["random"]
         want = [f"{round(100 * s['success_rate'])} %", f"{round(100 * s['terminated_rate'])} %",
                 f"{s['mean_min_rigidity']:.3f}", f"{s['mean_min_rigidity_of_successes']:.3f}"]

@@ -54,7 +54,7 @@ def test_command_line(tmp_path, capsys):
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 RESULT = ROOT / "training" / "evaluations" / "task-difficulty-ppo-accel-minrig.json"
-DOC = ROOT / "docs" / "learning.md"
+DOC = ROOT / "docs" / "history.md"
 
 
 def _saved():
@@ -62,7 +62,7 @@ def _saved():
 
 
 def test_saved_table_is_its_tasks_and_the_docs_quote_it():
-    """The committed table of docs/learning.md ("Hard paths first") = its JSON's rows = a recount of its tasks."""
+    """The committed table of docs/history.md ("Hard paths first") = its JSON's rows = a recount of its tasks."""
     saved = _saved()
     entries = [{"success": t["success"], "terminated": t["terminated"], "min_rigidity": t["min_rigidity"]}
                for t in saved["tasks"]]
@@ -98,7 +98,7 @@ def test_saved_tasks_are_reproduced():
 
 
 def test_tried_horizon_table_quotes_its_record():
-    """docs/learning.md's "A longer horizon" table = training/evaluations/tried-horizon.json, row by row."""
+    """docs/history.md's "A longer horizon" table = training/evaluations/tried-horizon.json, row by row."""
     record = json.loads((ROOT / "training" / "evaluations" / "tried-horizon.json").read_text())
     ref = record["reference"]
     assert ref["training_tasks"]["success_rate"] == _saved()["summary"]["success_rate"]   # the table above

@@ -74,9 +74,9 @@ def test_load_results_refuses_incomplete_and_corrupt_files(tmp_path):
 
 
 def test_docs_block_is_a_fresh_table():
-    doc = (ROOT / "docs" / "learning.md").read_text()
-    block = read_block(doc, "docs/learning.md", start=test_set.BEGIN, end=test_set.END)
-    assert block == test_set.table(), "rewrite it: python -m training.test_set --update-doc docs/learning.md"
+    doc = (ROOT / "docs" / "results.md").read_text()
+    block = read_block(doc, "docs/results.md", start=test_set.BEGIN, end=test_set.END)
+    assert block == test_set.table(), "rewrite it: python -m training.test_set --update-doc docs/results.md"
 
 
 def test_gzipped_files_are_read_and_a_name_twice_is_refused(tmp_path):
@@ -139,12 +139,12 @@ def test_rows_are_grouped_as_the_report_groups_them(spec, group):
 
 
 def test_the_docs_reading_of_the_table_quotes_it():
-    """Every decimal in docs/learning.md's test-set section is in a fresh table (against `optimal` or
+    """Every decimal in docs/results.md's test-set section is in a fresh table (against `optimal` or
     `ddp-effort`), the Wilson interval of 99/100 it cites, or the fallback's held-out share."""
     import re
 
-    doc = (ROOT / "docs" / "learning.md").read_text()
-    start = doc.index("### The large test set")
+    doc = (ROOT / "docs" / "results.md").read_text()
+    start = doc.index("## The large test set")
     section = doc[start:doc.index("\n## ", start)]
     section = re.sub(r"```.*?```", "", section, flags=re.S)       # the commands hold file names, not figures
     res = test_set.load_results()

@@ -1,6 +1,6 @@
-"""Experiments that shipped nothing: learning under the lookahead shield (see ``docs/learning.md``).
+"""Experiments that shipped nothing: learning under the lookahead shield (see ``docs/results.md``).
 
-Kept so that the results recorded in ``docs/learning.md`` ("Learning under the shield") and
+Kept so that the results recorded in ``docs/results.md`` ("Learning under the shield") and
 ``training/evaluations/shielded-rl-sweep.jsonl`` can be reproduced; no shipped policy, no report entry
 and no ``pkm`` sub-command depends on them.
 

@@ -1,6 +1,6 @@
 """Which group a method belongs to, from its policy folder's ``meta.json`` (never from its name).
 
-Every table of results (the report, the README block, ``training/zoo/README.md``, ``docs/learning.md``)
+Every table of results (the report, the README block, ``training/zoo/README.md``, ``docs/results.md``)
 shows the methods in separately labelled groups, so that a filter's work is never credited to a network:
 
 =================  ==============================================================================
