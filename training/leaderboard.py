@@ -13,6 +13,7 @@ file is stale (a test does the same).
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from pathlib import Path
@@ -25,11 +26,14 @@ from .report.groups import GROUP_TITLES, GROUPS
 from .report.readme import replace_block
 from .test_set import _Z, TEST_DIR, load_results, wilson_interval
 
-__all__ = ["BEGIN", "END", "DOC", "README", "best_planner", "leaderboard", "page", "write", "main"]
+__all__ = ["BEGIN", "END", "DOC", "README", "RETIRED", "best_planner", "leaderboard", "retired_table", "page", "write",
+           "main"]
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "leaderboard.md"
 README = ROOT / "README.md"
+#: the retired zoo folders: name, group, algo, their last figures and the commit that still holds each
+RETIRED = ROOT / "training" / "evaluations" / "retired.json"
 BEGIN = "<!-- leaderboard: written by pkm leaderboard; do not edit -->"
 END = "<!-- end of leaderboard -->"
 _COMMAND = "pkm leaderboard"
@@ -76,8 +80,21 @@ def leaderboard(results: dict | None = None) -> str:
     return "\n".join(out).rstrip() + "\n"
 
 
+def retired_table(path=RETIRED) -> str:
+    """The table of the retired zoo folders (:data:`RETIRED`): their last figures and the commit that holds each."""
+    rows = json.loads(Path(path).read_text())["folders"]
+    out = ["| policy | group | algo, action mode | held-out success / mean min rigidity | test set | in commit |",
+           "|---|---|---|---|---|---|"]
+    for r in sorted(rows, key=lambda r: (GROUPS.index(r["group"]), -r["heldout"]["success_rate"], r["name"])):
+        h, t = r["heldout"], r.get("test")
+        test = "" if not t else f"{100 * t['success_rate']:.1f} % / {t['mean_min_rigidity']:.3f}"
+        out.append(f"| `{r['name']}` | {r['group']} | {r['algo']}, {r['action_mode']} | "
+                   f"{100 * h['success_rate']:.0f} % / {h['mean_min_rigidity']:.3f} | {test} | `{r['commit'][:10]}` |")
+    return "\n".join(out) + "\n"
+
+
 def page(table: str) -> str:
-    """``docs/leaderboard.md``: the table with how it is made and how to enter it."""
+    """``docs/leaderboard.md``: the table with how it is made and how to enter it, and the retired folders."""
     return (f"# Leaderboard: the 1000-task test set\n\n"
             f"Written by `{_COMMAND}` from the evaluation files in `training/evaluations/test/` (random tasks of "
             f"seeds 20000-20999, never used to select anything); a test fails when this page or the README's copy "
@@ -87,7 +104,12 @@ def page(table: str) -> str:
             f"measured in the evaluation run (two processes on the 2-core machine). A filter's override rate is "
             f"the share of control steps where it replaced the network's command.\n\n"
             f"To enter: `python -m training.evaluate YOUR_POLICY_FOLDER --suite test --workers 2 --out "
-            f"training/evaluations/test/NAME.json`, `gzip -n` it, then `{_COMMAND}`.\n\n{table}")
+            f"training/evaluations/test/NAME.json`, `gzip -n` it, then `{_COMMAND}`.\n\n{table}\n"
+            f"## Retired policies\n\nThe zoo keeps the leader of each group and the policies the documents use as "
+            f"examples. The others were retired from the tree (issue 28); each is still in the repository's "
+            f"history (`git checkout COMMIT -- training/zoo/NAME`), with its last figures (held-out suite: its "
+            f"`eval.json`; test set: `training/evaluations/test-retired/`), from `{RETIRED.relative_to(ROOT)}`:"
+            f"\n\n{retired_table()}")
 
 
 def write(check: bool = False) -> list[str]:

@@ -204,7 +204,7 @@ def test_shield_folder_round_trip_and_bad_folders(tmp_path):
         load_policy(out)
     with pytest.raises(CheckpointError, match="not a policy folder"):
         shield_mod.save_shielded_policy(tmp_path / "nowhere", out)
-    accel_base = Path(__file__).resolve().parents[2] / "training" / "zoo" / "ppo-accel"
+    accel_base = Path(__file__).resolve().parents[2] / "training" / "zoo" / "ppo-accel-minrig"
     with pytest.raises(CheckpointError, match="action_mode='acceleration'"):
         shield_mod.save_shielded_policy(accel_base, prepare_output_dir(tmp_path / "accel-shield"))
     env.close()

@@ -78,7 +78,7 @@ def test_resume_after_an_interruption(serial, tmp_path, monkeypatch, ray_local, 
 
 
 def test_a_saved_policy_folder_on_ray_gives_the_serial_entries(tmp_path, ray_local):
-    folder = str(Path(evaluate.__file__).parent / "zoo" / "bc-ddp-effort")
+    folder = str(Path(evaluate.__file__).parent / "zoo" / "bc-ensemble128-ddp-effort-mix")
     if not (Path(folder) / "meta.json").is_file():
         pytest.skip("no shipped policy folder")
     tasks, kw = [("line-singular", None)], evaluate.policy_env_kwargs(folder)

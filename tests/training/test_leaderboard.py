@@ -60,3 +60,18 @@ def test_readme_first_screen_holds_the_commands_the_picture_and_the_leaderboard(
     assert text[:text.index(leaderboard.END)].count("\n") <= 80           # the first screen (leaderboard included)
     gif = text[text.index("![") :].split("(", 1)[1].split(")", 1)[0]
     assert (leaderboard.ROOT / gif).is_file() and gif.endswith(".gif")
+
+
+def test_every_retired_folder_is_in_the_commit_it_names_and_no_longer_in_the_tree():
+    """The retired table's promise: `git checkout COMMIT -- training/zoo/NAME` brings each folder back."""
+    import subprocess
+
+    rows = json.loads(leaderboard.RETIRED.read_text())["folders"]
+    zoo = leaderboard.ROOT / "training" / "zoo"
+    assert rows and len([p for p in zoo.iterdir() if (p / "meta.json").is_file()]) <= 8    # a small zoo
+    for r in rows:
+        assert not (zoo / r["name"]).exists(), r["name"]
+        git = subprocess.run(["git", "cat-file", "-e", f"{r['commit']}:training/zoo/{r['name']}/meta.json"],
+                             cwd=leaderboard.ROOT, capture_output=True)
+        assert git.returncode == 0, f"{r['name']}: not in commit {r['commit']}"
+    assert f"`{rows[0]['name']}`" in leaderboard.retired_table()

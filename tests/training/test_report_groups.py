@@ -21,7 +21,7 @@ from training.report.methods import FixedMethod, PlannerMethod, PolicyMethod, zo
 
 ZOO = Path(__file__).resolve().parents[2] / "training" / "zoo"
 SHIELDED = ZOO / "bc-ensemble128-ddp-effort-mix-shield"
-PLAIN = ZOO / "bc-ddp-effort"
+PLAIN = ZOO / "bc-ensemble128-ddp-effort-mix"
 
 
 def _folder(root: Path, name: str, meta: dict) -> Path:
@@ -150,15 +150,15 @@ def test_an_added_zoo_folder_needs_no_code(tmp_path):
     from training.report.compose import summary_tables
     from training.report.methods import available_methods
 
-    methods, unavailable = available_methods(["policy:new-one", "policy:bc-ddp-effort"], zoo_dir=zoo)
+    methods, unavailable = available_methods(["policy:new-one", "policy:bc-ensemble128-ddp-effort-mix"], zoo_dir=zoo)
     assert not unavailable
     entries = run_entries(pkm_env.Robot(), methods, [make_task("rotate-singular")], disturbance=False,
                           progress=False)
     tables = dict(summary_tables(entries, ["rotate-singular"]))
     assert set(tables) == {"learned", "learned+filter"}
     assert tables["learned+filter"].header[2] == "override rate"
-    assert [r[1] for r in tables["learned+filter"].rows] == ["new-one (shield around bc-ddp-effort)"]
-    assert [r[1] for r in tables["learned"].rows] == ["bc-ddp-effort (bc)"]
+    assert [r[1] for r in tables["learned+filter"].rows] == ["new-one (shield around bc-ensemble128-ddp-effort-mix)"]
+    assert [r[1] for r in tables["learned"].rows] == ["bc-ensemble128-ddp-effort-mix (bc-ensemble5)"]
     assert "override rate" not in tables["learned"].header
 
 

@@ -125,9 +125,9 @@ def test_pkm_train_dagger_in_acceleration_mode(tmp_path, capsys):
 def _finetune_config(tmp_path, **env):
     import yaml
 
-    meta = json.loads(open("training/zoo/ppo-accel/meta.json").read())
+    meta = json.loads(open("training/zoo/ppo-accel-minrig/meta.json").read())
     env_kwargs = dict(meta["env_kwargs"]) | env
-    cfg = {"init_policy": "training/zoo/ppo-accel", "n_envs": 2, "n_timesteps": 128, "policy": "MlpPolicy",
+    cfg = {"init_policy": "training/zoo/ppo-accel-minrig", "n_envs": 2, "n_timesteps": 128, "policy": "MlpPolicy",
            "env_kwargs": env_kwargs, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "learning_rate": 1e-4,
            "eval_episodes": 1, "eval_freq": 0, "checkpoint_freq": 0,
            "policy_kwargs": "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-1.0)"}
@@ -143,10 +143,10 @@ def test_ppo_fine_tuning_starts_from_the_saved_policy(tmp_path):
             "--out", str(out), "--no-progress"]
     assert main(args) == 0
     meta = json.loads((out / "meta.json").read_text())
-    assert meta["init_policy"] == "training/zoo/ppo-accel" and meta["env_kwargs"]["rigidity_threshold"] == 0.7
+    assert meta["init_policy"] == "training/zoo/ppo-accel-minrig" and meta["env_kwargs"]["rigidity_threshold"] == 0.7
     from training.evaluate import evaluate_policy
 
-    saved = load_policy("training/zoo/ppo-accel")
+    saved = load_policy("training/zoo/ppo-accel-minrig")
     round0 = json.loads((out / "validation.json").read_text())[0]        # before any update: the saved policy
     ref = evaluate_policy(saved, [("random", 9000)], env_kwargs={"action_mode": "acceleration",
                                                                  "observation": "lookahead"})["summary"]["random"]
@@ -174,7 +174,7 @@ def test_ppo_fine_tuning_widens_the_network_to_an_extending_observation_set(tmp_
     assert main(args) == 0
     from training.evaluate import evaluate_policy
 
-    saved = load_policy("training/zoo/ppo-accel")
+    saved = load_policy("training/zoo/ppo-accel-minrig")
     round0 = json.loads((out / "validation.json").read_text())[0]
     ref = evaluate_policy(saved, [("random", 9000)], env_kwargs={"action_mode": "acceleration",
                                                                  "observation": "lookahead"})["summary"]["random"]

@@ -18,3 +18,14 @@ def test_zoo_readme_rows_match_each_eval_json():
         assert float(m["rig"]) == round(summary["mean_min_rigidity"], 3), m["name"]
         if m["ovr"] is not None:
             assert float(m["ovr"]) == round(100 * summary["override_rate"], 1), m["name"]
+
+
+def test_every_folder_has_a_fresh_model_card():
+    """Each zoo folder's README.md is what `python -m training.zoo_cards` writes from the folder's files."""
+    from training import zoo_cards
+
+    assert zoo_cards.write(check=True) == [], "run `python -m training.zoo_cards` and commit the cards"
+    text = (ZOO / "distil-accel-ensemble" / "README.md").read_text()
+    for part in ("## What it learned from", "## How to reproduce it", "pkm train --algo distil", "test set",
+                 "![learning_curve.png](learning_curve.png)"):
+        assert part in text, part

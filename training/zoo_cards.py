@@ -1,0 +1,101 @@
+"""Model cards of the shipped policies: ``training/zoo/<name>/README.md``, written from the folder's own files.
+
+``python -m training.zoo_cards [--check]`` writes (or, with ``--check``, compares and exits 1 when one is stale)
+each zoo folder's card: its group (SPEC section 8), what it learned from (its ``meta.json``: the algorithm, the
+teacher, the starting policy, the base policy of a filter, the members of an ensemble), the commands that
+reproduce it (``command``, ``member_commands``, ``base_command``, ``ship_command``), its figures on the held-out
+suite (``eval.json``) and on the 1000-task test set (``training/evaluations/test/<name>.json.gz``, with the
+Wilson interval and the median compute per task), and its learning curves (``learning_curve*.png``). A test
+fails when a card no longer matches its folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .report.groups import GROUP_TITLES, policy_group
+from .test_set import TEST_DIR, load_results, wilson_interval
+
+__all__ = ["ZOO", "card", "write", "main"]
+
+ZOO = Path(__file__).resolve().parent / "zoo"
+_SOURCES = (("algo", "algorithm"), ("teacher", "teacher (imitated)"), ("init_policy", "started from"),
+            ("base_policy", "base policy (behind the filter)"), ("members_from", "ensemble members"),
+            ("dataset", "demonstrations"), ("config", "config"), ("description", "what"))
+_COMMANDS = ("member_commands", "base_command", "command", "ship_command")
+
+
+def _as_list(value) -> list:
+    return list(value) if isinstance(value, (list, tuple)) else [value]
+
+
+def card(folder: Path, results: dict | None = None) -> str:
+    """The Markdown card of the policy folder ``folder`` (``results``: :func:`training.test_set.load_results`)."""
+    folder = Path(folder)
+    meta = json.loads((folder / "meta.json").read_text())
+    name = folder.name
+    group = policy_group(meta)
+    lines = [f"# `{name}`", "", f"Group: **{GROUP_TITLES[group]}**. Env settings: `{meta.get('env_kwargs') or {}}`.",
+             "", "## What it learned from", ""]
+    for key, label in _SOURCES:
+        if meta.get(key) not in (None, "", [], {}):
+            lines.append(f"- {label}: {', '.join(f'`{v}`' for v in _as_list(meta[key]))}")
+    lines += ["", "## How to reproduce it", "", "```bash"]
+    for key in _COMMANDS:
+        for cmd in _as_list(meta.get(key)) if meta.get(key) else []:
+            lines.append(str(cmd))
+    lines += ["```", "", "## Figures", ""]
+    ev = json.loads((folder / "eval.json").read_text())["summary"]["random"] if (folder / "eval.json").is_file() \
+        else None
+    if ev is not None:
+        over = f", override rate {100 * ev['override_rate']:.1f} %" if ev.get("override_rate") is not None else ""
+        lines.append(f"- held-out suite (random seeds 10000-10099, `eval.json`): success "
+                     f"{100 * ev['success_rate']:.0f} %, mean min rigidity {ev['mean_min_rigidity']:.3f}{over}")
+    r = (results or {}).get(name)
+    if r is not None:
+        n, k = len(r["success"]), int(r["success"].sum())
+        lo, hi = wilson_interval(k, n)
+        c = r["compute_s"]
+        compute = f", median compute per task {np.median(c):.3g} s" if np.all(np.isfinite(c)) else ""
+        lines.append(f"- test set (seeds 20000-20999, `training/evaluations/test/{name}.json.gz`): success "
+                     f"{100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}], mean min rigidity "
+                     f"{r['rigidity'].mean():.3f}{compute}")
+    curves = sorted(p.name for p in folder.glob("learning_curve*.png"))
+    lines += ["", "## Learning curve", ""]
+    lines += [f"![{c}]({c})" for c in curves] or ["(none: nothing was trained for this folder, or it wraps a "
+                                                  "trained one: see its base policy's card)"]
+    return "\n".join(lines) + "\n"
+
+
+def write(check: bool = False, zoo: Path = ZOO) -> list[str]:
+    """Write (or with ``check`` compare) every zoo folder's ``README.md``; returns the stale ones."""
+    results = load_results(TEST_DIR)
+    stale = []
+    for folder in sorted(p for p in Path(zoo).iterdir() if (p / "meta.json").is_file()):
+        text = card(folder, results)
+        path = folder / "README.md"
+        if not path.is_file() or path.read_text() != text:
+            stale.append(str(path))
+            if not check:
+                path.write_text(text)
+    return stale
+
+
+def main(argv=None) -> int:
+    """Command line: write the cards (``--check``: exit 1 when one is stale, writing nothing)."""
+    parser = argparse.ArgumentParser(prog="python -m training.zoo_cards", description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="write nothing; exit 1 when a card is stale")
+    args = parser.parse_args(argv)
+    stale = write(check=args.check)
+    for path in stale:
+        print(f"{path}: {'stale' if args.check else 'written'}")
+    return 1 if args.check and stale else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
