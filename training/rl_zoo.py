@@ -13,7 +13,8 @@ There the periodic evaluation on the validation tasks is the config's ``callback
 :func:`train_rl` (``pkm train``) runs the same :class:`rl_zoo3.exp_manager.ExperimentManager` with the
 native vector env (:func:`pkm_env.envs.sb3.make_sb3_vec_env`) in its place, then writes the policy folder
 of :mod:`baselines.policies`. Tuning is rl-zoo3's ``-optimize`` with an Optuna journal file
-(``--storage sweep.log``; see ``docs/scale-out.md``).
+(``--storage sweep.log``; see ``docs/scale-out.md``); ``python -m training.rl_zoo optimize ARGS`` runs the same
+with the trials ranked by the validation tasks' success (:func:`validation_score`), not by the mean reward.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ from pkm_env.envs.sb3 import make_sb3_vec_env
 from .config import ENV_ID, eval_dict, load_config
 from .validation import Evaluator
 
-__all__ = ["ValidationCallback", "train_rl", "PERIODIC_KEYS"]
+__all__ = ["ValidationCallback", "train_rl", "PERIODIC_KEYS", "validation_score", "optimize_main"]
 
 #: keys of the older pkm configs that are now :class:`ValidationCallback` arguments (rl-zoo3 rejects them)
 PERIODIC_KEYS = ("eval_freq", "eval_episodes", "checkpoint_freq")
@@ -90,6 +91,67 @@ class ValidationCallback(_base_callback()):
             ck.mkdir(parents=True, exist_ok=True)
             save_policy(self.model, self.normalizer(), ck, meta=self.evaluator.meta)
         return True
+
+
+def validation_score(summary: dict) -> float:
+    """The number a sweep ranks trials by: validation success + 0.5 x mean min rigidity (``best/``'s key)."""
+    return float(summary["success_rate"]) + 0.5 * float(summary["mean_min_rigidity"])
+
+
+def _trial_callback_class():
+    """:class:`rl_zoo3.callbacks.TrialEvalCallback` reporting :func:`validation_score` instead of the reward."""
+    require("rl_zoo3", "zoo")
+    from rl_zoo3.callbacks import TrialEvalCallback
+
+    class ValidationTrialCallback(TrialEvalCallback):
+        """Every ``eval_freq`` calls: the validation tasks (seeds 9000-...), reported to the Optuna trial.
+
+        ``last_mean_reward`` (what rl-zoo3's objective returns) is :func:`validation_score` of the
+        ``n_eval_episodes`` first validation tasks in the training env's settings; the trial is pruned as
+        rl-zoo3 prunes it.
+        """
+
+        def _on_step(self) -> bool:
+            if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+                if getattr(self, "_validation", None) is None:
+                    try:
+                        env_kwargs = dict(self.eval_env.get_attr("spec", [0])[0].kwargs)
+                    except Exception:  # noqa: BLE001 - a vector env without per-env specs
+                        env_kwargs = {}
+                    meta = {"name": "trial", "algo": type(self.model).__name__.lower(), "env_id": ENV_ID,
+                            "env_kwargs": env_kwargs}
+                    self._validation = Evaluator(Path(self.log_path or "validation-trial"), env_kwargs,
+                                                 self.n_eval_episodes, meta)
+                venv = self.model.get_vec_normalize_env()
+                norm = (ObsNormalizer.identity(self.model.observation_space.shape[0]) if venv is None
+                        else ObsNormalizer.from_vecnormalize(venv))
+                self.last_mean_reward = validation_score(self._validation(self.model, norm, self.num_timesteps))
+                self.eval_idx += 1
+                self.trial.report(self.last_mean_reward, self.eval_idx)
+                if self.trial.should_prune():
+                    self.is_pruned = True
+                    return False
+            return True
+
+    return ValidationTrialCallback
+
+
+def optimize_main(argv=None) -> int:
+    """``python -m training.rl_zoo optimize ARGS``: rl-zoo3's ``train``, trials ranked by the validation.
+
+    The trials are scored by :func:`validation_score` (:func:`_trial_callback_class`) instead of the mean
+    episode reward.
+    """
+    require("rl_zoo3", "zoo")
+    import sys
+
+    import rl_zoo3.exp_manager as exp_manager
+    from rl_zoo3 import train as zoo_train
+
+    exp_manager.TrialEvalCallback = _trial_callback_class()
+    sys.argv = ["rl_zoo3.train", *(argv if argv is not None else sys.argv[2:])]
+    zoo_train.train()
+    return 0
 
 
 def _experiment_manager_class():
@@ -166,3 +228,11 @@ def train_rl(algo: str, config, *, seed: int, out, force: bool = False, n_timest
     save_policy(model, normalizer, out, meta=meta)
     (out / "rl_zoo_run.json").write_text(json.dumps({"save_path": manager.save_path}, indent=1) + "\n")
     return out
+
+
+if __name__ == "__main__":  # pragma: no cover - the command line
+    import sys
+
+    if sys.argv[1:2] != ["optimize"]:
+        raise SystemExit("usage: python -m training.rl_zoo optimize <rl_zoo3.train arguments, with -optimize>")
+    raise SystemExit(optimize_main())

@@ -47,3 +47,26 @@ def test_optimize_two_trials_into_a_journal_file(tmp_path):
     study = optuna.load_study(study_name="pkm-test", storage=storage)
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     assert len(done) == 2 and all("learning_rate" in t.params for t in done)
+
+
+def test_optimize_can_rank_the_trials_by_the_validation_success(tmp_path):
+    """`python -m training.rl_zoo optimize`: the trial's value is the validation score, not the mean reward."""
+    import json
+
+    from training.rl_zoo import validation_score
+
+    journal = tmp_path / "sweep.log"
+    conf = ROOT / "training" / "configs" / "ppo.yaml"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p))
+    res = subprocess.run([sys.executable, "-m", "training.rl_zoo", "optimize", "--env", ENV, "--gym-packages",
+                          "pkm_env", "--num-threads", "1", "-f", str(tmp_path / "logs"), "--algo", "ppo", "-conf",
+                          str(conf), "-optimize", "--n-trials", "1", "--n-jobs", "1", "-n", "256", "--sampler",
+                          "random", "--pruner", "none", "--n-evaluations", "1", "--eval-episodes", "2", "--storage",
+                          str(journal), "--study-name", "pkm-val", "--no-optim-plots", "--hyperparams", "n_envs:2"],
+                         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stdout[-3000:] + res.stderr[-3000:]
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(journal)))
+    (trial,) = [t for t in optuna.load_study(study_name="pkm-val", storage=storage).trials
+                if t.state == optuna.trial.TrialState.COMPLETE]
+    history = json.loads((tmp_path / "validation-trial" / "validation.json").read_text())
+    assert history[-1]["n"] == 2 and trial.value == validation_score(history[-1])
