@@ -25,6 +25,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("training.cli.train", "train a policy (bc, ppo, sac) into a policy folder"),
     "crosscheck": ("training.cli.crosscheck", "compare the analytic model with pymunk (and MuJoCo) as a table"),
     "report": ("training.cli.report", "the comparison report: every planner and policy, figures and tables"),
+    "export": ("training.cli.export", "a saved policy (normalisation + network) as one ONNX file"),
     "render": ("training.cli.render", "an episode of a policy or planner as a GIF or MP4 (the env's frames)"),
     "leaderboard": ("training.cli.leaderboard", "write docs/leaderboard.md and the README's leaderboard from the "
                     "test-set files"),
