@@ -1,10 +1,11 @@
-"""DAgger with a tracking expert built from the demonstrations themselves (no replanning).
+"""DAgger with a tracking expert built from the demonstrations themselves, or with a re-planning expert.
 
 Plain behaviour cloning drifts: a small action error moves zeta off the expert's path, into states the
 demonstrations never show, and the clone fails there (covariate shift). DAgger (Ross et al. 2011) rolls the
 clone out, asks the expert for the right action at the states it visits, aggregates, and refits.
 
-Asking a planner about an arbitrary state would mean replanning from it. Instead, the expert here is the
+Asking a planner about an arbitrary state means re-planning from it (``expert="replan"``, see
+:mod:`baselines.replanning_expert`). The cheaper default expert is the
 demonstration's own motion plus a critically damped tracking law, :class:`TrackingExpert`: at step ``k``
 of a demonstrated task, with the state ``zeta_k`` and the previous command ``v0 = zetadot_k``,
 
@@ -35,6 +36,7 @@ from .acceleration_labels import AccelerationLabeler
 from .actors import NumpyActor
 from .behaviour_cloning import behaviour_cloning
 from .normalization import ObsNormalizer
+from .parallel import fan_out
 from .sb3_policy import SavedPolicy
 
 __all__ = ["TrackingExpert", "DAggerResult", "tracking_experts", "dagger", "refit_round"]
@@ -132,7 +134,9 @@ class DAggerResult:
     """Per iteration: the share of rollouts that reached the end of the path, transitions added, BC losses.
 
     ``clip_share``: the share of the new labels' axes clipped to the admissible interval (acceleration
-    mode; 0 in velocity mode), ``action_mode`` and ``noise_std`` the settings of the rollouts.
+    mode; 0 in velocity mode); ``replanned_share``: the share of the new labels made by a fresh plan,
+    ``replans`` / ``replans_failed``: re-plans asked and without a certified plan (``expert="replan"``);
+    ``action_mode``, ``noise_std`` and ``expert`` the settings of the rounds.
     """
 
     completed: list = field(default_factory=list)
@@ -140,20 +144,27 @@ class DAggerResult:
     train_loss: list = field(default_factory=list)
     validation_loss: list = field(default_factory=list)
     clip_share: list = field(default_factory=list)
+    replanned_share: list = field(default_factory=list)
+    replans: list = field(default_factory=list)
+    replans_failed: list = field(default_factory=list)
     action_mode: str = "velocity"
     noise_std: float = 0.0
+    expert: str = "tracking"
 
     def as_dict(self) -> dict:
         """JSON-friendly copy."""
         return {"completed": self.completed, "added": self.added, "train_loss": self.train_loss,
                 "validation_loss": self.validation_loss, "clip_share": self.clip_share,
-                "action_mode": self.action_mode, "noise_std": self.noise_std}
+                "replanned_share": self.replanned_share, "replans": self.replans,
+                "replans_failed": self.replans_failed, "action_mode": self.action_mode,
+                "noise_std": self.noise_std, "expert": self.expert}
 
 
 def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: int = 3, tau: float = 0.1,
            epochs: int = 10, beta: float = 0.0, batch_size: int = 256, learning_rate: float = 1e-3,
            noise_std: float = 0.0, weight_decay: float = 0.0, seed: int = 0, progress=None,
-           on_iteration=None) -> DAggerResult:
+           on_iteration=None, expert: str = "tracking", replan_every: int = 25, planner_options=None,
+           workers: int = 1, ray_address: str | None = None) -> DAggerResult:
     """Run ``iterations`` DAgger rounds on the demonstrated tasks, refitting ``model`` (in place).
 
     Parameters
@@ -175,12 +186,24 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
         ``progress(iteration, completed_share, n_transitions)``.
     on_iteration : callable, optional
         ``on_iteration(iteration)`` after each round's refit (e.g. a validation evaluation).
+    expert : {"tracking", "replan"}
+        Who labels the visited states: the tracking law around the demonstration, or a fresh ``optimal``
+        plan from the visited state every ``replan_every`` steps (>= 1) with the tracking law around it
+        between re-plans (:mod:`baselines.replanning_expert`; ``planner_options``: keyword options of
+        ``planners.plan``). The re-plans of a round are spread by :func:`baselines.parallel.fan_out` over
+        ``workers`` processes or the Ray cluster ``ray_address``.
 
     The env's ``action_mode`` decides the labels (see the module docstring); the demonstrations must
     have been recorded in the same mode.
     """
     if not (np.isfinite(noise_std) and noise_std >= 0):
         raise ValueError(f"noise_std must be a finite number >= 0, got {noise_std!r}")
+    if expert not in ("tracking", "replan"):
+        raise ValueError(f"expert must be 'tracking' or 'replan', got {expert!r}")
+    if not (isinstance(replan_every, (int, np.integer)) and replan_every >= 1):
+        raise ValueError(f"replan_every must be an integer >= 1 (steps), got {replan_every!r}")
+    from .replanning_expert import ReplanSpec, episode_labels, replan_task, visited_state
+
     base = env.unwrapped
     p = base.robot.params
     mode = getattr(base, "action_mode", "velocity")
@@ -190,23 +213,23 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
     obs_all, lab_all = [transitions.observations], [transitions.labels]
     rng = np.random.default_rng(seed)
     policy = SavedPolicy(model, normalizer, {"name": "dagger"}, ".")
-    result = DAggerResult(action_mode=mode, noise_std=float(noise_std))
+    result = DAggerResult(action_mode=mode, noise_std=float(noise_std), expert=expert)
     low, high = env.action_space.low, env.action_space.high
     for it in range(iterations):
         policy.fast = None
         policy.fast = NumpyActor.build(model)
-        new_obs, new_lab, done, clipped = [], [], 0, 0
-        for (task_id, task_seed), expert in experts.items():
+        episodes, done = [], 0
+        for (task_id, task_seed), demo in experts.items():
             options = {"task": task_id} | ({"task_seed": task_seed} if task_seed is not None else {})
             obs, _ = env.reset(seed=0, options=options)
-            ep_obs = []
-            for k in range(len(expert)):
+            ep_obs, visited = [], []
+            for k in range(len(demo)):
                 ep_obs.append(obs)
-                if labeler is None:
-                    new_lab.append(expert.label(k, obs))
+                if expert == "replan" and k % replan_every == 0:
+                    visited.append(visited_state(env))
                 if beta > 0 and rng.random() < beta:           # the expert's action: its label, now
-                    act = (expert.label(k, obs) if labeler is None else
-                           expert.acceleration_label(labeler, base.task, k, obs).action.astype(np.float32))
+                    act = (demo.label(k, obs) if labeler is None else
+                           demo.acceleration_label(labeler, base.task, k, obs).action.astype(np.float32))
                 else:
                     act = policy.predict(obs)[0]
                 if noise_std > 0:
@@ -217,16 +240,32 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
                 if truncated:
                     done += 1
                     break
-            new_obs.extend(ep_obs)
-            if labeler is not None:                           # the episode's labels in one batched call
-                lab = expert.acceleration_label(labeler, base.task, np.arange(len(ep_obs)), np.asarray(ep_obs))
-                new_lab.extend(lab.action.astype(np.float32))
-                clipped += int(np.count_nonzero(lab.clipped))
-        obs_all.append(np.asarray(new_obs, np.float32))
-        lab_all.append(np.asarray(new_lab, np.float32))
+            episodes.append((task_id, task_seed, demo, base.task, np.asarray(ep_obs), visited))
+        plans = [[None] for _ in episodes]
+        if expert == "replan":
+            opts = tuple(sorted((planner_options or {}).items()))
+            specs = [ReplanSpec(tid, ts, p, base.dt, tuple((k, tuple(z), tuple(zd)) for k, z, zd in vis),
+                                options=opts) for tid, ts, _, _, _, vis in episodes]
+            plans = fan_out(replan_task, specs, workers=workers, ray_address=ray_address, progress=False,
+                            desc=f"re-plans, round {it + 1}")
+        new_obs, new_lab, clipped, replanned, asked, failed = [], [], 0, 0, 0, 0
+        for (_, _, demo, task, ep_obs, visited), ep_plans in zip(episodes, plans):
+            starts = [v[0] for v in visited] if expert == "replan" else [0]
+            lab, c, r = episode_labels(demo, starts, ep_plans, ep_obs, labeler=labeler, task=task)
+            new_obs.append(ep_obs.astype(np.float32))
+            new_lab.append(lab)
+            clipped, replanned = clipped + c, replanned + r
+            asked += len(visited)
+            failed += sum(x is None for x in ep_plans) if expert == "replan" else 0
+        new_obs, new_lab = np.concatenate(new_obs), np.concatenate(new_lab)
+        obs_all.append(new_obs)
+        lab_all.append(new_lab)
         result.completed.append(done / max(len(experts), 1))
         result.added.append(len(new_obs))
         result.clip_share.append(clipped / max(3 * len(new_obs), 1))
+        result.replanned_share.append(replanned / max(len(new_obs), 1))
+        result.replans.append(asked)
+        result.replans_failed.append(failed)
         refit_round(model, normalizer, obs_all, lab_all, result, it, epochs=epochs, batch_size=batch_size,
                     learning_rate=learning_rate, weight_decay=weight_decay, seed=seed, progress=progress,
                     on_iteration=on_iteration)

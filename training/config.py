@@ -25,6 +25,7 @@ OUR_KEYS = ("n_envs", "n_timesteps", "init_policy", "policy", "normalize", "env_
             "checkpoint_freq", "dataset", "bc_epochs", "bc_batch_size", "bc_learning_rate", "bc_weight_decay",
             "bc_validation_fraction", "bc_value_coef", "bc_normalize", "bc_ignore_obs", "dagger_iterations",
             "dagger_epochs", "dagger_tracking_time_s", "dagger_beta", "dagger_noise_std", "dagger_validate",
+            "dagger_expert", "dagger_replan_every", "dagger_workers", "dagger_planner_options",
             "bc_ensemble", "distil_teacher", "distil_tasks", "distil_first_seed", "distil_iterations",
             "distil_epochs", "distil_beta", "distil_noise_std")
 
