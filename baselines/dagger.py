@@ -246,7 +246,7 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
             opts = tuple(sorted((planner_options or {}).items()))
             specs = [ReplanSpec(tid, ts, p, base.dt, tuple((k, tuple(z), tuple(zd)) for k, z, zd in vis),
                                 options=opts) for tid, ts, _, _, _, vis in episodes]
-            plans = fan_out(replan_task, specs, workers=workers, ray_address=ray_address, progress=False,
+            plans = fan_out(replan_task, specs, workers=workers, ray_address=ray_address, progress=progress is not None,
                             desc=f"re-plans, round {it + 1}")
         new_obs, new_lab, clipped, replanned, asked, failed = [], [], 0, 0, 0, 0
         for (_, _, demo, task, ep_obs, visited), ep_plans in zip(episodes, plans):

@@ -5,9 +5,10 @@ value to 0), and strings holding ``dict(...)`` (``policy_kwargs``, ``normalize``
 only ``dict`` and ``torch.nn`` in scope. Keys that are not the SB3 class's constructor arguments are
 ours: ``n_envs``, ``n_timesteps``, ``policy``, ``normalize``, ``env_kwargs``, ``eval_freq``,
 ``eval_episodes``, ``checkpoint_freq``, the ``bc_*`` / ``dataset`` keys of behaviour cloning and the
-``dagger_*`` keys of its DAgger rounds, and ``init_policy`` (``ppo`` only: a saved PPO policy folder
-whose weights and observation statistics the training starts from, PPO fine-tuning instead of
-rl-zoo3's run from scratch; also ``distil``'s student), and the ``distil_*`` keys of ``algo="distil"``
+``dagger_*`` keys of its DAgger rounds, and ``init_policy`` (a saved PPO policy folder whose weights and
+observation statistics the training starts from: for ``ppo`` fine-tuning instead of rl-zoo3's run from
+scratch, for ``distil`` the student, for ``bc`` the network that behaviour cloning and DAgger continue),
+and the ``distil_*`` keys of ``algo="distil"``
 (:func:`training.train.train`).
 """
 

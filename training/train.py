@@ -127,12 +127,15 @@ def check_dataset_action_mode(dataset, env_kwargs: dict) -> str:
     return wanted
 
 
-def _bc_stage(model, hp: dict, dataset, seed: int, out: Path, logger, progress: bool):
+def _bc_stage(model, hp: dict, dataset, seed: int, out: Path, logger, progress: bool, normalizer=None):
+    """Behaviour cloning on ``dataset``; ``normalizer``: the observation statistics of an ``init_policy`` (kept)."""
     parts = [load_transitions(d, observation_space=model.observation_space, action_space=model.action_space)
              for d in _dataset_list(dataset)]
     tr = parts[0] if len(parts) == 1 else _concat(parts)
     mode = hp.get("bc_normalize", "identity")
-    if mode == "fit":
+    if normalizer is not None:               # fine-tuning a saved policy: its own statistics
+        pass
+    elif mode == "fit":
         normalizer = ObsNormalizer.fit(tr.observations)
     elif mode == "identity":                 # the env's observations are already scaled to O(1)
         normalizer = ObsNormalizer.identity(tr.observations.shape[1])
@@ -307,7 +310,7 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     """
     if algo not in ALGOS:
         raise InvalidInputError(f"unknown algo {algo!r}; valid: {', '.join(ALGOS)}")
-    init_policy = load_config(config).get("init_policy") if algo in ("ppo", "distil") else None
+    init_policy = load_config(config).get("init_policy") if algo in ("ppo", "distil", "bc") else None
     if algo in ("ppo", "sac", "tqc") and not init_policy:         # RL from scratch: rl-zoo3's experiment manager
         rl_zoo = require("training.rl_zoo", "zoo")   # imports stable-baselines3 at its top
 
@@ -352,8 +355,9 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
                         clip_obs=10.0, gamma=hp.get("gamma", 0.99))
     model = cls(hp.get("policy", "MlpPolicy"), venv, seed=seed, device="cpu", verbose=0,
                 tensorboard_log=str(out / "tb"), **kwargs)
-    if init_policy:                             # PPO fine-tuning of a saved policy: its weights and statistics
-        normalizer = load_init_policy(model, init_policy, env_kwargs, venv=venv.venv, seed=seed)
+    init_normalizer = None
+    if init_policy:                             # fine-tuning of a saved PPO policy: its weights and statistics
+        normalizer = init_normalizer = load_init_policy(model, init_policy, env_kwargs, venv=venv.venv, seed=seed)
         normalizer.to_vecnormalize(venv)
         venv.training = False                   # keep the policy's observation statistics
     elif teacher is not None:                   # a student from scratch sees the teacher's inputs
@@ -369,7 +373,8 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     evaluator = Evaluator(out, env_kwargs, int(hp.get("eval_episodes", 10)), meta)
     bc_result = None
     if algo == "bc":
-        normalizer, bc_result, tr = _bc_stage(model, hp, dataset, seed, out, logger, progress)
+        normalizer, bc_result, tr = _bc_stage(model, hp, dataset, seed, out, logger, progress,
+                                              normalizer=init_normalizer)
         members = _bc_members(cls, hp, venv, kwargs, tr, normalizer, seed, progress)
         if members:
             evaluator.members = members
@@ -392,7 +397,7 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
         venv.training = False                   # keep the BC statistics during fine-tuning
         if hp.get("eval_episodes", 10) and not (dagger_on and total == 0 and hp.get("dagger_validate", True)):
             evaluator(model, normalizer, 0, logger)
-    if init_policy and teacher is None and hp.get("eval_episodes", 10):
+    if init_policy and teacher is None and algo != "bc" and hp.get("eval_episodes", 10):
         evaluator(model, ObsNormalizer.from_vecnormalize(venv), 0, logger)     # the start: round 0 of best/
     if teacher is not None:                     # distillation: its rounds are the curve, or step 0 before PPO
         student_norm = ObsNormalizer.from_vecnormalize(venv)

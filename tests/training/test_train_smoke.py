@@ -165,6 +165,33 @@ def test_ppo_fine_tuning_starts_from_the_saved_policy(tmp_path):
         train("ppo", bad, out=tmp_path / "bad", progress=False)
 
 
+def test_bc_continues_a_saved_policy_with_its_statistics(tmp_path):
+    """bc + init_policy: cloning starts from the saved network and keeps its observation statistics."""
+    import yaml
+
+    data = tmp_path / "demos"
+    assert main(["demos", "--expert", "ddp-effort", "--task", "rotate-singular", "--episodes", "1",
+                 "--action-mode", "acceleration", "--observation", "lookahead", "--out", str(data),
+                 "--no-progress"]) == 0
+    meta = json.loads(open("training/zoo/ppo-accel-minrig/meta.json").read())
+    hp = {"init_policy": "training/zoo/ppo-accel-minrig", "policy": "MlpPolicy", "env_kwargs": meta["env_kwargs"],
+          "policy_kwargs": "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-1.0)",
+          "n_timesteps": 0, "bc_epochs": 1, "bc_batch_size": 64, "bc_learning_rate": 1e-5, "eval_episodes": 1}
+    cfg = tmp_path / "bc_init.yaml"
+    cfg.write_text(yaml.safe_dump({ENV: hp}))
+    out = tmp_path / "bc_init"
+    assert main(["train", "--algo", "bc", "--config", str(cfg), "--dataset", str(data), "--out", str(out),
+                 "--no-progress"]) == 0
+    saved, tuned = load_policy("training/zoo/ppo-accel-minrig"), load_policy(out)
+    assert json.loads((out / "meta.json").read_text())["init_policy"] == "training/zoo/ppo-accel-minrig"
+    np.testing.assert_array_equal(tuned.normalizer.mean, saved.normalizer.mean)
+    np.testing.assert_array_equal(tuned.normalizer.var, saved.normalizer.var)
+    w0 = np.concatenate([p.detach().numpy().ravel() for p in saved.model.policy.parameters()])
+    w1 = np.concatenate([p.detach().numpy().ravel() for p in tuned.model.policy.parameters()])
+    step = np.abs(w1 - w0).max()
+    assert 0 < step < 1e-2                                # a few small Adam steps from the saved weights
+
+
 def test_ppo_fine_tuning_widens_the_network_to_an_extending_observation_set(tmp_path):
     """A "lookahead" policy fine-tuned in "horizon": the new inputs start at weight 0, so round 0 of the
     validation is the saved policy's own result; the new entries' statistics come from the driven envs."""
