@@ -5,7 +5,7 @@ demonstration; once the learner is far from it, the way back is not the best mot
 re-planning expert asks the planner instead: every ``replan_every`` steps of a learner's episode, the rest of
 the path is planned from the visited state (``planners.plan("optimal", robot, task, start=State(t_k, zeta_k,
 zetadot_k))``, :data:`planners.FROM_ANY_STATE`), and the steps until the next re-plan are labelled by the
-critically damped tracking law of :class:`~baselines.dagger.TrackingExpert` around that fresh plan (at the
+critically damped tracking law of :class:`~baselines.tracking_expert.TrackingExpert` around that fresh plan (at the
 re-plan's own step the state is the plan's start, so the label is the plan's first action: the expert's
 action at that state). Where no certified plan exists from a visited state (the learner drove where the rest
 of the path has no feasible motion) the steps keep the demonstration's label, and the round counts them.
@@ -20,10 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import planners
+from pkm_env import Robot
 from pkm_env.errors import InvalidInputError, UnreachableError
 from pkm_env.execution import State, step_ends
+from pkm_env.tasks import make_task
 
-from .dagger import TrackingExpert
+from .tracking_expert import TrackingExpert
 
 __all__ = ["ReplanSpec", "replan_task", "episode_labels", "visited_state"]
 
@@ -51,10 +54,6 @@ def replan_task(spec: ReplanSpec) -> list:
     None where the planner finds no certified motion or the state is not a valid start (an error that
     :func:`pkm_env.execution.check_state` raises).
     """
-    import planners
-    from pkm_env import Robot
-    from pkm_env.tasks import make_task
-
     robot = Robot(spec.robot_params)
     task = make_task(spec.task_id, seed=spec.task_seed, robot=robot)
     v_max = robot.params.zeta_speed_limit

@@ -1,12 +1,15 @@
 """One judge (issue 26): a planner's own scores and the env's episode scores of its replay agree.
 
-For every planner and 200 random tasks (seeds 30000-30199, outside every range the project names),
+For every planner and 200 random tasks (the 200 shortest of seeds 30000-30999, outside every range the
+project names: the judge does not depend on the path's length, and short paths keep the test cheap),
 ``pkm evaluate --planner P`` scores the plan (:func:`pkm_env.scores.score_motion` of ``PlanResult``) and
 ``training.evaluate`` runs :class:`baselines.planner_policy.PlannerPolicy` in the env and takes the env's
 episode scores. They must agree: the feasible flag exactly, the min rigidity to 1e-9, and the env
 terminates exactly when the plan leaves the stroke or the reach. The planners run with few iterations
-here (the agreement is a property of how a plan is executed and judged, whatever its quality); the
-1000-task test set checks it again at full settings (``training.evaluate --suite test`` files).
+here (the agreement is a property of how a plan is executed and judged, whatever its quality; the DDP
+planners track the start held instead of the IKR flow); the 1000-task test set checks it again at full
+settings (``training.evaluate --suite test`` files). Each planner's tasks are split in two halves, so that
+``pytest -n 2`` runs them side by side.
 """
 
 import numpy as np
@@ -21,7 +24,14 @@ from training.evaluate import episode_scores, make_eval_env
 
 pytest.importorskip("casadi")
 
-SEEDS = range(30000, 30200)
+def _shortest(pool, n=200):
+    robot = pkm_env.Robot()
+    durations = np.array([pkm_env.make_task("random", seed=s, robot=robot).duration for s in pool])
+    return sorted(int(pool[i]) for i in np.argsort(durations, kind="stable")[:n])
+
+
+SEEDS = _shortest(range(30000, 31000))
+HALVES = (SEEDS[:100], SEEDS[100:])
 #: cheap settings of each planner (the judge does not depend on the plan's quality)
 CHEAP = {"truncated": dict(maxiter=3, n_samples=12), "ikr": dict(substeps=1),
          "ddp": dict(max_iter=2, keep_stroke=False), "ddp-effort": dict(max_iter=2, max_outer=1, inner_max_iter=2),
@@ -29,15 +39,22 @@ CHEAP = {"truncated": dict(maxiter=3, n_samples=12), "ikr": dict(substeps=1),
          "mpc": dict(max_total_iter=8, replan_iter=4, replan_every=60)}
 
 
-#: the planners checked together in one test (the DDP planners track the IKR flow of the same task: one
-#: flow per task, 0.45 s of the 0.6 s their three plans cost)
-GROUPS = [("truncated",), ("optimal",), ("mpc",), ("ikr", "ddp", "ddp-effort")]
+#: the planners checked together in one test (ddp and ddp-effort track the same reference)
+GROUPS = [("truncated",), ("optimal",), ("mpc",), ("ikr",), ("ddp", "ddp-effort")]
+
+
+def _held_start(task) -> dict:
+    """The reference motion "zeta held at ``task.start_zeta``" at 1 ms: a cheap reference for the DDP planners."""
+    t = task.sample_times()
+    zeta = np.tile(np.asarray(task.start_zeta, float), (t.size, 1))
+    return dict(t=t, zeta=zeta, zetadot=0 * zeta, zetaddot=0 * zeta, planning_time_s=0.0)
 
 
 def _judge(robot, env, plan, task, seed):
     """None if the plan's scores and the env's episode scores of its replay agree, else what differs."""
     planner = plan.planner
-    policy = PlannerPolicy(planner)                          # the plan replayed as the suites run it
+    # the plan replayed as the suites run it; "mpc" re-plans in closed loop, with the plan's own settings
+    policy = PlannerPolicy(planner, **(CHEAP[planner] if planner in planners.CLOSED_LOOP else {}))
     policy.plan_result = plan
     policy._cache_key = (task.task_id, task.seed, task.duration, tuple(task.X_start), tuple(task.X_end))
     ep = run_episode(env, policy, "random", seed)
@@ -57,24 +74,22 @@ def _judge(robot, env, plan, task, seed):
                             es.get("min_rigidity"), ps.min_rigidity)
 
 
+@pytest.mark.parametrize("half", [0, 1], ids=["first-100", "last-100"])
 @pytest.mark.parametrize("group", GROUPS, ids=["+".join(g) for g in GROUPS])
-def test_plan_scores_are_the_env_scores(group):
+def test_plan_scores_are_the_env_scores(group, half):
     robot = pkm_env.Robot()
     env = make_eval_env({})
     disagreements = []
-    for seed in SEEDS:
+    for seed in HALVES[half]:
         task = pkm_env.make_task("random", seed=seed, robot=robot)
-        ikr = None
         for planner in group:
             options = dict(CHEAP[planner])
             if planner in ("ddp", "ddp-effort"):
-                options["reference"] = ikr
+                options["reference"] = _held_start(task)
             plan = planners.plan(planner, robot, task, **options)
-            if planner == "ikr":                 # its own flow is the reference the DDP planners track
-                ikr = dict(zip(("t", "zeta", "zetadot", "zetaddot"), plan.native), planning_time_s=0.0)
             bad = _judge(robot, env, plan, task, seed)
             if bad is not None:
                 disagreements.append(bad)
     env.close()
     assert disagreements == [], disagreements
-    assert len(SEEDS) >= 200
+    assert len(SEEDS) == 200 and len(set(SEEDS)) == 200 and sum(map(len, HALVES)) == 200

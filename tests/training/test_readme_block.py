@@ -52,7 +52,8 @@ def test_replace_block_changes_only_the_text_between_the_markers(tmp_path):
 @pytest.mark.parametrize("text, why", [("no markers at all\n", "found 0 start and 0 end"),
                                        (START + "\n", "found 1 start and 0 end"),
                                        (END + "\n" + START + "\n", "wrong order"),
-                                       (START + START + END, "found 2 start")])
+                                       (START + "\n" + START + "\n" + END + "\n", "found 2 start"),
+                                       ("a line quoting " + START + " is text\n", "found 0 start")])
 def test_missing_or_broken_markers_are_an_error_and_nothing_is_written(tmp_path, text, why):
     readme = tmp_path / "README.md"
     readme.write_text(text)

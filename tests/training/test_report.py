@@ -119,7 +119,7 @@ def test_table_numbers_equal_the_score_function(quick_report):
         elif e.method.name == "ikr":
             import planners
 
-            p = planners.plan("ikr", robot, task)
+            p = planners.plan("ikr", robot, task).native          # the paper's method: its own motion
             ref = score_motion(robot, task, p.t, p.zeta, p.zetadot, p.zetaddot).as_dict()
         else:
             m = e.motion
@@ -271,8 +271,9 @@ def test_sharing_the_ikr_reference_gives_the_ddp_plan_it_would_make_alone():
     ikr = PlannerMethod("ikr").run(robot, task, shared)
     ddp = PlannerMethod("ddp").run(robot, task, shared)
     alone = planners.plan("ddp", robot, task)
-    np.testing.assert_array_equal(ddp.zeta, alone.zeta)
-    np.testing.assert_array_equal(ddp.zetaddot, alone.zetaddot)
+    np.testing.assert_array_equal(ddp.zeta, alone.native.zeta)        # the report scores the planner's own motion
+    np.testing.assert_array_equal(ddp.zetaddot, alone.native.zetaddot)
+    assert np.array_equal(ikr.zeta, shared["ikr"].native.zeta)
     assert ddp.compute_time_s >= ikr.compute_time_s             # the reference's planning time is counted
     # and it is the reference drawn in Fig. 5: the IKR's own motion (its plan before it became env actions)
     np.testing.assert_array_equal(ddp.reference[1], shared["ikr"].native.zeta)

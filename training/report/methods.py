@@ -134,6 +134,10 @@ class PlannerMethod(Method):
     def run(self, robot, task, shared=None) -> Motion:
         """Plan with :func:`planners.plan`; the compute cost is its ``planning_time_s``.
 
+        The motion is the plan's ``native`` one where the planner has its own (the paper's methods: what the
+        paper's findings are about; the high-gain IKR's is above the speed limit, which the env's commands
+        cannot exceed), else the motion the env executes with its actions (``optimal``, ``mpc``).
+
         A global optimisation whose IKR reference (same gain) was already planned on this task gets it
         through the planner's ``reference`` option (the planners are deterministic, so the plan is the
         same); the reference's planning time is then added to its own, so the time is what it would be
@@ -155,8 +159,12 @@ class PlannerMethod(Method):
         if ref is None and ikr is not None:
             ref = (np.asarray(ikr.native.t), np.asarray(ikr.native.zeta))
             source = "the high-gain IKR plan (`ikr`, same gain) it tracked"
-        return Motion(self.name, np.asarray(res.t), np.asarray(res.zeta), np.asarray(res.zetadot),
-                      np.asarray(res.zetaddot), float(res.planning_time_s) + extra_time, "planning",
+        motion = res if res.native is None else res.native      # the paper's methods: their own motion
+        if res.native is not None:
+            note += (" (the planner's own motion, as the paper judges it; the env executes its actions within "
+                     "the speed limit)")
+        return Motion(self.name, np.asarray(motion.t), np.asarray(motion.zeta), np.asarray(motion.zetadot),
+                      np.asarray(motion.zetaddot), float(res.planning_time_s) + extra_time, "planning",
                       bool(res.success), str(res.message) + note, int(res.nit), dict(res.diagnostics), ref,
                       dict(res.settings), source)
 

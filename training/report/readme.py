@@ -68,8 +68,9 @@ def _machine() -> str:
 
 
 def _spans(text: str, source: str, start: str, end: str):
-    starts = [m.start() for m in re.finditer(re.escape(start), text)]
-    ends = [m.start() for m in re.finditer(re.escape(end), text)]
+    # a marker is a line of its own (a marker quoted inside a line, e.g. in the docs' option table, is text)
+    starts = [m.start() for m in re.finditer(rf"^{re.escape(start)}[ \t]*$", text, flags=re.M)]
+    ends = [m.start() for m in re.finditer(rf"^{re.escape(end)}[ \t]*$", text, flags=re.M)]
     if len(starts) != 1 or len(ends) != 1 or starts[0] > ends[0]:
         raise ReadmeBlockError(
             f"{source}: needs exactly one line {start!r} followed later by one line {end!r} around the "
