@@ -67,9 +67,15 @@ class Episode:
         return int(self.actions.shape[0])
 
 
-def reset_to_task(env, task_id: str, seed: int | None, *, env_seed: int | None = None, start_zeta=None):
-    """Reset ``env`` onto the task ``(task_id, seed)`` (at rest at ``start_zeta`` if given); ``(obs, info)``."""
+def reset_to_task(env, task_id: str, seed: int | None, *, env_seed: int | None = None, start_zeta=None,
+                  robot_seed: int | None = None):
+    """Reset ``env`` onto the task ``(task_id, seed)`` (at rest at ``start_zeta`` if given); ``(obs, info)``.
+
+    ``robot_seed``: the true robot of an env made with ``model_error`` (:mod:`pkm_env.envs.realism`).
+    """
     options = {"task": task_id}
+    if robot_seed is not None:
+        options["robot_seed"] = int(robot_seed)
     if seed is not None:
         options["task_seed"] = int(seed)
     if start_zeta is not None:
@@ -83,7 +89,8 @@ def episode_task(env):
 
 
 def run_episode(env, policy, task_id: str, seed: int | None = None, *, noise_std: float = 0.0,
-                rng: np.random.Generator | None = None, deterministic: bool = True) -> Episode:
+                rng: np.random.Generator | None = None, deterministic: bool = True,
+                robot_seed: int | None = None) -> Episode:
     """Roll ``policy`` out on ``env`` for the task ``(task_id, seed)`` until termination or truncation.
 
     Parameters
@@ -98,11 +105,13 @@ def run_episode(env, policy, task_id: str, seed: int | None = None, *, noise_std
     rng : numpy Generator, optional
     deterministic : bool
         Passed to ``predict``.
+    robot_seed : int, optional
+        The true robot of an env made with ``model_error`` (reset option ``robot_seed``).
 
     """
     if noise_std > 0 and rng is None:
         raise ValueError("noise_std > 0 needs rng= a numpy Generator")
-    obs, info = reset_to_task(env, task_id, seed)
+    obs, info = reset_to_task(env, task_id, seed, robot_seed=robot_seed)
     reset_time = 0.0
     if hasattr(policy, "reset"):
         t0 = time.perf_counter()
@@ -111,7 +120,7 @@ def run_episode(env, policy, task_id: str, seed: int | None = None, *, noise_std
         reset_time = time.perf_counter() - t0
         start_zeta = getattr(policy, "start_zeta", None)
         if start_zeta is not None and not np.array_equal(start_zeta, task.start_zeta):   # the plan's own start
-            obs, info = reset_to_task(env, task_id, seed, start_zeta=start_zeta)
+            obs, info = reset_to_task(env, task_id, seed, start_zeta=start_zeta, robot_seed=robot_seed)
     low, high = env.action_space.low, env.action_space.high
     obs_l, act_l, lab_l, rew_l, term_l, trunc_l, infos = [obs], [], [], [], [], [], [info]
     infer = 0.0

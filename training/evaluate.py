@@ -4,10 +4,13 @@
 
 Suites: ``heldout`` = the 100 held-out ``random`` tasks (seeds 10000-10099) plus ``rotate-singular`` and
 ``line-singular``; ``validation`` = ``random`` seeds 9000-9099 (used during training, never for the
-shipped numbers); ``benchmarks`` = the two benchmark tasks. Each task's entry holds the env's final SPEC
-scores plus ``terminated``, ``steps`` and the policy's compute: ``inference_time_s`` (all its ``predict``
-calls) and ``reset_time_s`` (planning, for a planner policy); a filtered policy's entry adds
-``filter_overrides`` and ``override_rate`` (:func:`filter_counts`). A task's entry is reproduced by
+shipped numbers); ``benchmarks`` = the two benchmark tasks; ``test`` = the 1000 test tasks 20000-20999;
+``robust`` = the first 200 test tasks (``--n``) x 5 true robots (``--robots``, robot seeds 0..4) drawn
+with ``--model-error`` (default 0.1, :mod:`pkm_env.model_error`), with the paper's disturbance study.
+Each task's entry holds the env's final SPEC scores plus ``terminated``, ``steps`` and the policy's
+compute: ``inference_time_s`` (all its ``predict`` calls) and ``reset_time_s`` (planning, for a planner
+policy); a filtered policy's entry adds ``filter_overrides`` and ``override_rate`` (:func:`filter_counts`).
+A task's entry is reproduced by
 ``pkm evaluate --planner PATH --task ID [--seed S] --json``.
 """
 
@@ -36,14 +39,20 @@ from planners import PLANNERS
 
 __all__ = ["SUITES", "suite_tasks", "make_eval_env", "filter_counts", "evaluate_task", "evaluate_policy",
            "evaluate_suite", "evaluation_task", "summarise", "resolve_policy", "policy_env_kwargs",
-           "trained_env_kwargs",
+           "trained_env_kwargs", "planner_spec",
            "policy_task_scores", "main"]
 
-SUITES = ("heldout", "validation", "benchmarks", "test")
+SUITES = ("heldout", "validation", "benchmarks", "test", "robust")
+#: the robust suite's defaults: test tasks, true robots per task, relative model error
+ROBUST_TASKS, ROBUST_ROBOTS, ROBUST_MODEL_ERROR = 200, 5, 0.1
 
 
-def suite_tasks(suite: str, n: int | None = None) -> list:
-    """``[(task_id, seed), ...]`` of a suite (the first ``n`` random tasks if ``n`` is given)."""
+def suite_tasks(suite: str, n: int | None = None, *, robots: int = ROBUST_ROBOTS) -> list:
+    """``[(task_id, seed), ...]`` of a suite (the first ``n`` random tasks if ``n`` is given).
+
+    ``robust``: ``[(task_id, seed, robot_seed), ...]``, the first ``n`` (default 200) test tasks, each with
+    the robot seeds ``0 .. robots - 1`` (task-major).
+    """
     bench = [("rotate-singular", None), ("line-singular", None)]
     if suite == "heldout":
         seeds = list(HELDOUT_SEEDS)[:n]
@@ -54,6 +63,10 @@ def suite_tasks(suite: str, n: int | None = None) -> list:
         return bench
     if suite == "test":                 # the large test set: random tasks only (the benchmarks are in heldout)
         return [("random", s) for s in list(TEST_SEEDS)[:n]]
+    if suite == "robust":
+        if not (isinstance(robots, int) and robots >= 1):
+            raise InvalidInputError(f"robots must be an integer >= 1, got {robots!r}")
+        return [("random", s, k) for s in list(TEST_SEEDS)[:ROBUST_TASKS if n is None else n] for k in range(robots)]
     raise InvalidInputError(f"unknown suite {suite!r}; valid: {', '.join(SUITES)}")
 
 
@@ -68,8 +81,31 @@ def make_eval_env(env_kwargs: dict | None = None):
     return gym.make("pkm_env/Redundant3PRRR-v0", **kw)
 
 
+def planner_spec(spec) -> tuple[str, dict] | None:
+    """``(planner, options)`` of a planner spec ``NAME`` or ``NAME:KEY=VALUE,KEY=VALUE`` (None if not a planner).
+
+    E.g. ``optimal:rho_effort=0.89`` (a planner with its efforts kept below 0.89 of the limits); the values
+    are read as JSON (numbers, true/false), else kept as strings.
+    """
+    name, _, text = str(spec).partition(":")
+    if name not in PLANNERS:
+        return None
+    options = {}
+    for item in filter(None, text.split(",")):
+        key, eq, value = item.partition("=")
+        if not eq or not key.isidentifier():
+            raise InvalidInputError(f"planner spec {spec!r}: expected NAME:KEY=VALUE[,KEY=VALUE...], got {item!r}")
+        try:
+            options[key] = json.loads(value)
+        except json.JSONDecodeError:
+            options[key] = value
+    return name, options
+
+
 def resolve_policy(spec: str, *, env=None, env_kwargs: dict | None = None):
-    """A policy object from a planner name (``ddp``, ...), ``shield:hold``, a policy folder or ``fallback:FOLDER``.
+    """A policy object from a planner spec, ``shield:hold``, a policy folder or ``fallback:FOLDER``.
+
+    A planner spec: a name (``ddp``, ...) or a name with options (``optimal:rho_effort=0.89``, :func:`planner_spec`).
 
     ``env_kwargs``: the settings of the env the policy will run in; a planner's commands follow their
     ``action_mode`` and ``dt`` (default: the env's defaults, velocity mode at 10 ms).
@@ -77,9 +113,11 @@ def resolve_policy(spec: str, *, env=None, env_kwargs: dict | None = None):
     ``fallback:FOLDER``: the folder's policy behind :class:`~baselines.verified_fallback.VerifiedFallback`;
     ``fallback:hold`` the fallback around :class:`~baselines.shield.HoldPolicy` (the filter alone).
     """
-    if spec in PLANNERS:
+    planner = planner_spec(spec)
+    if planner is not None:
         kw = env_kwargs or {}
-        return PlannerPolicy(spec, action_mode=kw.get("action_mode", "velocity"), dt=float(kw.get("dt", 0.01)))
+        return PlannerPolicy(planner[0], action_mode=kw.get("action_mode", "velocity"), dt=float(kw.get("dt", 0.01)),
+                             **planner[1])
     if spec == "shield:hold":                 # the lookahead shield alone (the ablation of a shielded policy)
         return LookaheadShield(HoldPolicy())
     if spec == FALLBACK_PREFIX + "hold":      # the verified fallback alone: proposals that hold the velocity
@@ -103,7 +141,8 @@ def episode_scores(env, ep, *, disturbance: bool = False) -> dict:
         return {"feasible": False}
     m = ep.motion
     with np.errstate(all="ignore"):
-        scores = score_motion(env.unwrapped.robot, env.unwrapped.task, m["t"], m["zeta"], m["zetadot"],
+        base = env.unwrapped
+        scores = score_motion(getattr(base, "true_robot", base.robot), base.task, m["t"], m["zeta"], m["zetadot"],
                               m["zetaddot"], disturbance=bool(disturbance)).as_dict()
     scores["feasible"] = False
     return scores
@@ -129,8 +168,10 @@ def filter_counts(policy) -> tuple[int, int] | None:
     return over, steps
 
 
-def evaluate_task(env, policy, task_id: str, seed: int | None = None) -> dict:
+def evaluate_task(env, policy, task_id: str, seed: int | None = None, robot_seed: int | None = None) -> dict:
     """Run ``policy`` on one task and return its entry (scores, termination, compute).
+
+    ``robot_seed``: the episode's true robot in an env made with ``model_error`` (the entry keeps it).
 
     For a filtered policy (:func:`filter_counts`) the entry adds ``filter_overrides`` (steps where the
     filter's command differed from its base policy's) and ``override_rate`` (their share of the steps),
@@ -139,7 +180,7 @@ def evaluate_task(env, policy, task_id: str, seed: int | None = None) -> dict:
     """
     before = filter_counts(policy)
     replaced_before = getattr(policy, "replaced", None) if before is not None else None
-    ep = run_episode(env, policy, task_id, seed)
+    ep = run_episode(env, policy, task_id, seed, robot_seed=robot_seed)
     final = ep.final_info
     scores = episode_scores(env, ep)
     terminated = bool(ep.terminations[-1])
@@ -149,6 +190,8 @@ def evaluate_task(env, policy, task_id: str, seed: int | None = None) -> dict:
            "inference_time_per_step_s": ep.inference_time_s / max(len(ep), 1), "reset_time_s": ep.reset_time_s,
            "episode_return": float(np.sum(ep.rewards))}
     out["success"] = bool(scores.get("feasible", False)) and not terminated
+    if robot_seed is not None:
+        out["robot_seed"] = int(robot_seed)
     after = filter_counts(policy)
     if before is not None and after is not None:
         n_over, n_steps = after[0] - before[0], after[1] - before[1]
@@ -218,7 +261,7 @@ def evaluation_task(spec: dict) -> dict:
         _WORKER_CACHE[key] = (resolve_policy(spec["policy"], env_kwargs=spec["env_kwargs"]),
                               make_eval_env(spec["env_kwargs"]))
     policy, env = _WORKER_CACHE[key]
-    e = evaluate_task(env, policy, spec["task_id"], spec["seed"])
+    e = evaluate_task(env, policy, spec["task_id"], spec["seed"], spec.get("robot_seed"))
     e["compute_s"] = e["inference_time_s"] + e["reset_time_s"]
     return e
 
@@ -227,6 +270,8 @@ def evaluate_policy(policy, tasks: list, *, env_kwargs: dict | None = None, prog
                     workers: int = 1, ray_address: str | None = None, results_dir=None,
                     resume: bool = False) -> dict:
     """Evaluate ``policy`` on ``tasks`` ``[(task_id, seed), ...]``; returns ``{"summary", "tasks", "wall_time_s"}``.
+
+    A task may be ``(task_id, seed, robot_seed)``: its true robot in an env with ``model_error``.
 
     ``policy``: a policy object (run here, serially), or its spec for :func:`resolve_policy` (a planner
     name, ``shield:hold``, a saved policy folder), which can also run on ``workers`` processes or a Ray
@@ -242,8 +287,8 @@ def evaluate_policy(policy, tasks: list, *, env_kwargs: dict | None = None, prog
                       else trained_env_kwargs(getattr(policy, "meta", None)))
     env_kwargs = dict(env_kwargs)
     if isinstance(policy, (str, Path)):
-        specs = [{"policy": str(policy), "env_kwargs": env_kwargs, "task_id": task_id, "seed": seed}
-                 for task_id, seed in tasks]
+        specs = [{"policy": str(policy), "env_kwargs": env_kwargs, "task_id": t[0], "seed": t[1],
+                  **({"robot_seed": t[2]} if len(t) > 2 else {})} for t in tasks]
         entries = fan_out(evaluation_task, specs, workers=workers, ray_address=ray_address, results_dir=results_dir,
                           resume=resume, progress=progress, desc="evaluate")
     else:
@@ -257,17 +302,25 @@ def evaluate_policy(policy, tasks: list, *, env_kwargs: dict | None = None, prog
 
             it = tqdm(tasks, desc="evaluate", unit="task")
         entries = []
-        for task_id, seed in it:
-            e = evaluate_task(env, policy, task_id, seed)
+        for t in it:
+            e = evaluate_task(env, policy, *t)
             e["compute_s"] = e["inference_time_s"] + e["reset_time_s"]
             entries.append(e)
         env.close()
     return {"summary": summarise(entries), "tasks": entries, "wall_time_s": time.perf_counter() - t0}
 
 
+#: env kwargs of the world a policy was trained in, not of its interface: a suite sets them (``robust``)
+WORLD_KWARGS = ("task", "model_error", "observation_noise", "action_delay")
+
+
 def trained_env_kwargs(meta: dict | None) -> dict:
-    """The env kwargs of a policy's ``meta.json`` without ``task`` (``{}`` for None or a planner)."""
-    return {k: v for k, v in ((meta or {}).get("env_kwargs") or {}).items() if k != "task"}
+    """The env kwargs of a policy's ``meta.json`` without :data:`WORLD_KWARGS` (``{}`` for None or a planner).
+
+    So a policy trained on sampled robots (``model_error``) is evaluated on the nominal robot by the nominal
+    suites, and on the suite's model error by ``robust``.
+    """
+    return {k: v for k, v in ((meta or {}).get("env_kwargs") or {}).items() if k not in WORLD_KWARGS}
 
 
 def policy_env_kwargs(spec) -> dict:
@@ -281,17 +334,28 @@ def policy_env_kwargs(spec) -> dict:
 
 def evaluate_suite(spec: str, suite: str, n: int | None = None, *, out=None, workers: int = 1,
                    ray_address: str | None = None, resume: bool = False, progress: bool = True,
-                   command: str = "") -> dict:
+                   command: str = "", model_error=None, robots: int = ROBUST_ROBOTS,
+                   disturbance: bool = True) -> dict:
     """Evaluate the policy ``spec`` on a suite (:func:`suite_tasks`) and write the JSON to ``out`` if given.
 
     With ``out``, each task's entry is kept in ``<out>.tasks/`` until the JSON is written, so that a run
     stopped part-way continues with ``resume=True``. Returns the JSON's dict: ``summary``, ``tasks`` (in
     suite order), ``wall_time_s``, ``policy``, ``suite``, ``env_kwargs``, ``command``.
+
+    ``robust``: the policy's env plus ``model_error`` (default :data:`ROBUST_MODEL_ERROR`; 0 gives the
+    nominal robot's scores) and ``disturbance`` (the paper's study, ``disturbed_*``; 0.3 s per episode, and
+    success does not depend on it), on ``robots`` true robots per task. The controller's side (planners,
+    the acceleration mode's interval, filters) keeps the nominal model.
     """
     import shutil
 
-    tasks = suite_tasks(suite, n)
+    tasks = suite_tasks(suite, n, robots=robots)
     env_kwargs = policy_env_kwargs(spec)
+    if suite == "robust":
+        env_kwargs.update(model_error=ROBUST_MODEL_ERROR if model_error is None else model_error,
+                          disturbance=bool(disturbance))
+    elif model_error is not None:
+        raise InvalidInputError(f"model_error is an option of the robust suite, not of {suite!r}")
     results_dir = Path(str(out) + ".tasks") if out is not None else None
     if resume and results_dir is None:
         raise InvalidInputError("--resume needs --out (the per-task results are kept next to it)")
@@ -318,7 +382,7 @@ def policy_task_scores(path, task_id: str, seed: int | None = None, *, disturban
     record up to the end of the path as the env extrapolates it.
     """
     policy = resolve_policy(str(path))          # a policy folder or fallback:FOLDER
-    env_kwargs = {k: v for k, v in (policy.meta.get("env_kwargs") or {}).items() if k != "task"}
+    env_kwargs = trained_env_kwargs(policy.meta)
     env_kwargs.update(episode_scores="exact", disturbance=bool(disturbance))
     env = make_eval_env(env_kwargs)
     ep = run_episode(env, policy, task_id, seed)
@@ -347,6 +411,12 @@ def main(argv: list[str] | None = None) -> int:
                         "the verified fallback)")
     parser.add_argument("--suite", default="heldout", choices=SUITES)
     parser.add_argument("--n", type=int, default=None, help="only the first N random tasks of the suite")
+    parser.add_argument("--model-error", type=float, default=None,
+                        help=f"robust suite: relative spread of the true robots (default {ROBUST_MODEL_ERROR})")
+    parser.add_argument("--robots", type=int, default=ROBUST_ROBOTS,
+                        help=f"robust suite: true robots per task (default {ROBUST_ROBOTS})")
+    parser.add_argument("--no-disturbance", action="store_true",
+                        help="robust suite: skip the paper's disturbance study (success does not depend on it)")
     parser.add_argument("--out", default=None, help="write the JSON here (default: print the summary)")
     parser.add_argument("--force", action="store_true", help="replace an existing --out file")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
@@ -364,7 +434,9 @@ def main(argv: list[str] | None = None) -> int:
     command = "python -m training.evaluate " + " ".join(argv if argv is not None else sys.argv[1:])
     try:
         result = evaluate_suite(args.policy, args.suite, args.n, out=args.out, progress=not args.no_progress,
-                                command=command, **fan_out_options(args))
+                                command=command, model_error=args.model_error, robots=args.robots,
+                                disturbance=not args.no_disturbance,
+                                **fan_out_options(args))
     except ValueError as exc:           # InvalidInputError (bad policy, resume mismatch, ...): one line
         print(f"python -m training.evaluate: error: {exc}", file=sys.stderr)
         return 2

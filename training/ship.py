@@ -33,7 +33,7 @@ from baselines.policies import load_policy, prepare_output_dir
 from baselines.shield import save_shielded_policy
 from baselines.verified_fallback import save_fallback_policy
 
-from .evaluate import evaluate_policy, suite_tasks
+from .evaluate import evaluate_policy, suite_tasks, trained_env_kwargs
 from .learning_curve import find_history, plot_learning_curve, read_history, x_label_for
 
 ZOO = Path(__file__).resolve().parent / "zoo"
@@ -111,7 +111,7 @@ def _member_algo(meta: dict, index: str) -> str:
 def _write_eval(out: Path, name: str, meta: dict) -> None:
     """Evaluate the shipped folder on the held-out suite into ``eval.json`` and print the summary."""
     policy = load_policy(out)
-    env_kwargs = {k: v for k, v in (meta.get("env_kwargs") or {}).items() if k != "task"}
+    env_kwargs = trained_env_kwargs(meta)
     result = evaluate_policy(policy, suite_tasks("heldout"), env_kwargs=env_kwargs, progress=True)
     result.update({"policy": str(out), "suite": "heldout", "env_kwargs": env_kwargs,
                    "command": f"python -m training.evaluate training/zoo/{name} --suite heldout "

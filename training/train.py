@@ -41,20 +41,26 @@ ALGOS = ("bc", "ppo", "sac", "tqc", "distil")
 
 
 def make_vec_env(n_envs: int, env_kwargs: dict, seed: int):
-    """An SB3 ``VecEnv`` of ``n_envs`` envs: the native vector env's adapter if available, else DummyVecEnv."""
+    """An SB3 ``VecEnv`` of ``n_envs`` envs: the native vector env's adapter if available, else DummyVecEnv.
+
+    The options of a real controller's env (``model_error``, ``observation_noise``, ``action_delay``;
+    :mod:`pkm_env.envs.realism`) exist in the single env only: with any of them, single envs in a DummyVecEnv.
+    """
     try:                                          # the SB3 adapter module needs the extra itself
         make_sb3_vec_env = require("pkm_env.envs.sb3", "train").make_sb3_vec_env
     except ImportError:
+        make_sb3_vec_env = None
+    if any(k in env_kwargs for k in ("model_error", "observation_noise", "action_delay")):
         make_sb3_vec_env = None
     from stable_baselines3.common.vec_env import VecMonitor
 
     if make_sb3_vec_env is not None:
         venv = make_sb3_vec_env(n_envs, **env_kwargs)
         venv.seed(seed)
-    else:  # pragma: no cover - fallback before/without the adapter
+    else:                   # single envs, each in a Monitor (which reports the episodes as VecMonitor does)
         from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
 
-        venv = sb3_make_vec_env(ENV_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs)
+        return sb3_make_vec_env(ENV_ID, n_envs=n_envs, seed=seed, env_kwargs=env_kwargs)
     return VecMonitor(venv)
 
 

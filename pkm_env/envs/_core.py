@@ -146,6 +146,18 @@ class Core(ObservationMixin, ScoresMixin):
         self._lo, self._hi = observation_bounds()
         self._dummy_hist = np.zeros((n, 1, 3))
 
+    def set_robot(self, params) -> None:
+        """Integrate and score on ``params`` from the next reset on (the true robot of a model error).
+
+        The acceleration mode's admissible interval keeps the robot the core was made with (the nominal
+        one, the controller's model); geometry and limits must be the same (only the dynamics differ).
+        """
+        if params is self.params:
+            return
+        self.params = params
+        self.kc = robot_constants(params)
+        self._kv = np.array(self.kc)
+
     # ----------------------------------------------------------------- reset
     def _grow_history(self, steps: int):
         size = steps + 2

@@ -16,6 +16,7 @@ from . import _core
 from ._crosscheck import PymunkCrossCheck
 from .action_modes import check_action_mode
 from .observations import check_observation
+from .realism import Realism
 from .rendering import Renderer
 from .task_source import (
     TaskCache,
@@ -287,12 +288,20 @@ class Redundant3PRRR(gym.Env):
     | `action_mode` | `"velocity"` | - | `"velocity"` (zeta speed command) or `"acceleration"` (limit-aware, above) |
     | `observation` | `"basic"` | - | `"basic"` (32 entries above), `"lookahead"` (+11, below) or `"horizon"` (+17) |
     | `task_sampling` | `None` | - | `{"bound_below": b, "share": s}`: share s of draws with `branch_bound` < b |
+    | `model_error` | `None` | 1 | relative spreads of the true robot's dynamics (below) |
+    | `observation_noise` | `0.0` | 1 | std of Gaussian noise on every observation entry (then clipped to the space) |
+    | `action_delay` | `False` | - | True: each action is executed one control step late (the first step: 0) |
+
+    The last three (`pkm_env.envs.realism`): with `model_error`, each reset draws the episode's true robot
+    (`env.true_robot`, seed `options["robot_seed"]` or one from `np_random`), on which the env integrates and
+    scores; the controller's side (the acceleration mode's interval, `env.robot`) keeps the nominal robot.
 
     ## Version History
     - v0: initial version. Added since, each off by default so that the default env is unchanged:
       `action_mode="acceleration"`, `observation="lookahead"`, `task="random"` from the task bank, the
       reward term `min_rigidity` (weight 0; `info` has one more key, `reward_min_rigidity`), `task_sampling`,
-      the reward term `reach_margin` (weight 0; `info` key `reward_reach_margin`).
+      the reward term `reach_margin` (weight 0; `info` key `reward_reach_margin`), `model_error`,
+      `observation_noise`, `action_delay`.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
@@ -300,7 +309,8 @@ class Redundant3PRRR(gym.Env):
     def __init__(self, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
                  reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None, task_bank=4096,
                  task_bank_dir=None, crosscheck=None, render_mode=None, action_mode="velocity", observation="basic",
-                 task_sampling=None):
+                 task_sampling=None, model_error=None, observation_noise=0.0, action_delay=False):
+        self._realism = Realism(model_error, observation_noise, action_delay)
         check_common(task, episode_scores, crosscheck, rigidity_threshold, render_mode, self.metadata)
         init_common(self, 1, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores, disturbance,
                     task_pool, render_mode, action_mode, task_bank=task_bank, task_bank_dir=task_bank_dir,
@@ -314,6 +324,7 @@ class Redundant3PRRR(gym.Env):
         if crosscheck == "pymunk":
             self._crosscheck = PymunkCrossCheck(self.robot, self._core)
         self._idx0 = np.zeros(1, dtype=np.int64)
+        self.true_robot = self.robot
 
     @property
     def task(self) -> Task | None:
@@ -325,6 +336,8 @@ class Redundant3PRRR(gym.Env):
         """Start an episode at the task's start configuration; see the class docstring."""
         super().reset(seed=seed)
         task = select_task(self.task_spec, options, self.np_random, self._tasks, self.task_pool)
+        self.true_robot = self._realism.true_robot(self.robot, options, self.np_random)
+        self._core.set_robot(self.true_robot.params)
         start_zeta = (options or {}).get("start_zeta")
         if start_zeta is not None:           # another start configuration (a planner's own, e.g. truncated)
             start_zeta = check_state(self.robot, task, State(0.0, start_zeta, np.zeros(3)), self.dt).zeta
@@ -333,8 +346,11 @@ class Redundant3PRRR(gym.Env):
             self._crosscheck.reset(0)
         if self.render_mode == "human":
             self.render()
-        return self._core.observation()[0], {"task_id": task.task_id, "task_seed": task.seed,
-                                             "duration": task.duration, "t": 0.0, "action_mode": self.action_mode}
+        info = {"task_id": task.task_id, "task_seed": task.seed, "duration": task.duration, "t": 0.0,
+                "action_mode": self.action_mode}
+        if self._realism.robot_seed is not None:
+            info["robot_seed"] = self._realism.robot_seed
+        return self._observe(), info
 
     def step(self, action):
         """One control step of ``dt``; returns ``obs, reward, terminated, truncated, info``."""
@@ -347,7 +363,7 @@ class Redundant3PRRR(gym.Env):
                                     f"clipped), got {action!r}")
         if self._crosscheck is not None:
             z0, v0 = self._core.zeta[0].copy(), self._core.zd[0].copy()
-        info = self._core.info_row(self._core.step(a[None]), 0)
+        info = self._core.info_row(self._core.step(self._realism.action(a)[None]), 0)
         reward = info.pop("reward")
         terminated, truncated = info.pop("terminated"), info.pop("truncated")
         stroke = info.pop("stroke_exit")
@@ -362,14 +378,19 @@ class Redundant3PRRR(gym.Env):
             info["episode_scores"] = self.scores()
         if self.render_mode == "human":
             self.render()
-        return self._core.observation()[0], reward, terminated, truncated, info
+        return self._observe(), reward, terminated, truncated, info
+
+    def _observe(self) -> np.ndarray:
+        """The observation of the current state, with the observation noise if any."""
+        space = self.observation_space
+        return self._realism.observe(self._core.observation()[0], self.np_random, space.low, space.high)
 
     def scores(self) -> dict:
         """SPEC section 6 scores of the motion performed so far (meant for a completed path)."""
         if self.episode_scores == "fast":
             return self._core.fast_scores(0)
         t, zeta, zd, zdd = self.motion()
-        return score_motion(self.robot, self.task, t, zeta, zd, zdd, disturbance=self.disturbance).as_dict()
+        return score_motion(self.true_robot, self.task, t, zeta, zd, zdd, disturbance=self.disturbance).as_dict()
 
     def motion(self):
         """The 1 ms record ``t (N,), zeta, zetadot, zetaddot (N, 3)`` of the episode on ``task.sample_times()``.
@@ -400,12 +421,19 @@ class Redundant3PRRR(gym.Env):
         """A copy of the full state (for planners and tests); restore with :meth:`set_state`."""
         state = self._core.get_state(0)
         state["np_random"] = self.np_random.bit_generator.state
+        if self.true_robot is not self.robot or self._realism.action_delay:    # model error, delay
+            state["realism"] = {**self._realism.get_state(), "true_robot": self.true_robot}
         return state
 
     def set_state(self, state: dict) -> None:
         """Restore a state from :meth:`get_state`; the next step continues exactly as from there."""
         state = dict(state)
         rng_state = state.pop("np_random", None)
+        realism = state.pop("realism", None)
+        if realism is not None:
+            self._realism.set_state(realism)
+            self.true_robot = realism["true_robot"]
+            self._core.set_robot(self.true_robot.params)
         self._core.set_state(0, state)
         if rng_state is not None:
             self.np_random.bit_generator.state = rng_state

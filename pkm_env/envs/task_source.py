@@ -22,8 +22,8 @@ from ..tasks import TASK_IDS, Task, make_task
 __all__ = ["RESET_OPTIONS", "TaskCache", "draw_training_seed", "check_task_sampling", "sampled_rows", "check_pool",
            "check_bank", "select_task"]
 
-#: keys of ``reset(options=...)`` (``start_zeta``: the single env only)
-RESET_OPTIONS = ("task", "task_seed", "start_zeta")
+#: keys of ``reset(options=...)`` (``start_zeta``, ``robot_seed``: the single env only)
+RESET_OPTIONS = ("task", "task_seed", "start_zeta", "robot_seed")
 
 
 def draw_training_seed(rng: np.random.Generator, pool: int | None = None) -> int:

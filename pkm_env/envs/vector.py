@@ -162,9 +162,10 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         return self._core.observation(), self._reset_info(np.ones(n, dtype=bool))
 
     def _reset_envs(self, idx, options=None):
-        if isinstance(options, dict) and "start_zeta" in options:
-            raise InvalidInputError("reset options: 'start_zeta' is an option of the single env "
-                                    "(pkm_env/Redundant3PRRR-v0), not of the vector env")
+        for key in ("start_zeta", "robot_seed"):
+            if isinstance(options, dict) and key in options:
+                raise InvalidInputError(f"reset options: {key!r} is an option of the single env "
+                                        "(pkm_env/Redundant3PRRR-v0), not of the vector env")
         spec = options.get("task", self.task_spec) if isinstance(options, dict) else self.task_spec
         opts = options if isinstance(options, dict) else {}
         plain = (spec == "random" and (options is None or isinstance(options, dict))

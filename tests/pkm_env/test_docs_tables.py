@@ -52,12 +52,14 @@ def test_argument_table_matches_signature():
     actual = {k: p.default for k, p in params.items() if k != "self"}
     assert list(documented) == list(actual)
     assert documented == actual
-    # the vector env shares every argument and default (it has no crosscheck)
+    # the vector env shares every argument and default (it has no crosscheck, and no model error, observation
+    # noise or action delay: pkm_env.envs.realism is the single env's)
     vparams = inspect.signature(Redundant3PRRRVectorEnv.__init__).parameters
+    single_only = ("crosscheck", "model_error", "observation_noise", "action_delay")
     for k, v in actual.items():
-        if k != "crosscheck":
+        if k not in single_only:
             assert vparams[k].default == v, k
-    assert "crosscheck" not in vparams
+    assert not set(single_only) & set(vparams)
 
 
 def test_reward_table_matches_weights():

@@ -8,8 +8,8 @@ episode scores. They must agree: the feasible flag exactly, the min rigidity to 
 terminates exactly when the plan leaves the stroke or the reach. The planners run with few iterations
 here (the agreement is a property of how a plan is executed and judged, whatever its quality; the DDP
 planners track the start held instead of the IKR flow); the 1000-task test set checks it again at full
-settings (``training.evaluate --suite test`` files). Each planner's tasks are split in two halves, so that
-``pytest -n 2`` runs them side by side.
+settings (``training.evaluate --suite test`` files). Each planner's tasks are split in four parts, so that
+``pytest -n 2`` balances them over its workers.
 """
 
 import numpy as np
@@ -31,7 +31,7 @@ def _shortest(pool, n=200):
 
 
 SEEDS = _shortest(range(30000, 31000))
-HALVES = (SEEDS[:100], SEEDS[100:])
+PARTS = tuple(SEEDS[i:i + 50] for i in range(0, 200, 50))
 #: cheap settings of each planner (the judge does not depend on the plan's quality)
 CHEAP = {"truncated": dict(maxiter=3, n_samples=12), "ikr": dict(substeps=1),
          "ddp": dict(max_iter=2, keep_stroke=False), "ddp-effort": dict(max_iter=2, max_outer=1, inner_max_iter=2),
@@ -74,13 +74,13 @@ def _judge(robot, env, plan, task, seed):
                             es.get("min_rigidity"), ps.min_rigidity)
 
 
-@pytest.mark.parametrize("half", [0, 1], ids=["first-100", "last-100"])
+@pytest.mark.parametrize("part", range(4), ids=[f"tasks-{50 * i}-{50 * i + 49}" for i in range(4)])
 @pytest.mark.parametrize("group", GROUPS, ids=["+".join(g) for g in GROUPS])
-def test_plan_scores_are_the_env_scores(group, half):
+def test_plan_scores_are_the_env_scores(group, part):
     robot = pkm_env.Robot()
     env = make_eval_env({})
     disagreements = []
-    for seed in HALVES[half]:
+    for seed in PARTS[part]:
         task = pkm_env.make_task("random", seed=seed, robot=robot)
         for planner in group:
             options = dict(CHEAP[planner])
@@ -92,4 +92,4 @@ def test_plan_scores_are_the_env_scores(group, half):
                 disagreements.append(bad)
     env.close()
     assert disagreements == [], disagreements
-    assert len(SEEDS) == 200 and len(set(SEEDS)) == 200 and sum(map(len, HALVES)) == 200
+    assert len(SEEDS) == 200 and len(set(SEEDS)) == 200 and sum(map(len, PARTS)) == 200

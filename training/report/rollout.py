@@ -13,7 +13,7 @@ from typing import NamedTuple
 import numpy as np
 
 from baselines.rollout import run_episode
-from training.evaluate import filter_counts, make_eval_env
+from training.evaluate import filter_counts, make_eval_env, trained_env_kwargs
 
 __all__ = ["rollout_policy", "PolicyRollout"]
 
@@ -57,7 +57,7 @@ def rollout_policy(policy, robot, task, meta: dict) -> PolicyRollout:
     Returns a :class:`PolicyRollout`. Raises RuntimeError if the environment did not expose the recorded
     motion.
     """
-    env_kwargs = {k: v for k, v in (meta.get("env_kwargs") or {}).items() if k != "task"}
+    env_kwargs = trained_env_kwargs(meta)
     env_kwargs["episode_scores"] = "exact"           # the env then records the motion at 1 ms
     env = make_eval_env(env_kwargs)
     before = filter_counts(policy)

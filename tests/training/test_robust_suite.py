@@ -1,0 +1,52 @@
+"""The robust suite (``training.evaluate --suite robust``) and its document (``training.robustness``)."""
+
+import numpy as np
+
+
+def test_the_robust_suite_with_no_model_error_gives_the_nominal_scores():
+    from training.evaluate import evaluate_policy, policy_env_kwargs, suite_tasks
+
+    tasks = suite_tasks("robust", 2, robots=2)
+    assert tasks == [("random", 20000, 0), ("random", 20000, 1), ("random", 20001, 0), ("random", 20001, 1)]
+    policy = "training/zoo/distil-accel-ensemble"
+    kw = policy_env_kwargs(policy)
+    robust = evaluate_policy(policy, tasks, env_kwargs={**kw, "model_error": 0.0, "disturbance": True})["tasks"]
+    nominal = evaluate_policy(policy, [t[:2] for t in tasks[::2]], env_kwargs=kw)["tasks"]
+    keys = ("success", "feasible", "min_rigidity", "mean_rigidity", "peak_effort_ratio", "steps", "episode_return")
+    for r, k in zip(robust, [0, 1, 0, 1]):
+        n = nominal[tasks.index(("random", r["seed"], k)) // 2]
+        assert r["robot_seed"] == k and all(r[key] == n[key] for key in keys)
+        assert np.isfinite(r["disturbed_max_error_mm"]) or not r["success"]
+
+
+def test_a_policy_trained_on_sampled_robots_is_evaluated_nominally_by_the_nominal_suites():
+    from training.evaluate import trained_env_kwargs
+
+    meta = {"env_kwargs": {"task": "random", "action_mode": "acceleration", "model_error": 0.1,
+                           "observation_noise": 0.01}}
+    assert trained_env_kwargs(meta) == {"action_mode": "acceleration"}
+
+
+def test_model_error_belongs_to_the_robust_suite_and_its_robots_are_checked():
+    import pytest
+
+    from pkm_env import InvalidInputError
+    from training.evaluate import evaluate_suite, suite_tasks
+
+    with pytest.raises(InvalidInputError, match="model_error is an option of the robust suite"):
+        evaluate_suite("optimal", "heldout", 1, model_error=0.1, progress=False)
+    with pytest.raises(InvalidInputError, match="robots must be an integer >= 1"):
+        suite_tasks("robust", 2, robots=0)
+
+
+def test_training_on_sampled_robots_uses_single_envs_with_the_model_error():
+    import pytest
+
+    pytest.importorskip("stable_baselines3")
+    from training.train import make_vec_env
+
+    venv = make_vec_env(2, {"task": "random", "action_mode": "acceleration", "model_error": 0.1}, seed=0)
+    venv.reset()
+    robots = [e.unwrapped.true_robot.params for e in venv.envs]
+    assert all(p.name.startswith("prototype~") for p in robots) and robots[0] != robots[1]
+    venv.close()
