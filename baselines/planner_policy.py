@@ -31,6 +31,7 @@ current episode, how many of the three axes were clipped (``label_clip_share`` t
 
 from __future__ import annotations
 
+import json
 import time
 
 import numpy as np
@@ -38,15 +39,38 @@ import numpy as np
 import pkm_env
 from pkm_env.envs.action_modes import check_action_mode
 from pkm_env.execution import State, step_ends
-from planners import CLOSED_LOOP, closed_loop, get_planner, plan
+from planners import CLOSED_LOOP, PLANNERS, closed_loop, get_planner, plan
 
 from .acceleration_labels import AccelerationLabeler
 
-__all__ = ["PlannerPolicy"]
+__all__ = ["PlannerPolicy", "planner_spec"]
 
 #: observation indices of zeta / zeta_max and zetadot / v_max (the env's table)
 OBS_ZETA = slice(0, 3)
 OBS_ZETADOT = slice(3, 6)
+
+
+def planner_spec(spec) -> tuple[str, dict] | None:
+    """``(planner, options)`` of a planner spec ``NAME`` or ``NAME:KEY=VALUE,KEY=VALUE`` (None if not a planner).
+
+    E.g. ``optimal:rho_effort=0.89`` (a planner with its efforts kept below 0.89 of the limits); the values
+    are read as JSON (numbers, true/false), else kept as strings.
+    """
+    name, _, text = str(spec).partition(":")
+    if name not in PLANNERS:
+        return None
+    options = {}
+    for item in filter(None, text.split(",")):
+        key, eq, value = item.partition("=")
+        if not eq or not key.isidentifier():
+            raise pkm_env.InvalidInputError(f"planner spec {spec!r}: expected NAME:KEY=VALUE[,KEY=VALUE...], "
+                                            f"got {item!r}")
+        try:
+            options[key] = json.loads(value)
+        except json.JSONDecodeError:
+            options[key] = value
+    return name, options
+
 
 
 class PlannerPolicy:

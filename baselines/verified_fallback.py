@@ -94,6 +94,11 @@ class VerifiedFallback:
 
     Attributes
     ----------
+    strict : bool
+        True (default): an env observation other than the model's raises :class:`EnvMismatchError` (a
+        misconfigured env). False: the wrapper runs open loop on its model where they differ (an env with a
+        model error, ``training.evaluate --suite robust``): it keeps its verified plan, and its network's
+        proposals start from the model's observation.
     plans : list of Plan
         The plans that ran in the current episode, in order (the first plan and each accepted proposal).
     executed : list of (int, bool)
@@ -123,6 +128,7 @@ class VerifiedFallback:
         self._s[-1] = self.dt
         self.name = f"fallback:{getattr(policy, 'name', type(policy).__name__)}"
         self.task = None
+        self.strict = True
         self.steps = self.fallback_steps = self.unverified_steps = 0
         self._reset_episode()
 
@@ -267,7 +273,9 @@ class VerifiedFallback:
         cur, k = self._current, self._k
         state, model_obs = self._sync_state()
         if not np.array_equal(model_obs, obs):
-            raise EnvMismatchError(self._mismatch(obs, model_obs))
+            if self.strict:
+                raise EnvMismatchError(self._mismatch(obs, model_obs))
+            obs = model_obs
         need = cur.remainder_min_rigidity(k) if (cur is not None and cur.verified) else -math.inf
         p = self._rollout("network", self._network_action, need_rigidity=need, state=state, obs=obs, k0=k)
         self._stats["proposals"] += 1
@@ -291,7 +299,9 @@ class VerifiedFallback:
         if k >= self._n_steps:                      # past the path's end (the env truncates before this)
             return np.zeros(3, np.float32), None
         if cur is not None and not np.array_equal(cur.observations[k - cur.k0], obs):
-            raise EnvMismatchError(self._mismatch(obs, cur.observations[k - cur.k0]))
+            if self.strict:
+                raise EnvMismatchError(self._mismatch(obs, cur.observations[k - cur.k0]))
+            obs = cur.observations[k - cur.k0]
         own = cur is not None and cur.source == "network" and cur.verified
         if not own and k - self._last_proposal >= self.config.propose_every:     # reset's rollout: step 0
             self._last_proposal = k

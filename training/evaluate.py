@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from baselines.parallel import add_fan_out_arguments, fan_out, fan_out_options
-from baselines.planner_policy import PlannerPolicy
+from baselines.planner_policy import PlannerPolicy, planner_spec
 from baselines.policies import load_policy
 from baselines.rollout import run_episode
 from baselines.shield import HoldPolicy, LookaheadShield
@@ -35,7 +35,6 @@ from pkm_env.envs import register_envs
 from pkm_env.errors import InvalidInputError
 from pkm_env.scores import score_motion
 from pkm_env.tasks import HELDOUT_SEEDS, TEST_SEEDS, VALIDATION_SEEDS
-from planners import PLANNERS
 
 __all__ = ["SUITES", "suite_tasks", "make_eval_env", "filter_counts", "evaluate_task", "evaluate_policy",
            "evaluate_suite", "evaluation_task", "summarise", "resolve_policy", "policy_env_kwargs",
@@ -81,27 +80,6 @@ def make_eval_env(env_kwargs: dict | None = None):
     return gym.make("pkm_env/Redundant3PRRR-v0", **kw)
 
 
-def planner_spec(spec) -> tuple[str, dict] | None:
-    """``(planner, options)`` of a planner spec ``NAME`` or ``NAME:KEY=VALUE,KEY=VALUE`` (None if not a planner).
-
-    E.g. ``optimal:rho_effort=0.89`` (a planner with its efforts kept below 0.89 of the limits); the values
-    are read as JSON (numbers, true/false), else kept as strings.
-    """
-    name, _, text = str(spec).partition(":")
-    if name not in PLANNERS:
-        return None
-    options = {}
-    for item in filter(None, text.split(",")):
-        key, eq, value = item.partition("=")
-        if not eq or not key.isidentifier():
-            raise InvalidInputError(f"planner spec {spec!r}: expected NAME:KEY=VALUE[,KEY=VALUE...], got {item!r}")
-        try:
-            options[key] = json.loads(value)
-        except json.JSONDecodeError:
-            options[key] = value
-    return name, options
-
-
 def resolve_policy(spec: str, *, env=None, env_kwargs: dict | None = None):
     """A policy object from a planner spec, ``shield:hold``, a policy folder or ``fallback:FOLDER``.
 
@@ -123,10 +101,13 @@ def resolve_policy(spec: str, *, env=None, env_kwargs: dict | None = None):
     if spec == FALLBACK_PREFIX + "hold":      # the verified fallback alone: proposals that hold the velocity
         policy = VerifiedFallback(HoldPolicy())
         policy.name = spec
-        return policy
-    if spec.startswith(FALLBACK_PREFIX):
-        return VerifiedFallback(load_policy(spec[len(FALLBACK_PREFIX):], env=env))
-    return load_policy(spec, env=env)
+    elif spec.startswith(FALLBACK_PREFIX):
+        policy = VerifiedFallback(load_policy(spec[len(FALLBACK_PREFIX):], env=env))
+    else:
+        policy = load_policy(spec, env=env)
+    if isinstance(policy, VerifiedFallback):        # in an env with a model error: open loop on its model
+        policy.strict = not any(k in (env_kwargs or {}) for k in WORLD_KWARGS[1:])
+    return policy
 
 
 def episode_scores(env, ep, *, disturbance: bool = False) -> dict:

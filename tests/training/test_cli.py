@@ -21,7 +21,7 @@ def test_the_console_script_points_at_training_cli():
 
 def test_every_sub_command_is_registered_from_training_cli():
     assert sorted(COMMANDS) == ["crosscheck", "demos", "evaluate", "export", "info", "leaderboard", "plan", "render",
-                                "report", "train"]
+                                "report", "robustness", "train"]
     assert all(module == f"training.cli.{name}" for name, (module, _) in COMMANDS.items())
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     assert sorted(sub.choices) == sorted(COMMANDS)

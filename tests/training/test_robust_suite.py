@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from training import robustness
+
 
 def test_the_robust_suite_with_no_model_error_gives_the_nominal_scores():
     from training.evaluate import evaluate_policy, policy_env_kwargs, suite_tasks
@@ -17,6 +19,10 @@ def test_the_robust_suite_with_no_model_error_gives_the_nominal_scores():
         n = nominal[tasks.index(("random", r["seed"], k)) // 2]
         assert r["robot_seed"] == k and all(r[key] == n[key] for key in keys)
         assert np.isfinite(r["disturbed_max_error_mm"]) or not r["success"]
+
+
+def test_the_robust_table_and_figure_numbers_match_the_files():
+    assert robustness.write(check=True) == [], "run python -m training.robustness"
 
 
 def test_a_policy_trained_on_sampled_robots_is_evaluated_nominally_by_the_nominal_suites():
@@ -50,3 +56,37 @@ def test_training_on_sampled_robots_uses_single_envs_with_the_model_error():
     robots = [e.unwrapped.true_robot.params for e in venv.envs]
     assert all(p.name.startswith("prototype~") for p in robots) and robots[0] != robots[1]
     venv.close()
+
+
+def test_the_verified_fallback_runs_open_loop_on_its_model_in_an_env_with_a_model_error():
+    import pytest
+
+    from baselines.fallback_plan import EnvMismatchError
+    from training.evaluate import evaluate_task, make_eval_env, resolve_policy
+
+    kw = {"model_error": {"drive": 0.2}}
+    env = make_eval_env(kw)
+    policy = resolve_policy("fallback:hold", env_kwargs=kw)
+    assert policy.strict is False and resolve_policy("fallback:hold").strict is True
+    entry = evaluate_task(env, policy, "random", 20001, robot_seed=2)
+    nominal = evaluate_task(make_eval_env({}), resolve_policy("fallback:hold"), "random", 20001)
+    # the same commands (its plan is verified on the nominal model), judged on the true robot
+    assert entry["steps"] == nominal["steps"] and entry["min_rigidity"] == nominal["min_rigidity"]
+    assert entry["peak_effort_ratio"] != nominal["peak_effort_ratio"]
+    policy.strict = True
+    with pytest.raises(EnvMismatchError, match="differs from the model's"):
+        evaluate_task(env, policy, "random", 20001, robot_seed=2)
+
+
+def test_the_full_report_shows_the_robust_table_and_figure(tmp_path):
+    from training.report.document import Figure, Table
+
+    blocks = robustness.report_blocks(tmp_path)
+    robust = robustness.load_robust()
+    nominal = robustness.nominal_results(robust)
+    header, rows = robustness.robust_rows({k: r for k, r in robust.items() if k[1] > 0}, nominal)
+    table = next(b for b in blocks if isinstance(b, Table))
+    assert table.header == header and list(table.rows) == rows
+    figure = next(b for b in blocks if isinstance(b, Figure))
+    png = (tmp_path / figure.filename).read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000

@@ -290,6 +290,12 @@ def write_documents(folder, robot, methods, tasks, entries, unavailable, *, dist
         blocks.append(_heldout_table(entries, methods))
         blocks.append(Figure("heldout.png", "Distributions over the held-out suite (boxes: quartiles; "
                                             "infinite values left out of the boxes, counted in the table)."))
+    if not quick:                   # the robust suite's files (training.robustness), read, not run
+        from training.robustness import report_blocks
+
+        robust = report_blocks(folder)
+        blocks += robust
+        files += ["robustness.png"] if robust else []
     blocks.append(Heading("Reproduce"))
     elapsed = time.perf_counter() - t_start if t_start is not None else math.nan
     command = command or f"pkm report{' --quick' if quick else ''}"
