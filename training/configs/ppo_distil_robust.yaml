@@ -1,3 +1,5 @@
+# Tried on 2026-12-24, not shipped: on the 100 validation tasks run on sampled robots the start scored 93 % /
+# 0.688 and PPO 91, 91, 92, 90, 87 % at 0.1-0.5 M steps (best/ = the start; 2 minutes of training).
 # Issue 29, item 3: PPO fine-tuning of training/zoo/distil-accel-ensemble on sampled true robots (model_error=0.1,
 # pkm_env.model_error: every group +-10 %; the controller's side, i.e. the acceleration mode's interval, keeps the
 # nominal model), with the PPO settings of ppo_distil_accel_ensemble.yaml; single envs (the vector env has no model
