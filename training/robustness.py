@@ -32,6 +32,7 @@ import numpy as np
 
 from pkm_env.errors import InvalidInputError
 
+from .report.document import Figure, Heading, Paragraph, Table
 from .report.readme import replace_block
 from .test_set import TEST_DIR, _group, load_results, wilson_interval
 
@@ -211,8 +212,6 @@ def report_blocks(folder) -> list:
 
     Empty when there is no robust-suite file. Returns document blocks (:mod:`training.report.document`).
     """
-    from .report.document import Figure, Heading, Paragraph, Table
-
     robust = load_robust()
     if not robust:
         return []

@@ -90,3 +90,14 @@ def test_the_full_report_shows_the_robust_table_and_figure(tmp_path):
     figure = next(b for b in blocks if isinstance(b, Figure))
     png = (tmp_path / figure.filename).read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_pkm_report_gains_the_robust_section_through_its_hook(tmp_path):
+    from training.report import build_report
+
+    res = build_report(tmp_path / "r", quick=True, methods=["fixed"], progress=False,
+                       extra_sections=(robustness.report_blocks,))
+    text = (res.folder / "report.md").read_text()
+    assert "## Robustness: sampled true robots" in text and "robustness.png" in res.files
+    assert text.index("## Robustness") < text.index("## Reproduce")
+    assert (res.folder / "robustness.png").is_file()

@@ -8,6 +8,7 @@ import sys
 from baselines.parallel import add_fan_out_arguments, fan_out_options
 from pkm_env.errors import InvalidInputError
 from pkm_env.tasks import HELDOUT_SEEDS
+from training import robustness
 from training.report import build_report
 from training.report.readme import read_block, update_readme
 
@@ -77,7 +78,7 @@ def run(args) -> int:
     res = build_report(args.out, quick=args.quick, force=args.force, methods=methods, heldout_seeds=seeds,
                        disturbance=False if args.no_disturbance else None, progress=not args.no_progress,
                        jobs=fan["workers"], ray_address=fan["ray_address"], resume=fan["resume"], command=command,
-                       zoo_dir=args.zoo)
+                       zoo_dir=args.zoo, extra_sections=() if args.quick else (robustness.report_blocks,))
     for f in res.findings:
         print(f"- {f.title}: {f.verdict}")
     if args.update_readme is not None:

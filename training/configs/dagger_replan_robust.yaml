@@ -1,3 +1,8 @@
+# Tried on 2026-12-24, not shipped: 392 demonstrations kept of 400 (3 min), 2 DAgger rounds (21 min). On the 100
+# validation tasks on sampled robots: 93 % / 0.665 after the cloning, 94 % / 0.682 after round 1 (best/), 86 % /
+# 0.657 after round 2. best/ on the robust suite (200 test tasks x 5 robots at 10 %, python -m training.evaluate
+# runs/dagger-replan-robust/best --suite robust --workers 2): 87.0 % / 0.635, against 87.8 % / 0.644 for the
+# network it started from (training/zoo/distil-accel-ensemble), so nothing gained.
 # Issue 29, item 3: a network trained for model error. DAgger with the re-planning expert (issue 27, item 1) in
 # which the expert is `optimal` with an effort margin (rho_effort=0.89, the planner that keeps its success at
 # +-10 % model error, docs/robustness.md), continuing training/zoo/distil-accel-ensemble; the DAgger rollouts and

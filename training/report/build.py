@@ -258,7 +258,7 @@ def _write_tables(folder: Path, entries) -> list[str]:
 def build_report(out="report", *, quick: bool = False, force: bool = False, methods=None, task_ids=None,
                  heldout_seeds=None, disturbance: bool | None = None, progress: bool = True, zoo_dir=None,
                  robot=None, include_fixed: bool = True, jobs: int = 1, command: str | None = None,
-                 ray_address: str | None = None, resume: bool = False) -> ReportResult:
+                 ray_address: str | None = None, resume: bool = False, extra_sections=()) -> ReportResult:
     """Build the comparison report into the folder ``out``.
 
     Parameters
@@ -294,6 +294,9 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
         Run the tasks on Ray instead (a cluster address, or ``"local"``); see :func:`run_entries`.
     resume : bool
         Keep the per-task results an interrupted run left in ``out/.pkm-report-tasks`` and run the rest.
+    extra_sections : sequence of callables ``folder -> blocks``, optional
+        More sections of the document (``pkm report`` without ``--quick`` adds the robust suite's,
+        :func:`training.robustness.report_blocks`).
 
     Returns
     -------
@@ -325,7 +328,8 @@ def build_report(out="report", *, quick: bool = False, force: bool = False, meth
     files = _write_tables(folder, entries)
     findings, doc_files = write_documents(folder, robot, meths, tasks, entries, unavailable,
                                           disturbance=disturbance, quick=quick, progress=progress,
-                                          t_start=t_start, command=command, jobs=jobs)
+                                          t_start=t_start, command=command, jobs=jobs,
+                                          extra_sections=extra_sections)
     files += doc_files
     block = readme_block(entries, [t for t in task_ids], findings)
     (folder / SUMMARY_BLOCK).write_text(block)

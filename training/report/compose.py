@@ -221,8 +221,12 @@ def _task_figures(folder, robot, tid, entries, disturbance: bool):
 
 def write_documents(folder, robot, methods, tasks, entries, unavailable, *, disturbance: bool, quick: bool,
                     progress: bool = True, t_start: float | None = None, command: str | None = None,
-                    jobs: int = 1):
-    """Draw the figures and write ``report.md`` and ``report.html``; returns ``(findings, files)``."""
+                    jobs: int = 1, extra_sections=()):
+    """Draw the figures and write ``report.md`` and ``report.html``; returns ``(findings, files)``.
+
+    ``extra_sections``: callables ``folder -> blocks`` whose blocks go before "Reproduce" (their figures drawn
+    into ``folder`` and listed with the files).
+    """
     task_ids = [t.task_id for t in tasks if t.task_id in BENCHMARK_TASKS]
     files, figs = [], {}
     for tid in task_ids:
@@ -290,12 +294,10 @@ def write_documents(folder, robot, methods, tasks, entries, unavailable, *, dist
         blocks.append(_heldout_table(entries, methods))
         blocks.append(Figure("heldout.png", "Distributions over the held-out suite (boxes: quartiles; "
                                             "infinite values left out of the boxes, counted in the table)."))
-    if not quick:                   # the robust suite's files (training.robustness), read, not run
-        from training.robustness import report_blocks
-
-        robust = report_blocks(folder)
-        blocks += robust
-        files += ["robustness.png"] if robust else []
+    for section in extra_sections:           # e.g. the robust suite's table (training.robustness.report_blocks)
+        more = section(folder)
+        blocks += more
+        files += [b.filename for b in more if isinstance(b, Figure)]
     blocks.append(Heading("Reproduce"))
     elapsed = time.perf_counter() - t_start if t_start is not None else math.nan
     command = command or f"pkm report{' --quick' if quick else ''}"
