@@ -12,7 +12,6 @@ file is stale (a test does the same).
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -22,6 +21,7 @@ import numpy as np
 
 from pkm_env.errors import InvalidInputError
 
+from .generated import check_main, sync
 from .report.groups import GROUP_TITLES, GROUPS
 from .report.readme import replace_block
 from .test_set import _Z, TEST_DIR, load_results, wilson_interval
@@ -115,34 +115,15 @@ def page(table: str) -> str:
 def write(check: bool = False) -> list[str]:
     """Write (or with ``check`` only compare) ``docs/leaderboard.md`` and the README block; the stale files."""
     table = leaderboard()
-    stale = []
-    want = page(table)
-    if not DOC.is_file() or DOC.read_text() != want:
-        stale.append(str(DOC))
-        if not check:
-            DOC.write_text(want)
     readme = README.read_text()
-    new = replace_block(readme, table.rstrip("\n"), source=str(README), start=BEGIN, end=END)
-    if new != readme:
-        stale.append(str(README))
-        if not check:
-            README.write_text(new)
-    return stale
+    texts = {DOC: page(table),
+             README: replace_block(readme, table.rstrip("\n"), source=str(README), start=BEGIN, end=END)}
+    return [str(path) for path, text in texts.items() if sync(path, text, check)]
 
 
 def main(argv=None) -> int:
     """Command line: write the leaderboard (``--check``: exit 1 if a file is stale, writing nothing)."""
-    parser = argparse.ArgumentParser(prog="pkm leaderboard", description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true", help="write nothing; exit 1 when a file is stale")
-    args = parser.parse_args(argv)
-    try:
-        stale = write(check=args.check)
-    except InvalidInputError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    for path in stale:
-        print(f"{path}: {'stale' if args.check else 'written'}")
-    return 1 if args.check and stale else 0
+    return check_main(write, argv, prog="pkm leaderboard", description=__doc__.splitlines()[0], what="a file")
 
 
 if __name__ == "__main__":

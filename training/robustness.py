@@ -21,7 +21,6 @@ the same).
 
 from __future__ import annotations
 
-import argparse
 import gzip
 import json
 import math
@@ -32,6 +31,7 @@ import numpy as np
 
 from pkm_env.errors import InvalidInputError
 
+from .generated import check_main, sync
 from .report.document import Figure, Heading, Paragraph, Table
 from .report.readme import replace_block
 from .test_set import TEST_DIR, _group, load_results, wilson_interval
@@ -232,24 +232,16 @@ def report_blocks(folder) -> list:
 def write(check: bool = False) -> list[str]:
     """Write (``check``: only compare) the block of :data:`DOC` and, when writing, :data:`FIGURE`; the stale files."""
     text, curves = block()
-    doc = DOC.read_text()
-    new = replace_block(doc, text.rstrip("\n"), source=str(DOC), start=BEGIN, end=END)
+    doc = replace_block(DOC.read_text(), text.rstrip("\n"), source=str(DOC), start=BEGIN, end=END)
     if not check:
         figure(curves)
-        if new != doc:
-            DOC.write_text(new)
-    return [] if new == doc else [str(DOC)]
+    return [str(DOC)] if sync(DOC, doc, check) else []
 
 
 def main(argv=None) -> int:
     """Command line: write the robust table and figure (``--check``: exit 1 if stale, writing nothing)."""
-    parser = argparse.ArgumentParser(prog="python -m training.robustness", description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true", help="write nothing; exit 1 if docs/robustness.md is stale")
-    args = parser.parse_args(argv)
-    stale = write(check=args.check)
-    for path in stale:
-        print(f"{'stale' if args.check else 'written'}: {path}")
-    return 1 if (args.check and stale) else 0
+    return check_main(write, argv, prog="python -m training.robustness", description=__doc__.splitlines()[0],
+                      what="docs/robustness.md")
 
 
 if __name__ == "__main__":  # pragma: no cover

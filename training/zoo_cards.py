@@ -11,13 +11,13 @@ fails when a card no longer matches its folder.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from .generated import check_main, sync
 from .report.groups import GROUP_TITLES, policy_group
 from .test_set import TEST_DIR, load_results, wilson_interval
 
@@ -75,26 +75,14 @@ def card(folder: Path, results: dict | None = None) -> str:
 def write(check: bool = False, zoo: Path = ZOO) -> list[str]:
     """Write (or with ``check`` compare) every zoo folder's ``README.md``; returns the stale ones."""
     results = load_results(TEST_DIR)
-    stale = []
-    for folder in sorted(p for p in Path(zoo).iterdir() if (p / "meta.json").is_file()):
-        text = card(folder, results)
-        path = folder / "README.md"
-        if not path.is_file() or path.read_text() != text:
-            stale.append(str(path))
-            if not check:
-                path.write_text(text)
-    return stale
+    folders = sorted(p for p in Path(zoo).iterdir() if (p / "meta.json").is_file())
+    return [str(f / "README.md") for f in folders if sync(f / "README.md", card(f, results), check)]
 
 
 def main(argv=None) -> int:
     """Command line: write the cards (``--check``: exit 1 when one is stale, writing nothing)."""
-    parser = argparse.ArgumentParser(prog="python -m training.zoo_cards", description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true", help="write nothing; exit 1 when a card is stale")
-    args = parser.parse_args(argv)
-    stale = write(check=args.check)
-    for path in stale:
-        print(f"{path}: {'stale' if args.check else 'written'}")
-    return 1 if args.check and stale else 0
+    return check_main(write, argv, prog="python -m training.zoo_cards", description=__doc__.splitlines()[0],
+                      what="a card")
 
 
 if __name__ == "__main__":
