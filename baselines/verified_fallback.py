@@ -272,16 +272,21 @@ class VerifiedFallback:
         """The network's proposal from the current step; adopted if it verifies and is not less rigid."""
         cur, k = self._current, self._k
         state, model_obs = self._sync_state()
-        if not np.array_equal(model_obs, obs):
-            if self.strict:
-                raise EnvMismatchError(self._mismatch(obs, model_obs))
-            obs = model_obs
+        obs = self._observed(obs, model_obs)
         need = cur.remainder_min_rigidity(k) if (cur is not None and cur.verified) else -math.inf
         p = self._rollout("network", self._network_action, need_rigidity=need, state=state, obs=obs, k0=k)
         self._stats["proposals"] += 1
         if p.verified and (cur is None or not cur.verified or p.remainder_min_rigidity(k) >= need):
             self._stats["proposals_accepted"] += 1
             self._adopt(p)
+
+    def _observed(self, obs, expected):
+        """``obs`` where it equals the model's ``expected`` one; else an error, or ``expected`` if not ``strict``."""
+        if np.array_equal(expected, obs):
+            return obs
+        if self.strict:
+            raise EnvMismatchError(self._mismatch(obs, expected))
+        return expected
 
     def _mismatch(self, obs, expected) -> str:
         d = np.abs(np.asarray(obs, float) - np.asarray(expected, float))
@@ -298,10 +303,8 @@ class VerifiedFallback:
         k, cur = self._k, self._current
         if k >= self._n_steps:                      # past the path's end (the env truncates before this)
             return np.zeros(3, np.float32), None
-        if cur is not None and not np.array_equal(cur.observations[k - cur.k0], obs):
-            if self.strict:
-                raise EnvMismatchError(self._mismatch(obs, cur.observations[k - cur.k0]))
-            obs = cur.observations[k - cur.k0]
+        if cur is not None:
+            obs = self._observed(obs, cur.observations[k - cur.k0])
         own = cur is not None and cur.source == "network" and cur.verified
         if not own and k - self._last_proposal >= self.config.propose_every:     # reset's rollout: step 0
             self._last_proposal = k

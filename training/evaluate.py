@@ -32,6 +32,7 @@ from baselines.rollout import run_episode
 from baselines.shield import HoldPolicy, LookaheadShield
 from baselines.verified_fallback import FALLBACK_PREFIX, VerifiedFallback
 from pkm_env.envs import register_envs
+from pkm_env.envs.realism import REALISM_KWARGS
 from pkm_env.errors import InvalidInputError
 from pkm_env.scores import score_motion
 from pkm_env.tasks import HELDOUT_SEEDS, TEST_SEEDS, VALIDATION_SEEDS
@@ -106,7 +107,7 @@ def resolve_policy(spec: str, *, env=None, env_kwargs: dict | None = None):
     else:
         policy = load_policy(spec, env=env)
     if isinstance(policy, VerifiedFallback):        # in an env with a model error: open loop on its model
-        policy.strict = not any(k in (env_kwargs or {}) for k in WORLD_KWARGS[1:])
+        policy.strict = not any(k in (env_kwargs or {}) for k in REALISM_KWARGS)
     return policy
 
 
@@ -292,7 +293,7 @@ def evaluate_policy(policy, tasks: list, *, env_kwargs: dict | None = None, prog
 
 
 #: env kwargs of the world a policy was trained in, not of its interface: a suite sets them (``robust``)
-WORLD_KWARGS = ("task", "model_error", "observation_noise", "action_delay")
+WORLD_KWARGS = ("task", *REALISM_KWARGS)
 
 
 def trained_env_kwargs(meta: dict | None) -> dict:

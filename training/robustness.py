@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from pkm_env.errors import InvalidInputError
+from pkm_env.tasks import TEST_SEEDS
 
 from .generated import check_main, sync
 from .report.document import Figure, Heading, Paragraph, Table
@@ -127,23 +128,18 @@ def sweep(robust: dict, nominal: dict) -> dict:
 
     Only the methods with a file at every level above 0 and a test-set file (the 0 % point).
     """
-    names = sorted({n for (n, _) in robust})
     out = {}
-    for name in names:
+    for name in sorted({n for (n, _) in robust}):
         if not all((name, lv) in robust for lv in LEVELS[1:]) or name not in nominal:
             continue
         s, g = [], []
-        for lv in LEVELS:
-            if lv == 0.0:
-                r = robust[(name, LEVELS[1])]
-                keep = r["seeds"] < 20000 + SWEEP_TASKS
-                s.append(float(_nominal(nominal, name, r["seeds"][keep], "success").mean()))
-                g.append(float(_nominal(nominal, name, r["seeds"][keep], "rigidity").mean()))
-                continue
-            r = robust[(name, lv)]
-            keep = r["seeds"] < 20000 + SWEEP_TASKS
-            s.append(float(r["success"][keep].mean()))
-            g.append(float(r["rigidity"][keep].mean()))
+        for lv in LEVELS:              # 0 %: the nominal scores on the tasks of the first level's file
+            r = robust[(name, lv or LEVELS[1])]
+            keep = r["seeds"] < TEST_SEEDS.start + SWEEP_TASKS
+            values = {k: r[k][keep] if lv else _nominal(nominal, name, r["seeds"][keep], k)
+                      for k in ("success", "rigidity")}
+            s.append(float(np.mean(values["success"])))
+            g.append(float(np.mean(values["rigidity"])))
         out[name] = {"success": s, "rigidity": g}
     return out
 
@@ -195,11 +191,15 @@ def nominal_results(robust: dict) -> dict:
     return nominal
 
 
+def _load() -> tuple[dict, dict]:
+    """The robust-suite files above 0 % model error (:func:`load_robust`) and the nominal scores."""
+    robust = load_robust()
+    return {k: r for k, r in robust.items() if k[1] > 0.0}, nominal_results(robust)
+
+
 def block() -> tuple[str, dict]:
     """The document block (both tables) and the figure's curves, from the files."""
-    robust = load_robust()
-    nominal = nominal_results(robust)
-    robust = {k: r for k, r in robust.items() if k[1] > 0.0}
+    robust, nominal = _load()
     curves = sweep(robust, nominal)
     text = (f"At {100 * TABLE_LEVEL:.0f} % model error, with the paper's disturbance:\n\n"
             f"{robust_table(robust, nominal)}\n"
@@ -210,13 +210,12 @@ def block() -> tuple[str, dict]:
 def report_blocks(folder) -> list:
     """The robust section of ``pkm report`` (the full report): the table and the figure, drawn into ``folder``.
 
-    Empty when there is no robust-suite file. Returns document blocks (:mod:`training.report.document`).
+    Empty when there is no robust-suite file above 0 % model error. Returns document blocks
+    (:mod:`training.report.document`).
     """
-    robust = load_robust()
+    robust, nominal = _load()
     if not robust:
         return []
-    nominal = nominal_results(robust)
-    robust = {k: r for k, r in robust.items() if k[1] > 0.0}
     curves = sweep(robust, nominal)
     figure(curves, Path(folder) / "robustness.png")
     header, rows = robust_rows(robust, nominal)

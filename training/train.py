@@ -28,6 +28,7 @@ from baselines.distillation import distil
 from baselines.errors import require
 from baselines.normalization import ObsNormalizer
 from baselines.policies import SB3_CLASSES, prepare_output_dir, save_policy
+from pkm_env.envs.realism import REALISM_KWARGS
 from pkm_env.errors import InvalidInputError
 from pkm_env.task_bank import training_index, training_seeds
 
@@ -50,7 +51,7 @@ def make_vec_env(n_envs: int, env_kwargs: dict, seed: int):
         make_sb3_vec_env = require("pkm_env.envs.sb3", "train").make_sb3_vec_env
     except ImportError:
         make_sb3_vec_env = None
-    if any(k in env_kwargs for k in ("model_error", "observation_noise", "action_delay")):
+    if any(k in env_kwargs for k in REALISM_KWARGS):
         make_sb3_vec_env = None
     from stable_baselines3.common.vec_env import VecMonitor
 

@@ -29,7 +29,10 @@ from ..errors import InvalidInputError
 from ..model_error import check_model_error, check_robot_seed, sample_robot
 from ..robot import Robot
 
-__all__ = ["Realism"]
+__all__ = ["Realism", "REALISM_KWARGS"]
+
+#: the constructor arguments of :class:`Realism` (the single env's; the vector env has none of them)
+REALISM_KWARGS = ("model_error", "observation_noise", "action_delay")
 
 
 class Realism:
