@@ -12,8 +12,9 @@ the same).
   95 % interval over the episodes (tasks x robots; the robots of a task are not independent, so the
   interval is optimistic), the nominal success on the same tasks (the test-set file, each task weighted by
   its robots), the share of it kept, the mean min rigidity (0 for a terminated episode, as on the
-  leaderboard; an episode over an effort limit keeps its rigidity) and the mean of the
-  disturbed run's largest position error over the successes.
+  leaderboard; an episode over an effort limit keeps its rigidity), the mean of the disturbed run's
+  largest position error over the successes and, for a filter, its override rate; the groups are SPEC
+  section 8's (a network behind a model-based filter is "learned + filter").
 - The figure: success and mean min rigidity against the model error (0, 5, 10, 20 %) on the first 100
   test tasks x 5 robots, one line per method with a file at every level. The 0 % point is the test-set
   file (the robust suite at 0 gives the nominal scores, tested).
@@ -35,7 +36,7 @@ from pkm_env.tasks import TEST_SEEDS
 from .generated import check_main, sync
 from .report.document import Figure, Heading, Paragraph, Table
 from .report.readme import replace_block
-from .test_set import TEST_DIR, _group, load_results, wilson_interval
+from .test_set import DOC_GROUP_NAMES, TEST_DIR, _group, load_results, wilson_interval
 
 __all__ = ["ROBUST_DIR", "DOC", "FIGURE", "BEGIN", "END", "load_robust", "nominal_results", "robust_rows",
            "robust_table", "sweep", "sweep_table", "figure", "block", "write", "main"]
@@ -55,8 +56,8 @@ def load_robust(directory=ROBUST_DIR) -> dict:
 
     Arrays over the episodes in the file's order: ``seeds``, ``robot_seeds``, ``success`` (bool),
     ``rigidity`` (min rigidity, 0 where the episode terminated, as on the leaderboard) and ``disturbed_mm``
-    (NaN where not simulated); plus ``policy`` and ``group``. Raises :class:`InvalidInputError` for a file
-    that is not a robust suite's.
+    (NaN where not simulated); plus ``policy``, ``group`` and the file's ``override_rate`` (a filter's, else
+    None). Raises :class:`InvalidInputError` for a file that is not a robust suite's.
     """
     out = {}
     for path in sorted(Path(directory).glob("*.json.gz")):
@@ -76,6 +77,7 @@ def load_robust(directory=ROBUST_DIR) -> dict:
         if key in out:
             raise InvalidInputError(f"{path}: {name!r} at model error {level} is in the folder twice")
         out[key] = {"policy": data["policy"], "group": _group(data["policy"]),
+                    "override_rate": ((data.get("summary") or {}).get("random") or {}).get("override_rate"),
                     "seeds": np.array([t["seed"] for t in tasks]),
                     "robot_seeds": np.array([t["robot_seed"] for t in tasks]),
                     "success": np.array([bool(t["success"]) for t in tasks]), "rigidity": np.array(rig),
@@ -100,7 +102,7 @@ def robust_rows(robust: dict, nominal: dict, level: float = TABLE_LEVEL) -> tupl
         raise InvalidInputError(f"no robust-suite file at model error {level} in {ROBUST_DIR}")
     rows.sort(key=lambda nr: (-nr[1]["success"].mean(), -nr[1]["rigidity"].mean(), nr[0]))
     header = ("method", "group", "tasks x robots", f"success at {100 * level:.0f} % [95 %]",
-              "nominal success, same tasks", "kept", "mean min rigidity", "disturbed max error [mm]")
+              "nominal success, same tasks", "kept", "mean min rigidity", "disturbed max error [mm]", "override rate")
     out = []
     for name, r in rows:
         n, k = len(r["success"]), int(r["success"].sum())
@@ -110,9 +112,11 @@ def robust_rows(robust: dict, nominal: dict, level: float = TABLE_LEVEL) -> tupl
         nom_text, kept = ("-", "-") if nom is None else (f"{100 * nom.mean():.1f} %",
                                                           f"{100 * r['success'].mean() / nom.mean():.1f} %")
         dist = r["disturbed_mm"][np.isfinite(r["disturbed_mm"])]
-        out.append((f"`{name}`", r["group"], f"{n // robots} x {robots}",
+        group = "planner" if r["group"] == "planner" else DOC_GROUP_NAMES[r["group"]]   # SPEC section 8's labels
+        out.append((f"`{name}`", group, f"{n // robots} x {robots}",
                     f"{100 * k / n:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}]", nom_text, kept,
-                    f"{r['rigidity'].mean():.3f}", f"{np.mean(dist):.2f}" if dist.size else "-"))
+                    f"{r['rigidity'].mean():.3f}", f"{np.mean(dist):.2f}" if dist.size else "-",
+                    "" if r["override_rate"] is None else f"{100 * r['override_rate']:.1f} %"))
     return header, out
 
 

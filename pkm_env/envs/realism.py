@@ -84,3 +84,5 @@ class Realism:
         """Restore :meth:`get_state`'s entries where present."""
         if "pending_action" in state:
             self._pending = np.array(state["pending_action"], dtype=np.float64)
+        if "robot_seed" in state:
+            self.robot_seed = state["robot_seed"]
