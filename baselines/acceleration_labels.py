@@ -23,7 +23,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pkm_env.envs.action_modes import AccelerationMode, Interval
+from pkm_env.envs.action_modes import FORCE_MARGIN, AccelerationMode, Interval
 from pkm_env.evaluator import quintic_path
 
 __all__ = ["inverse_map_action", "AccelerationLabeler", "Label", "SUB_DT"]
@@ -81,11 +81,13 @@ class AccelerationLabeler:
         The env's robot (``env.unwrapped.robot.params``).
     dt : float
         [s] the env's control period (a multiple of 1 ms).
+    force_margin : float
+        The env's ``force_margin`` (``env.unwrapped.force_margin``; default the env's default).
 
     """
 
-    def __init__(self, params, dt: float):
-        self.mode = AccelerationMode(params, dt)
+    def __init__(self, params, dt: float, force_margin: float = FORCE_MARGIN):
+        self.mode = AccelerationMode(params, dt, force_margin)
         self.dt = float(dt)
         K = int(round(self.dt / SUB_DT))
         s = np.arange(0, K + 1) * SUB_DT

@@ -148,7 +148,7 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
     base = env.unwrapped
     p = base.robot.params
     mode = getattr(base, "action_mode", "velocity")
-    labeler = AccelerationLabeler(p, base.dt) if mode == "acceleration" else None
+    labeler = AccelerationLabeler(p, base.dt, base.force_margin) if mode == "acceleration" else None
     experts = tracking_experts(transitions, dt=base.dt, tau=tau, zeta_max=p.zeta_max, v_max=p.zeta_speed_limit,
                                action_mode=mode)
     obs_all, lab_all = [transitions.observations], [transitions.labels]

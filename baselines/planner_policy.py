@@ -37,7 +37,7 @@ import time
 import numpy as np
 
 import pkm_env
-from pkm_env.envs.action_modes import check_action_mode
+from pkm_env.envs.action_modes import check_action_mode, check_force_margin
 from pkm_env.execution import State, step_ends
 from planners import CLOSED_LOOP, PLANNERS, closed_loop, get_planner, plan
 
@@ -88,6 +88,8 @@ class PlannerPolicy:
         [s] time constant of the tracking term (None: pure replay). Must exceed ``dt``.
     action_mode : {"velocity", "acceleration"}
         The env's action mode the commands are meant for (see the module docstring).
+    force_margin : float, optional
+        The env's ``force_margin`` (acceleration mode; None: the env's default), for the labels.
     **options
         Planner options, passed to :func:`planners.plan`.
 
@@ -106,7 +108,7 @@ class PlannerPolicy:
     """
 
     def __init__(self, planner: str, *, robot=None, dt: float = 0.01, tracking_time_s: float | None = None,
-                 action_mode: str = "velocity", **options):
+                 action_mode: str = "velocity", force_margin: float | None = None, **options):
         get_planner(planner)                       # unknown names raise here, listing the valid ones
         if tracking_time_s is not None and not (np.isfinite(tracking_time_s) and tracking_time_s > dt):
             raise pkm_env.InvalidInputError(f"tracking_time_s must be None or a number > dt = {dt} s, "
@@ -118,7 +120,9 @@ class PlannerPolicy:
         self.tracking_time_s = tracking_time_s
         self.options = options
         self.action_mode = check_action_mode(action_mode)
-        self._labeler = AccelerationLabeler(self.robot.params, self.dt) if action_mode == "acceleration" else None
+        self.force_margin = check_force_margin(force_margin, self.action_mode)
+        self._labeler = AccelerationLabeler(self.robot.params, self.dt, self.force_margin) \
+            if action_mode == "acceleration" else None
         self._task = None
         self.clipped_history: list = []
         self.vmax = self.robot.params.zeta_speed_limit

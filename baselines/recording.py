@@ -59,7 +59,8 @@ def _worker_env_policy(expert: str, env_kwargs: dict, planner_options: dict):
         env = gym.make("pkm_env/Redundant3PRRR-v0", **env_kwargs)
         base = env.unwrapped
         _WORKER_CACHE[key] = (env, PlannerPolicy(expert, robot=base.robot, dt=base.dt,
-                                                 action_mode=base.action_mode, **planner_options))
+                                                 action_mode=base.action_mode, force_margin=base.force_margin,
+                                                 **planner_options))
     return _WORKER_CACHE[key]
 
 

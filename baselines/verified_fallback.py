@@ -73,7 +73,8 @@ __all__ = ["FallbackConfig", "Plan", "VerifiedFallback", "EnvMismatchError", "ac
            "save_fallback_policy", "FALLBACK_KIND", "FALLBACK_PREFIX"]
 
 #: env keyword arguments the model takes from the policy's ``env_kwargs`` (the rest only score or render)
-_MODEL_KWARGS = ("robot_params", "dt", "rigidity_threshold", "reward_weights", "action_mode", "observation")
+_MODEL_KWARGS = ("robot_params", "dt", "rigidity_threshold", "reward_weights", "action_mode", "observation",
+                 "force_margin")
 #: the running scores of the env state, at their neutral values (a rollout judges its own steps only)
 _NEUTRAL = {"s_peak": 0.0, "s_kmin": math.inf, "s_ksum": 0.0, "s_count": 0, "s_stroke": True, "s_speed": True,
             "s_cross": False, "s_reach": True}
@@ -90,7 +91,8 @@ class VerifiedFallback:
     config : FallbackConfig or dict, optional
     env_kwargs : dict, optional
         The env settings the policy runs in (default: ``policy.meta["env_kwargs"]``); the model uses
-        ``robot_params``, ``dt``, ``rigidity_threshold``, ``reward_weights``, ``action_mode`` and ``observation``.
+        ``robot_params``, ``dt``, ``rigidity_threshold``, ``reward_weights``, ``action_mode``, ``observation``
+        and ``force_margin``.
 
     Attributes
     ----------
@@ -122,7 +124,8 @@ class VerifiedFallback:
         self.action_mode = self._model.action_mode
         self.dt = float(self._model.dt)
         self.robot = self._model.robot
-        self._accel = AccelerationMode(self.robot.params, self.dt) if self.action_mode == "acceleration" else None
+        self._accel = AccelerationMode(self.robot.params, self.dt, self._model.force_margin) \
+            if self.action_mode == "acceleration" else None
         K = int(round(self.dt / 1e-3))
         self._s = np.concatenate([[0.0], np.arange(1, K + 1) * 1e-3])
         self._s[-1] = self.dt

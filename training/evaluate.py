@@ -96,7 +96,7 @@ def resolve_policy(spec: str, *, env=None, env_kwargs: dict | None = None):
     if planner is not None:
         kw = env_kwargs or {}
         return PlannerPolicy(planner[0], action_mode=kw.get("action_mode", "velocity"), dt=float(kw.get("dt", 0.01)),
-                             **planner[1])
+                             force_margin=kw.get("force_margin"), **planner[1])
     if spec == "shield:hold":                 # the lookahead shield alone (the ablation of a shielded policy)
         return LookaheadShield(HoldPolicy())
     if spec == FALLBACK_PREFIX + "hold":      # the verified fallback alone: proposals that hold the velocity

@@ -28,6 +28,7 @@ from baselines.distillation import distil
 from baselines.errors import require
 from baselines.normalization import ObsNormalizer
 from baselines.policies import SB3_CLASSES, prepare_output_dir, save_policy
+from pkm_env.envs.action_modes import check_force_margin
 from pkm_env.envs.realism import REALISM_KWARGS
 from pkm_env.errors import InvalidInputError
 from pkm_env.task_bank import training_index, training_seeds
@@ -123,14 +124,21 @@ def check_dataset_action_mode(dataset, env_kwargs: dict) -> str:
     """The action mode of every dataset in ``dataset``; :class:`InvalidInputError` unless it is the config's.
 
     Labels are actions of one mode (a velocity command or an acceleration inside the admissible
-    interval): a clone trained on one and run in the other would be silently wrong.
+    interval): a clone trained on one and run in the other would be silently wrong. So are acceleration
+    labels of another ``force_margin`` (another interval).
     """
     wanted = env_kwargs.get("action_mode", "velocity")
+    margin = check_force_margin(env_kwargs.get("force_margin"), wanted)
     for d in _dataset_list(dataset):
-        mode = dataset_metadata(d)["action_mode"]
+        md = dataset_metadata(d)
+        mode = md["action_mode"]
         if mode != wanted:
             raise InvalidInputError(f"dataset {d!r} was recorded with action_mode={mode!r}, the config's env_kwargs "
                                     f"ask for {wanted!r}: record it with pkm demos --action-mode {wanted}")
+        theirs = check_force_margin(md["env_kwargs"].get("force_margin"), mode)
+        if theirs != margin:
+            raise InvalidInputError(f"dataset {d!r} was recorded with force_margin={theirs}, the config's env_kwargs "
+                                    f"ask for {margin}: record it with pkm demos --force-margin {margin}")
     return wanted
 
 

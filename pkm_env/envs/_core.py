@@ -39,7 +39,14 @@ from ._core_outputs import STEP_KEYS, info_arrays, info_row
 from ._core_scores import ScoresMixin
 from ._reward import DEFAULT_REWARD_WEIGHTS, check_weights
 from ._task_slots import TaskSlots
-from .action_modes import DEFAULT_ACTION_MODE, KAPPA_GUARD, REACH_GUARD, AccelerationMode, check_action_mode
+from .action_modes import (
+    DEFAULT_ACTION_MODE,
+    KAPPA_GUARD,
+    REACH_GUARD,
+    AccelerationMode,
+    check_action_mode,
+    check_force_margin,
+)
 from .observations import DEFAULT_OBSERVATION, check_observation, includes
 
 __all__ = ["Core", "DEFAULT_REWARD_WEIGHTS", "OBS_SIZE", "PREVIEW_TIMES", "EFFORT_RATIO_CAP", "ActionRamp",
@@ -93,7 +100,8 @@ class Core(ObservationMixin, ScoresMixin):
     """``n`` environments as arrays (see the module docstring). Not a public class."""
 
     def __init__(self, params, n: int, dt: float, rigidity_threshold: float, reward_weights: dict,
-                 record: bool, action_mode: str = DEFAULT_ACTION_MODE, observation: str = DEFAULT_OBSERVATION):
+                 record: bool, action_mode: str = DEFAULT_ACTION_MODE, observation: str = DEFAULT_OBSERVATION,
+                 force_margin: float | None = None):
         self.params = params
         self.observation_set = check_observation(observation)
         #: which appended entries the set holds (fixed per env: not re-derived at every step)
@@ -103,7 +111,8 @@ class Core(ObservationMixin, ScoresMixin):
         self.n = n
         self.dt, self.K = check_dt(dt)
         self.action_mode = check_action_mode(action_mode)
-        self.accel = AccelerationMode(params, self.dt) if action_mode == "acceleration" else None
+        self.force_margin = check_force_margin(force_margin, self.action_mode)
+        self.accel = AccelerationMode(params, self.dt, self.force_margin) if action_mode == "acceleration" else None
         self._acc, self._infeasible = np.zeros((n, 3)), np.zeros(n, bool)
         if self.accel is not None:      # the constants of evaluator.interval_nb.interval_nb (its AM_FIELDS)
             am = self.accel

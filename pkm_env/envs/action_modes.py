@@ -46,7 +46,7 @@ from ..params import RobotParams
 __all__ = ["ACTION_MODES", "DEFAULT_ACTION_MODE", "check_action_mode", "AccelerationMode", "Interval",
            "ForceMap", "without_friction", "stroke_interval", "speed_interval", "combine", "zeta_force_map",
            "force_interval", "map_action", "FORCE_MARGIN", "BRAKE_FRACTION", "ACCEL_BOX_FACTOR", "REACH_GUARD",
-           "KAPPA_GUARD", "TURN_FACTOR"]
+           "KAPPA_GUARD", "TURN_FACTOR", "check_force_margin"]
 
 ACTION_MODES = ("velocity", "acceleration")
 DEFAULT_ACTION_MODE = "velocity"
@@ -63,6 +63,23 @@ REACH_GUARD = 1e-3
 KAPPA_GUARD = 1e-3
 #: the strongest braking the stroke rule asks for, in units of its deceleration D: the acceleration box
 TURN_FACTOR = ACCEL_BOX_FACTOR / BRAKE_FRACTION
+
+
+def check_force_margin(force_margin, action_mode: str) -> float:
+    """Validate ``force_margin`` (None: :data:`FORCE_MARGIN`) and return it as a float in ``[0, 0.5]``.
+
+    A margin other than the default needs ``action_mode="acceleration"`` (the velocity mode has no interval).
+    """
+    if force_margin is None:
+        return FORCE_MARGIN
+    if isinstance(force_margin, bool) or not isinstance(force_margin, (int, float, np.integer, np.floating)) \
+            or not 0.0 <= float(force_margin) <= 0.5:
+        raise InvalidInputError(f"force_margin: the acceleration mode's relative force margin must be a number in "
+                                f"[0, 0.5] (None: {FORCE_MARGIN}), got {force_margin!r}")
+    if action_mode != "acceleration" and float(force_margin) != FORCE_MARGIN:
+        raise InvalidInputError(f"force_margin applies to action_mode='acceleration' only, got action_mode="
+                                f"{action_mode!r} with force_margin={force_margin!r}")
+    return float(force_margin)
 
 
 def check_action_mode(action_mode) -> str:
@@ -241,6 +258,9 @@ class AccelerationMode:
         The robot (its zeta force limits, reflected inertia and friction).
     dt : float
         Control period [s].
+    force_margin : float
+        Relative margin below the zeta force limit (default :data:`FORCE_MARGIN`); a larger one keeps room
+        for a model error of the true robot (the env's ``force_margin``, :func:`check_force_margin`).
 
     Attributes
     ----------
@@ -250,12 +270,13 @@ class AccelerationMode:
     amax : float
         [m/s^2] the acceleration box ``+- ACCEL_BOX_FACTOR * F_max / m_zz`` (2.3 for the prototype).
     fmax : (3,) ndarray
-        [N] the force bound used: ``(1 - FORCE_MARGIN) * limit - Coulomb friction``.
+        [N] the force bound used: ``(1 - force_margin) * limit - Coulomb friction``.
 
     """
 
-    def __init__(self, params: RobotParams, dt: float):
+    def __init__(self, params: RobotParams, dt: float, force_margin: float = FORCE_MARGIN):
         p = params
+        self.force_margin = check_force_margin(force_margin, "acceleration")
         self.params, self.dt = without_friction(p), float(dt)
         m_zz = p.m1 + p.m2 + p.m3 + p.drive_mass_zeta
         self.vmax, self.zmax = p.zeta_speed_limit, p.zeta_max * (1.0 - 1e-9)
@@ -263,7 +284,7 @@ class AccelerationMode:
         a_f = float(np.min(limit)) / m_zz if m_zz > 0 else math.inf
         self.decel = min(BRAKE_FRACTION * a_f, self.vmax / self.dt)
         self.amax = max(ACCEL_BOX_FACTOR * a_f, self.decel)
-        self.fmax = (1.0 - FORCE_MARGIN) * limit - np.asarray(p.friction_coulomb)[3:]
+        self.fmax = (1.0 - self.force_margin) * limit - np.asarray(p.friction_coulomb)[3:]
         self.viscous = np.asarray(p.friction_viscous)[3:]
         if not math.isfinite(self.decel) or self.decel <= 0.0:
             raise InvalidInputError(f"action_mode='acceleration' needs a finite zeta force limit and mass, "

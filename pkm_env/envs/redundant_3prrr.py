@@ -45,7 +45,7 @@ def terminated_scores(fast: dict) -> dict:
 
 def init_common(env, n, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores, disturbance,
                 task_pool, render_mode, action_mode="velocity", *, task_bank=DEFAULT_BANK_SIZE, task_bank_dir=None,
-                observation="basic", task_sampling=None):
+                observation="basic", task_sampling=None, force_margin=None):
     """Set the attributes shared by the single (``n = 1``) and the vector env, after :func:`check_common`.
 
     ``task_pool``, ``task_bank``, ``task_sampling``, ``robot``, the task cache, ``task_spec``, ``episode_scores``,
@@ -63,8 +63,9 @@ def init_common(env, n, task, robot_params, dt, rigidity_threshold, reward_weigh
     env.render_mode = render_mode
     env._core = _core.Core(env.robot.params, n, dt, float(rigidity_threshold), _core.check_weights(reward_weights),
                            record=episode_scores == "exact", action_mode=check_action_mode(action_mode),
-                           observation=check_observation(observation))
+                           observation=check_observation(observation), force_margin=force_margin)
     env.action_mode = action_mode
+    env.force_margin = env._core.force_margin
     env.observation = observation
     env.dt = env._core.dt
 
@@ -291,17 +292,19 @@ class Redundant3PRRR(gym.Env):
     | `model_error` | `None` | 1 | relative spreads of the true robot's dynamics (below) |
     | `observation_noise` | `0.0` | 1 | std of Gaussian noise on every observation entry (then clipped to the space) |
     | `action_delay` | `False` | - | True: each action is executed one control step late (the first step: 0) |
+    | `force_margin` | `None` | 1 | acceleration mode: margin below the zeta force limit, in [0, 0.5] (None: 0.02) |
 
-    The last three (`pkm_env.envs.realism`): with `model_error`, each reset draws the episode's true robot
-    (`env.true_robot`, seed `options["robot_seed"]` or one from `np_random`), on which the env integrates and
+    `model_error`, `observation_noise`, `action_delay` (`pkm_env.envs.realism`): with `model_error`, each
+    reset draws the episode's true robot (`env.true_robot`, seed `options["robot_seed"]` or one from `np_random`), on which the env integrates and
     scores; the controller's side (the acceleration mode's interval, `env.robot`) keeps the nominal robot.
+    A `force_margin` of about the model error keeps the interval's forces inside the true robot's limits.
 
     ## Version History
     - v0: initial version. Added since, each off by default so that the default env is unchanged:
       `action_mode="acceleration"`, `observation="lookahead"`, `task="random"` from the task bank, the
       reward term `min_rigidity` (weight 0; `info` has one more key, `reward_min_rigidity`), `task_sampling`,
       the reward term `reach_margin` (weight 0; `info` key `reward_reach_margin`), `model_error`,
-      `observation_noise`, `action_delay`.
+      `observation_noise`, `action_delay`, `force_margin`.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
@@ -309,12 +312,12 @@ class Redundant3PRRR(gym.Env):
     def __init__(self, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
                  reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None, task_bank=4096,
                  task_bank_dir=None, crosscheck=None, render_mode=None, action_mode="velocity", observation="basic",
-                 task_sampling=None, model_error=None, observation_noise=0.0, action_delay=False):
+                 task_sampling=None, model_error=None, observation_noise=0.0, action_delay=False, force_margin=None):
         self._realism = Realism(model_error, observation_noise, action_delay)
         check_common(task, episode_scores, crosscheck, rigidity_threshold, render_mode, self.metadata)
         init_common(self, 1, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores, disturbance,
                     task_pool, render_mode, action_mode, task_bank=task_bank, task_bank_dir=task_bank_dir,
-                    observation=observation, task_sampling=task_sampling)
+                    observation=observation, task_sampling=task_sampling, force_margin=force_margin)
         self.crosscheck = crosscheck
         self.action_space = spaces.Box(-1.0, 1.0, (3,), np.float32)
         lo, hi = _core.observation_bounds(observation)

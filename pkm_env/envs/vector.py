@@ -112,7 +112,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
     def __init__(self, num_envs=1, task="rotate-singular", robot_params=None, dt=0.01, rigidity_threshold=0.15,
                  reward_weights=None, episode_scores="fast", disturbance=False, task_pool=None, task_bank=4096,
                  task_bank_dir=None, autoreset_mode="next_step", max_episode_steps=None, render_mode=None,
-                 action_mode="velocity", observation="basic", task_sampling=None):
+                 action_mode="velocity", observation="basic", task_sampling=None, force_margin=None):
         if not (isinstance(num_envs, (int, np.integer)) and num_envs >= 1):
             raise InvalidInputError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         check_common(task, episode_scores, None, rigidity_threshold, render_mode, self.metadata)
@@ -125,7 +125,7 @@ class Redundant3PRRRVectorEnv(VectorEnv):
         self.num_envs = int(num_envs)
         init_common(self, self.num_envs, task, robot_params, dt, rigidity_threshold, reward_weights, episode_scores,
                     disturbance, task_pool, render_mode, action_mode, task_bank=task_bank, task_bank_dir=task_bank_dir,
-                    observation=observation, task_sampling=task_sampling)
+                    observation=observation, task_sampling=task_sampling, force_margin=force_margin)
         self.autoreset_mode = mode
         self.max_episode_steps = max_episode_steps
         self.metadata = {**type(self).metadata, "autoreset_mode": mode}

@@ -47,12 +47,14 @@ def test_outside_the_interval_the_label_is_the_nearest_bound_and_flagged():
     assert inverse_map_action(np.array([0.3]), flat).clipped[0]
 
 
-@pytest.mark.parametrize("task", ["rotate-singular", "line-singular"])
-def test_labeler_interval_is_the_envs(task):
+@pytest.mark.parametrize("task, force_margin", [("rotate-singular", None), ("line-singular", None),
+                                                ("line-singular", 0.15)])
+def test_labeler_interval_is_the_envs(task, force_margin):
     """Random actions through the env: its executed accelerations equal map_action on the labeler's interval."""
-    env = gym.make("pkm_env/Redundant3PRRR-v0", task=task, action_mode="acceleration", episode_scores=None)
+    env = gym.make("pkm_env/Redundant3PRRR-v0", task=task, action_mode="acceleration", episode_scores=None,
+                   force_margin=force_margin)
     base = env.unwrapped
-    labeler = AccelerationLabeler(base.robot.params, base.dt)
+    labeler = AccelerationLabeler(base.robot.params, base.dt, base.force_margin)
     p = base.robot.params
     rng = np.random.default_rng(1)
     obs, _ = env.reset(seed=0)

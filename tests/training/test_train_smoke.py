@@ -120,6 +120,13 @@ def test_pkm_train_dagger_in_acceleration_mode(tmp_path, capsys):
     assert main(["train", "--algo", "bc", "--config", str(cfg_v), "--dataset", str(data), "--out",
                  str(tmp_path / "v"), "--no-progress"]) == 2
     assert "action_mode='acceleration'" in capsys.readouterr().err and not (tmp_path / "v").exists()
+    # nor do labels of another force margin (another admissible interval)
+    cfg_m = tmp_path / "margin.yaml"
+    cfg_m.write_text(yaml.safe_dump({ENV: hp | {"env_kwargs": "dict(task='random', action_mode='acceleration', "
+                                                               "force_margin=0.1)", "dagger_iterations": 0}}))
+    assert main(["train", "--algo", "bc", "--config", str(cfg_m), "--dataset", str(data), "--out",
+                 str(tmp_path / "m"), "--no-progress"]) == 2
+    assert "force_margin=0.02" in capsys.readouterr().err and not (tmp_path / "m").exists()
 
 
 def _finetune_config(tmp_path, **env):

@@ -31,9 +31,22 @@ def configure(parser) -> None:
     parser.add_argument("--observation", choices=OBSERVATIONS, default="basic",
                         help="the env's observation set recorded (default basic; lookahead: +11 entries, as the "
                              "PPO policies use; horizon: +17; see docs/environment.md)")
+    parser.add_argument("--force-margin", type=float, default=None,
+                        help="acceleration mode: the env's relative margin below the zeta force limit, in [0, 0.5] "
+                             "(default the env's, 0.02; a larger one keeps room for model error)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing output folder")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_fan_out_arguments(parser)
+
+
+def demo_env_kwargs(args) -> dict | None:
+    """The env kwargs ``--observation`` and ``--force-margin`` ask for (None: the defaults)."""
+    kw = {}
+    if args.observation != "basic":
+        kw["observation"] = args.observation
+    if args.force_margin is not None:
+        kw["force_margin"] = args.force_margin
+    return kw or None
 
 
 def run(args) -> int:
@@ -51,7 +64,7 @@ def run(args) -> int:
                                  noise_std=args.noise, noisy_copies=args.noisy_copies,
                                  only_feasible=args.only_feasible, planner_options=options, force=args.force,
                                  progress=not args.no_progress, action_mode=args.action_mode,
-                                 env_kwargs={"observation": args.observation} if args.observation != "basic" else None,
+                                 env_kwargs=demo_env_kwargs(args),
                                  **fan_out_options(args))
     print(f"dataset written to {path}")
     return 0

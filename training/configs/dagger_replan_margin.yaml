@@ -1,0 +1,40 @@
+# Issue 29, item 3: a network trained for model error. The env's acceleration mode keeps a force margin of
+# 10 % below the zeta force limit (force_margin: 0.1, the size of the model error), so the interval it computes
+# on the nominal model stays inside the true robot's limits. DAgger with the re-planning expert (issue 27,
+# item 1), whose expert is `optimal` with an effort margin (rho_effort=0.89, docs/robustness.md), continuing
+# training/zoo/distil-accel-ensemble; the DAgger rollouts and the validation run on sampled true robots
+# (model_error=0.1), so best/ is chosen on them. Demonstrations of that planner on 400 training tasks in the
+# same env (acceleration mode, force_margin 0.1, the "horizon" observation set), then 2 DAgger rounds in which
+# every 25th visited state is re-planned with it. About 25 minutes on the 2-core machine.
+# pkm demos --expert optimal --task random --episodes 400 --seed 1 --only-feasible --action-mode acceleration --observation horizon --force-margin 0.1 --option tracking_time_s=0.1 --option rho_effort=0.89 --workers 2 --out runs/data/optimal89-accel-horizon-m10-400
+# pkm train --algo bc --config training/configs/dagger_replan_margin.yaml --seed 0 --threads 2 --out runs/dagger-replan-margin
+pkm_env/Redundant3PRRR-v0:
+  dataset: runs/data/optimal89-accel-horizon-m10-400
+  init_policy: training/zoo/distil-accel-ensemble
+  policy: MlpPolicy
+  policy_kwargs: "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-1.5)"
+  env_kwargs:
+    task: random
+    action_mode: acceleration
+    observation: horizon
+    rigidity_threshold: 0.7
+    reward_weights: {low_rigidity: 4.0, termination: 400.0, min_rigidity: 300.0}
+    model_error: 0.1
+    force_margin: 0.1
+  bc_epochs: 2
+  bc_batch_size: 1024
+  bc_learning_rate: !!float 1e-4
+  bc_weight_decay: 0.0
+  bc_validation_fraction: 0.05
+  bc_value_coef: 0.0
+  eval_episodes: 100             # best/ chosen on all 100 validation tasks, after each round
+  dagger_iterations: 2
+  dagger_epochs: 2
+  dagger_expert: replan
+  dagger_replan_every: 25        # steps (0.25 s) between re-plans from the visited state
+  dagger_workers: 2
+  dagger_planner_options: {rho_effort: 0.89}
+  dagger_tracking_time_s: 0.2
+  dagger_noise_std: 0.03
+  n_timesteps: 0
+  gamma: 0.99
