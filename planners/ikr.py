@@ -82,6 +82,36 @@ def _ramp(t, ramp_s):
     return 0.5 * (1.0 - np.cos(np.pi * t / ramp_s))
 
 
+def _compiled() -> bool:
+    """True where the compiled flow (:mod:`planners._ikr_nb`, extra ``fast``) is used."""
+    from pkm_env.envs import numba_available
+
+    return numba_available()
+
+
+def _flow(p, Xs, z, n, substeps, h, gain, ramp_s, fd_step, max_rate, opts) -> np.ndarray:
+    """The reference flow (numpy): zeta (n, 3) [m] at the n samples (see :func:`plan_ikr`)."""
+    zmax = p.zeta_max
+
+    def rate(j, zz):
+        # the projected gradient flow, limited so that a step of h cannot leave the stroke
+        v = gain * _ramp(j * h, ramp_s) * _grad(p, Xs[j], zz, fd_step, opts)
+        v = np.clip(v, -max_rate, max_rate)
+        return np.clip(v, (-zmax - zz) / h, (zmax - zz) / h)
+
+    zs = np.empty((n, 3))
+    zs[0] = z
+    j = 0
+    for i in range(1, n):
+        for _ in range(substeps):
+            k1 = rate(j, z)
+            k2 = rate(j + 1, np.clip(z + h * k1, -zmax, zmax))
+            z = np.clip(z + 0.5 * h * (k1 + k2), -zmax, zmax)
+            j += 1
+        zs[i] = z
+    return zs
+
+
 def plan_ikr(robot, task, *, gain: float = DEFAULTS["gain"], w_stroke: float = DEFAULTS["w_stroke"],
              d_stroke: float = DEFAULTS["d_stroke"], w_reach: float = DEFAULTS["w_reach"],
              d_reach: float = DEFAULTS["d_reach"], fd_step: float = DEFAULTS["fd_step"],
@@ -122,25 +152,15 @@ def plan_ikr(robot, task, *, gain: float = DEFAULTS["gain"], w_stroke: float = D
     n = t.size
     h = (t[1] - t[0]) / int(substeps)
     z = np.array(task.start_zeta if zeta0 is None else zeta0, dtype=float)
-    zmax = p.zeta_max
     Xs = task.pose(t[0] + np.arange((n - 1) * int(substeps) + 1) * h)[0]
+    if _compiled():        # one compiled call; `_flow` (numpy) is the reference and the fallback
+        from ._ikr_nb import constants, flow_nb
 
-    def rate(j, zz):
-        # the projected gradient flow, limited so that a step of h cannot leave the stroke
-        v = gain * _ramp(j * h, ramp_s) * _grad(p, Xs[j], zz, fd_step, opts)
-        v = np.clip(v, -max_rate, max_rate)
-        return np.clip(v, (-zmax - zz) / h, (zmax - zz) / h)
-
-    zs = np.empty((n, 3))
-    zs[0] = z
-    j = 0
-    for i in range(1, n):
-        for _ in range(int(substeps)):
-            k1 = rate(j, z)
-            k2 = rate(j + 1, np.clip(z + h * k1, -zmax, zmax))
-            z = np.clip(z + 0.5 * h * (k1 + k2), -zmax, zmax)
-            j += 1
-        zs[i] = z
+        zs = flow_nb(constants(p), np.ascontiguousarray(Xs, dtype=float), z, n, int(substeps), h, float(gain),
+                     float(ramp_s), float(fd_step), float(max_rate),
+                     np.array([w_stroke, d_stroke, w_reach, d_reach], dtype=float))
+    else:
+        zs = _flow(p, Xs, z, n, int(substeps), h, gain, ramp_s, fd_step, max_rate, opts)
     # the plan: the integrated positions, their rates and accelerations by central differences
     zeta = zs
     zetadot = np.gradient(zs, t, axis=0)
