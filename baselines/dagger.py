@@ -107,7 +107,7 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
            epochs: int = 10, beta: float = 0.0, batch_size: int = 256, learning_rate: float = 1e-3,
            noise_std: float = 0.0, weight_decay: float = 0.0, seed: int = 0, progress=None,
            on_iteration=None, expert: str = "tracking", replan_every: int = 25, planner_options=None,
-           workers: int = 1, ray_address: str | None = None) -> DAggerResult:
+           workers: int = 1, ray_address: str | None = None, replan_progress: bool = False) -> DAggerResult:
     """Run ``iterations`` DAgger rounds on the demonstrated tasks, refitting ``model`` (in place).
 
     Parameters
@@ -134,7 +134,7 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
         plan from the visited state every ``replan_every`` steps (>= 1) with the tracking law around it
         between re-plans (:mod:`baselines.replanning_expert`; ``planner_options``: keyword options of
         ``planners.plan``). The re-plans of a round are spread by :func:`baselines.parallel.fan_out` over
-        ``workers`` processes or the Ray cluster ``ray_address``.
+        ``workers`` processes or the Ray cluster ``ray_address``; ``replan_progress``: a progress bar of them.
 
     The env's ``action_mode`` decides the labels (see the module docstring); the demonstrations must
     have been recorded in the same mode.
@@ -187,7 +187,7 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
             opts = tuple(sorted((planner_options or {}).items()))
             specs = [ReplanSpec(tid, ts, p, base.dt, tuple((k, tuple(z), tuple(zd)) for k, z, zd in vis),
                                 options=opts) for tid, ts, _, _, _, vis in episodes]
-            plans = fan_out(replan_task, specs, workers=workers, ray_address=ray_address, progress=progress is not None,
+            plans = fan_out(replan_task, specs, workers=workers, ray_address=ray_address, progress=replan_progress,
                             desc=f"re-plans, round {it + 1}")
         new_obs, new_lab, clipped, replanned, asked, failed = [], [], 0, 0, 0, 0
         for (_, _, demo, task, ep_obs, visited), ep_plans in zip(episodes, plans):

@@ -254,7 +254,8 @@ def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwa
                  weight_decay=float(hp.get("bc_weight_decay", 0.0)),
                  noise_std=float(hp.get("dagger_noise_std", 0.0)), seed=seed, progress=report, on_iteration=validate,
                  expert=str(hp.get("dagger_expert", "tracking")), replan_every=int(hp.get("dagger_replan_every", 25)),
-                 workers=int(hp.get("dagger_workers", 1)), planner_options=hp.get("dagger_planner_options"))
+                 workers=int(hp.get("dagger_workers", 1)), planner_options=hp.get("dagger_planner_options"),
+                 replan_progress=progress)
     close()
     (out / "dagger_curve.json").write_text(json.dumps(res.as_dict(), indent=2) + "\n")
     return res.as_dict()
