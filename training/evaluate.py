@@ -32,6 +32,7 @@ from baselines.rollout import run_episode
 from baselines.shield import HoldPolicy, LookaheadShield
 from baselines.verified_fallback import FALLBACK_PREFIX, VerifiedFallback
 from pkm_env.envs import register_envs
+from pkm_env.envs.action_modes import check_force_margin
 from pkm_env.envs.realism import REALISM_KWARGS
 from pkm_env.errors import InvalidInputError
 from pkm_env.scores import score_motion
@@ -317,7 +318,7 @@ def policy_env_kwargs(spec) -> dict:
 def evaluate_suite(spec: str, suite: str, n: int | None = None, *, out=None, workers: int = 1,
                    ray_address: str | None = None, resume: bool = False, progress: bool = True,
                    command: str = "", model_error=None, robots: int = ROBUST_ROBOTS,
-                   disturbance: bool = True) -> dict:
+                   disturbance: bool = True, force_margin: float | None = None) -> dict:
     """Evaluate the policy ``spec`` on a suite (:func:`suite_tasks`) and write the JSON to ``out`` if given.
 
     With ``out``, each task's entry is kept in ``<out>.tasks/`` until the JSON is written, so that a run
@@ -328,6 +329,9 @@ def evaluate_suite(spec: str, suite: str, n: int | None = None, *, out=None, wor
     nominal robot's scores) and ``disturbance`` (the paper's study, ``disturbed_*``; 0.3 s per episode, and
     success does not depend on it), on ``robots`` true robots per task. The controller's side (planners,
     the acceleration mode's interval, filters) keeps the nominal model.
+
+    ``force_margin``: run the policy with this acceleration-mode force margin instead of the one it was
+    trained with (an ablation: the margin without the training for it); recorded as ``env_overrides``.
     """
     import shutil
 
@@ -338,12 +342,19 @@ def evaluate_suite(spec: str, suite: str, n: int | None = None, *, out=None, wor
                           disturbance=bool(disturbance))
     elif model_error is not None:
         raise InvalidInputError(f"model_error is an option of the robust suite, not of {suite!r}")
+    overrides = {}
+    if force_margin is not None:
+        if planner_spec(str(spec)) is not None:
+            raise InvalidInputError("force_margin: a planner plans at the default margin; use it with a policy")
+        overrides["force_margin"] = check_force_margin(force_margin, env_kwargs.get("action_mode", "velocity"))
+        env_kwargs.update(overrides)
     results_dir = Path(str(out) + ".tasks") if out is not None else None
     if resume and results_dir is None:
         raise InvalidInputError("--resume needs --out (the per-task results are kept next to it)")
     result = evaluate_policy(spec, tasks, env_kwargs=env_kwargs, progress=progress, workers=workers,
                              ray_address=ray_address, results_dir=results_dir, resume=resume)
-    result.update({"policy": spec, "suite": suite, "env_kwargs": env_kwargs, "command": command})
+    result.update({"policy": spec, "suite": suite, "env_kwargs": env_kwargs, "command": command,
+                   **({"env_overrides": overrides} if overrides else {})})
     if out is not None:
         Path(out).write_text(json.dumps(result, indent=2, default=float) + "\n")
         shutil.rmtree(results_dir, ignore_errors=True)
@@ -399,6 +410,9 @@ def main(argv: list[str] | None = None) -> int:
                         help=f"robust suite: true robots per task (default {ROBUST_ROBOTS})")
     parser.add_argument("--no-disturbance", action="store_true",
                         help="robust suite: skip the paper's disturbance study (success does not depend on it)")
+    parser.add_argument("--force-margin", type=float, default=None,
+                        help="run the policy (acceleration mode) with this force margin instead of its own, in "
+                             "[0, 0.5] (an ablation)")
     parser.add_argument("--out", default=None, help="write the JSON here (default: print the summary)")
     parser.add_argument("--force", action="store_true", help="replace an existing --out file")
     parser.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
@@ -417,7 +431,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         result = evaluate_suite(args.policy, args.suite, args.n, out=args.out, progress=not args.no_progress,
                                 command=command, model_error=args.model_error, robots=args.robots,
-                                disturbance=not args.no_disturbance,
+                                disturbance=not args.no_disturbance, force_margin=args.force_margin,
                                 **fan_out_options(args))
     except ValueError as exc:           # InvalidInputError (bad policy, resume mismatch, ...): one line
         print(f"python -m training.evaluate: error: {exc}", file=sys.stderr)

@@ -71,6 +71,8 @@ def load_robust(directory=ROBUST_DIR) -> dict:
         name = Path(str(data["policy"]).removeprefix("fallback:")).name
         if data["policy"].startswith("fallback:"):
             name = "fallback-" + name
+        for key, value in (data.get("env_overrides") or {}).items():     # an ablation: another env setting
+            name += f" {key}={value:g}"
         rig = [0.0 if t["terminated"] or t.get("min_rigidity") is None or not math.isfinite(t["min_rigidity"])
                else float(t["min_rigidity"]) for t in tasks]
         key = (name, level)

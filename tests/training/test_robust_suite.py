@@ -45,6 +45,26 @@ def test_model_error_belongs_to_the_robust_suite_and_its_robots_are_checked():
         suite_tasks("robust", 2, robots=0)
 
 
+def test_a_force_margin_override_runs_the_policy_at_that_margin_and_names_its_row(tmp_path):
+    import gzip
+    import json
+
+    import pytest
+
+    from pkm_env import InvalidInputError
+    from training.evaluate import evaluate_suite
+
+    policy = "training/zoo/distil-accel-ensemble"
+    out = evaluate_suite(policy, "robust", 1, robots=1, disturbance=False, progress=False, force_margin=0.1)
+    assert out["env_kwargs"]["force_margin"] == 0.1 and out["env_overrides"] == {"force_margin": 0.1}
+    (tmp_path / "m.json.gz").write_bytes(gzip.compress(json.dumps(out).encode()))
+    assert list(robustness.load_robust(tmp_path)) == [("distil-accel-ensemble force_margin=0.1", 0.1)]
+    with pytest.raises(InvalidInputError, match="a planner plans at the default margin"):
+        evaluate_suite("optimal", "robust", 1, robots=1, progress=False, force_margin=0.1)
+    with pytest.raises(InvalidInputError, match=r"force_margin.*\[0, 0\.5\]"):
+        evaluate_suite(policy, "robust", 1, robots=1, progress=False, force_margin=0.9)
+
+
 def test_training_on_sampled_robots_uses_single_envs_with_the_model_error():
     import pytest
 
