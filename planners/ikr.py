@@ -25,10 +25,18 @@ import time
 
 import numpy as np
 
+from pkm_env.envs import numba_available
 from pkm_env.evaluator import a_hat_columns, chain_angles
 
 from . import _require_positive
 from ._common import PLAN_DT
+
+try:  # the compiled flow (extra "fast"); PKM_ENV_BACKEND=numpy forces the numpy loop here as in the env
+    if not numba_available():
+        raise ImportError
+    from . import _ikr_nb as _nb
+except ImportError:
+    _nb = None
 
 __all__ = ["plan_ikr", "phi", "DEFAULTS"]
 
@@ -84,9 +92,7 @@ def _ramp(t, ramp_s):
 
 def _compiled() -> bool:
     """True where the compiled flow (:mod:`planners._ikr_nb`, extra ``fast``) is used."""
-    from pkm_env.envs import numba_available
-
-    return numba_available()
+    return _nb is not None
 
 
 def _flow(p, Xs, z, n, substeps, h, gain, ramp_s, fd_step, max_rate, opts) -> np.ndarray:
@@ -154,9 +160,7 @@ def plan_ikr(robot, task, *, gain: float = DEFAULTS["gain"], w_stroke: float = D
     z = np.array(task.start_zeta if zeta0 is None else zeta0, dtype=float)
     Xs = task.pose(t[0] + np.arange((n - 1) * int(substeps) + 1) * h)[0]
     if _compiled():        # one compiled call; `_flow` (numpy) is the reference and the fallback
-        from ._ikr_nb import constants, flow_nb
-
-        zs = flow_nb(constants(p), np.ascontiguousarray(Xs, dtype=float), z, n, int(substeps), h, float(gain),
+        zs = _nb.flow_nb(_nb.constants(p), np.ascontiguousarray(Xs, dtype=float), z, n, int(substeps), h, float(gain),
                      float(ramp_s), float(fd_step), float(max_rate),
                      np.array([w_stroke, d_stroke, w_reach, d_reach], dtype=float))
     else:

@@ -295,9 +295,10 @@ class Redundant3PRRR(gym.Env):
     | `force_margin` | `None` | 1 | acceleration mode: margin below the zeta force limit, in [0, 0.5] (None: 0.02) |
 
     `model_error`, `observation_noise`, `action_delay` (`pkm_env.envs.realism`): with `model_error`, each
-    reset draws the episode's true robot (`env.true_robot`, seed `options["robot_seed"]` or one from `np_random`), on which the env integrates and
-    scores; the controller's side (the acceleration mode's interval, `env.robot`) keeps the nominal robot.
-    A `force_margin` of about the model error keeps the interval's forces inside the true robot's limits.
+    reset draws the episode's true robot (`env.true_robot`, seed `options["robot_seed"]` or one from
+    `np_random`), on which the env integrates and scores; the controller's side (the acceleration mode's
+    interval, `env.robot`) keeps the nominal robot. A `force_margin` of about the model error keeps the
+    interval's forces inside the true robot's limits.
 
     ## Version History
     - v0: initial version. Added since, each off by default so that the default env is unchanged:

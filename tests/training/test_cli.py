@@ -20,8 +20,8 @@ def test_the_console_script_points_at_training_cli():
 
 
 def test_every_sub_command_is_registered_from_training_cli():
-    assert sorted(COMMANDS) == ["crosscheck", "demos", "evaluate", "export", "info", "leaderboard", "plan", "render",
-                                "report", "robustness", "train"]
+    assert sorted(COMMANDS) == ["compile", "crosscheck", "demos", "evaluate", "export", "info", "leaderboard", "plan",
+                                "render", "report", "robustness", "train"]
     assert all(module == f"training.cli.{name}" for name, (module, _) in COMMANDS.items())
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     assert sorted(sub.choices) == sorted(COMMANDS)
@@ -57,3 +57,14 @@ def test_each_sub_command_has_help(name, capsys):
     with pytest.raises(SystemExit) as exc:
         main([name, "--help"])
     assert exc.value.code == 0 and f"usage: pkm {name}" in capsys.readouterr().out
+
+
+def test_pkm_compile_calls_each_kernel_group_and_checks_its_workers(capsys):
+    from training.cli.compile import compile_group, kernels
+
+    names = [what for what, _ in kernels()]
+    assert len(names) == len(set(names)) and {"IKR flow", "lookahead shield", "task start search"} <= set(names)
+    what, seconds = compile_group("IKR flow")
+    assert what == "IKR flow" and seconds >= 0.0
+    assert main(["compile", "--workers", "0"]) == 2
+    assert "--workers must be an integer >= 1" in capsys.readouterr().err

@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "render": ("training.cli.render", "an episode of a policy or planner as a GIF or MP4 (the env's frames)"),
     "leaderboard": ("training.cli.leaderboard", "write docs/leaderboard.md and the README's leaderboard from the "
                     "test-set files"),
+    "compile": ("training.cli.compile", "compile numba's kernels once into its cache (before a first test run)"),
     "robustness": ("training.cli.robustness", "write docs/robustness.md's table and figure from the robust-suite "
                    "files (model error)"),
 }
