@@ -24,7 +24,7 @@ from training.evaluate import make_eval_env, policy_env_kwargs, resolve_policy
 
 PLANNERS = ["ddp-effort", "optimal"]
 POLICIES = ["ppo-accel-minrig", "ensemble-accel-optimal-horizon", "distil-accel-ensemble",
-            "ppo-accel-optimal-horizon-3000", "ppo-accel-minrig-fallback-optimal",
+            "dagger-replan-robust", "ppo-accel-minrig-fallback-optimal",
             "bc-ensemble128-ddp-effort-mix-shield", "shield:hold", "bc-ensemble128-ddp-effort-mix"]
 
 

@@ -27,11 +27,25 @@ ZOO = Path(__file__).resolve().parent / "zoo"
 _SOURCES = (("algo", "algorithm"), ("teacher", "teacher (imitated)"), ("init_policy", "started from"),
             ("base_policy", "base policy (behind the filter)"), ("members_from", "ensemble members"),
             ("dataset", "demonstrations"), ("config", "config"), ("description", "what"))
-_COMMANDS = ("member_commands", "base_command", "command", "ship_command")
+_COMMANDS = ("member_commands", "base_command", "demos_command", "command", "ship_command")
 
 
 def _as_list(value) -> list:
     return list(value) if isinstance(value, (list, tuple)) else [value]
+
+
+def _retired() -> dict:
+    """``{folder name: commit}`` of the retired zoo folders (``training/evaluations/retired.json``)."""
+    path = ZOO.parent / "evaluations" / "retired.json"
+    return {r["name"]: r["commit"] for r in json.loads(path.read_text())["folders"]} if path.is_file() else {}
+
+
+def _source(value, retired: dict) -> str:
+    """``value`` in backquotes, with where to find it again if it names a retired zoo folder."""
+    name = str(value).removeprefix("training/zoo/")
+    if str(value).startswith("training/zoo/") and name in retired:
+        return f"`{value}` (retired; `git checkout {retired[name][:10]} -- {value}`)"
+    return f"`{value}`"
 
 
 def card(folder: Path, results: dict | None = None) -> str:
@@ -42,9 +56,10 @@ def card(folder: Path, results: dict | None = None) -> str:
     group = policy_group(meta)
     lines = [f"# `{name}`", "", f"Group: **{GROUP_TITLES[group]}**. Env settings: `{meta.get('env_kwargs') or {}}`.",
              "", "## What it learned from", ""]
+    retired = _retired()
     for key, label in _SOURCES:
         if meta.get(key) not in (None, "", [], {}):
-            lines.append(f"- {label}: {', '.join(f'`{v}`' for v in _as_list(meta[key]))}")
+            lines.append(f"- {label}: {', '.join(_source(v, retired) for v in _as_list(meta[key]))}")
     lines += ["", "## How to reproduce it", "", "```bash"]
     for key in _COMMANDS:
         for cmd in _as_list(meta.get(key)) if meta.get(key) else []:

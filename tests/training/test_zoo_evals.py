@@ -35,13 +35,13 @@ FOLDERS = sorted(p for p in ZOO.iterdir() if (p / "meta.json").is_file() and (p 
 @pytest.mark.parametrize("folder", FOLDERS, ids=[f.name for f in FOLDERS])
 def test_eval_json_benchmark_entries_are_reproduced(folder):
     from baselines.policies import load_policy
-    from training.evaluate import evaluate_task, make_eval_env
+    from training.evaluate import evaluate_task, make_eval_env, trained_env_kwargs
 
     policy = load_policy(folder)
     shipped = {e["task_id"]: e for e in json.loads((folder / "eval.json").read_text())["tasks"]
                if e["task_id"] != "random"}
     assert set(shipped) == {"rotate-singular", "line-singular"}
-    env = make_eval_env({k: v for k, v in (policy.meta.get("env_kwargs") or {}).items() if k != "task"})
+    env = make_eval_env(trained_env_kwargs(policy.meta))      # as eval.json: the nominal robot
     for task_id, want in shipped.items():
         got = evaluate_task(env, policy, task_id, None)
         assert (got["feasible"], got["terminated"], got["steps"]) == (want["feasible"], want["terminated"],
@@ -60,12 +60,12 @@ def test_eval_json_benchmark_entries_are_reproduced(folder):
 def test_eval_json_heldout_entries_are_reproduced(folder):
     """10 of the held-out random tasks (seeds 10000-10009) of each ``eval.json``, by a fresh rollout."""
     from baselines.policies import load_policy
-    from training.evaluate import evaluate_task, make_eval_env
+    from training.evaluate import evaluate_task, make_eval_env, trained_env_kwargs
 
     policy = load_policy(folder)
     shipped = [e for e in json.loads((folder / "eval.json").read_text())["tasks"] if e["task_id"] == "random"][:10]
     assert [e["seed"] for e in shipped] == list(range(10000, 10010))
-    env = make_eval_env({k: v for k, v in (policy.meta.get("env_kwargs") or {}).items() if k != "task"})
+    env = make_eval_env(trained_env_kwargs(policy.meta))      # as eval.json: the nominal robot
     for want in shipped:
         got = evaluate_task(env, policy, "random", want["seed"])
         assert (got["success"], got["terminated"], got["steps"]) == (want["success"], want["terminated"],
