@@ -35,8 +35,8 @@ PARTS = tuple(SEEDS[i:i + 50] for i in range(0, 200, 50))
 #: cheap settings of each planner (the judge does not depend on the plan's quality)
 CHEAP = {"truncated": dict(maxiter=3, n_samples=12), "ikr": dict(substeps=1),
          "ddp": dict(max_iter=2, keep_stroke=False), "ddp-effort": dict(max_iter=2, max_outer=1, inner_max_iter=2),
-         "optimal": dict(max_total_iter=12, guesses=("hold",)),
-         "mpc": dict(max_total_iter=8, replan_iter=4, replan_every=60)}
+         "optimal": dict(max_total_iter=6, guesses=("hold",)),
+         "mpc": dict(max_total_iter=4, replan_iter=2, replan_every=60)}
 
 
 #: the planners checked together in one test (ddp and ddp-effort track the same reference)
