@@ -1,4 +1,4 @@
-"""``pkm compile``: compile numba's kernels once and cache them (the env, the task search, IKR, the shield).
+"""``pkm compile``: compile numba's kernels once and cache them (env, task search, IKR, shield, networks).
 
 numba compiles a kernel at its first call and caches it next to its module (``cache=True``). In a fresh
 checkout every process that needs a kernel before the cache holds it compiles it again: the two workers of
@@ -10,16 +10,21 @@ compiled and how long it took; nothing else changes (without numba it says so an
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 
 import pkm_env
 import planners
+from baselines.policies import load_policy
 from baselines.shield import HoldPolicy, LookaheadShield
 from pkm_env.envs import ENV_ID, numba_available
 from pkm_env.envs.vector import Redundant3PRRRVectorEnv
 from pkm_env.errors import InvalidInputError
+
+#: the shipped policies, when the checkout has them (a networks' forward pass is compiled too)
+ZOO = Path(__file__).resolve().parents[1] / "zoo"
 
 
 def configure(parser) -> None:
@@ -37,9 +42,9 @@ def _steps(env, action, n: int = 3) -> None:
 def kernels() -> list:
     """``[(what, callable)]``: each call compiles (or loads) one group of kernels."""
 
-    def vector(mode, observation):
+    def vector(mode, observation):                # basic: past an episode's end (the vector env's scores)
         _steps(Redundant3PRRRVectorEnv(2, task="random", task_pool=2, action_mode=mode, observation=observation),
-               np.zeros((2, 3), np.float32))
+               np.zeros((2, 3), np.float32), 400 if observation == "basic" else 3)
 
     def shield():
         env = gym.make(ENV_ID, task="line-singular")
@@ -48,6 +53,13 @@ def kernels() -> list:
         policy.reset(env.unwrapped.task)
         for _ in range(3):
             obs, *_ = env.step(policy.predict(obs)[0])
+        policy.predict_outcome(obs, np.zeros((2, 3)))
+
+    def networks():                               # the compiled forward pass of a shipped network and ensemble
+        for name in ("distil-accel-ensemble", "ensemble-accel-optimal-horizon"):
+            if (ZOO / name / "meta.json").is_file():
+                policy = load_policy(ZOO / name)
+                policy.predict(np.zeros(policy.observation_space.shape, np.float32))
 
     out = [(f"env {mode}, {obs}", lambda m=mode, o=obs: vector(m, o))
            for mode in ("velocity", "acceleration") for obs in ("basic", "lookahead", "horizon")]
@@ -55,7 +67,7 @@ def kernels() -> list:
                                                    observation="horizon"), np.zeros(3, np.float32))),
             ("task start search", lambda: pkm_env.make_task("random", seed=987654321)),
             ("IKR flow", lambda: planners.plan("ikr", pkm_env.Robot(), pkm_env.make_task("line-singular"))),
-            ("lookahead shield", shield)]
+            ("lookahead shield", shield), ("policy networks", networks)]
     return out
 
 
