@@ -36,7 +36,7 @@ PARTS = tuple(SEEDS[i:i + 50] for i in range(0, 200, 50))
 CHEAP = {"truncated": dict(maxiter=3, n_samples=12), "ikr": dict(substeps=1),
          "ddp": dict(max_iter=2, keep_stroke=False), "ddp-effort": dict(max_iter=2, max_outer=1, inner_max_iter=2),
          "optimal": dict(max_total_iter=6, guesses=("hold",)),
-         "mpc": dict(max_total_iter=4, replan_iter=2, replan_every=60)}
+         "mpc": dict(max_total_iter=4, replan_iter=2, replan_every=95)}     # one re-plan on every task (>= 1.0 s)
 
 
 #: the planners checked together in one test (ddp and ddp-effort track the same reference)
@@ -93,3 +93,6 @@ def test_plan_scores_are_the_env_scores(group, part):
     env.close()
     assert disagreements == [], disagreements
     assert len(SEEDS) == 200 and len(set(SEEDS)) == 200 and sum(map(len, PARTS)) == 200
+    if "mpc" in group:                                  # the closed loop re-planned at least once on every task
+        assert all(round(pkm_env.make_task("random", seed=s).duration / 0.01) > CHEAP["mpc"]["replan_every"]
+                   for s in PARTS[part])
