@@ -213,12 +213,43 @@ def _one_thread() -> None:
     os.environ.update(_ONE_THREAD)          # before the task function's modules are imported in this worker
 
 
-def _process_pool(workers: int):
+#: the modules the fork server imports once, so that a worker forked from it starts with them loaded
+_PRELOAD = ["__main__", "numpy", "pkm_env", "pkm_env.envs", "planners", "baselines.parallel"]
+
+
+def _start_forkserver(ctx, fn) -> None:
+    """Start this process's fork server (once) with the project imported and one thread per library.
+
+    Every pool's workers are then forked from it with ``numpy``, ``pkm_env``, ``planners`` and the task
+    function's module already loaded (about a second less per worker than importing them); the
+    one-thread settings (:data:`_ONE_THREAD`) are in the server's environment before it imports numpy.
+    Nothing happens if the server already runs (its preload is fixed when it starts).
+    """
+    from multiprocessing import forkserver
+
+    module = getattr(getattr(fn, "func", fn), "__module__", None)       # functools.partial: its function's
+    ctx.set_forkserver_preload(_PRELOAD + ([module] if module and module not in _PRELOAD else []))
+    saved = {k: os.environ.get(k) for k in _ONE_THREAD}
+    os.environ.update(_ONE_THREAD)
+    try:
+        forkserver.ensure_running()
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _process_pool(workers: int, fn=None):
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
     method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
-    return ProcessPoolExecutor(max_workers=workers, mp_context=mp.get_context(method), initializer=_one_thread)
+    ctx = mp.get_context(method)
+    if method == "forkserver":
+        _start_forkserver(ctx, fn)
+    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_one_thread)
 
 
 def _run_processes(fn, specs, todo, finished, workers: int, retries: int) -> None:
@@ -233,7 +264,7 @@ def _run_processes(fn, specs, todo, finished, workers: int, retries: int) -> Non
 
     pending, inflight, attempts = list(todo), {}, dict.fromkeys(todo, 0)
     isolate = set()                          # tasks in flight when a pool broke: run alone to find the culprit
-    pool = _process_pool(workers)
+    pool = _process_pool(workers, fn)
     try:
         while pending or inflight:
             while pending and len(inflight) < workers:
@@ -268,7 +299,7 @@ def _run_processes(fn, specs, todo, finished, workers: int, retries: int) -> Non
                 else:                        # any of them may have killed the pool: each runs alone next
                     isolate.update(lost)
                 pending = sorted(lost) + pending
-                pool = _process_pool(workers)
+                pool = _process_pool(workers, fn)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 

@@ -42,6 +42,12 @@ def _fail_on(spec, stop_file, log_dir):
 SPECS = [(s, 3) for s in range(5)]
 
 
+def _worker_setup(spec):
+    import sys
+
+    return os.environ.get("OPENBLAS_NUM_THREADS"), os.environ.get("OMP_NUM_THREADS"), "planners" in sys.modules
+
+
 def _same(a, b):
     assert [r["seed"] for r in a] == [r["seed"] for r in b]
     for ra, rb in zip(a, b):
@@ -74,6 +80,14 @@ def test_processes_same_results_in_order(tmp_path):
     _same(res, fan_out(_work, SPECS, progress=False))
     assert os.getpid() not in {r["pid"] for r in res}
     assert sorted(p.name for p in (tmp_path / "r").iterdir()) == [f"{i:06d}.pkl" for i in range(5)]
+
+
+def test_process_workers_run_single_threaded_with_the_project_loaded():
+    """The workers are forked from a server started with one thread per library and the project imported
+    (so a worker starts in well under a second); this process's environment is left as it was."""
+    before = {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")}
+    assert fan_out(_worker_setup, [0, 1], workers=2) == [("1", "1", True)] * 2
+    assert {k: os.environ.get(k) for k in before} == before
 
 
 def test_processes_retry_a_dead_worker(tmp_path):
