@@ -1,4 +1,5 @@
-"""Test-side geometry written independently of the model: body positions from the SPEC's definitions."""
+"""Test-side helpers: geometry written independently of the model (body positions from the SPEC's
+definitions), finite differences, random motions, and one env episode's 1 ms record."""
 
 import numpy as np
 
@@ -64,3 +65,26 @@ def fd_derivative(f, x, h):
     """8th-order central difference of f (array-valued) at x with step h."""
     w, k = FD8
     return sum(wi * f(x + ki * h) for wi, ki in zip(w, k) if wi != 0.0) / h
+
+
+def episode_record(env, action, seed):
+    """One episode of the acceleration-mode ``env`` (``episode_scores="exact"``) from ``reset(seed=seed)``.
+
+    ``action()`` gives each step's action. Returns ``(info, rec)``: the reset's info and the 1 ms record, a
+    dict of ``t, X, Xd, Xdd, zeta, zd, zdd`` (the path's pose and the executed zeta), ``keep`` (samples of the
+    steps the env did not flag ``action_infeasible``) and ``done`` (samples of the steps executed; past a
+    termination the record is extrapolated).
+    """
+    _, info = env.reset(seed=seed)
+    flags = []
+    while True:
+        *_, te, tr, step_info = env.step(action())
+        flags.append(step_info["action_infeasible"])
+        if te or tr:
+            break
+    t, zeta, zd, zdd = env.motion()
+    step = np.clip(np.ceil(t / env.dt - 1e-9).astype(int) - 1, 0, None)
+    done = step < len(flags)
+    keep = done & ~np.asarray(flags)[np.minimum(step, len(flags) - 1)]
+    X, Xd, Xdd = env.task.pose(t)
+    return info, dict(t=t, X=X, Xd=Xd, Xdd=Xdd, zeta=zeta, zd=zd, zdd=zdd, keep=keep, done=done)

@@ -15,6 +15,8 @@ from pkm_env.envs.redundant_3prrr import Redundant3PRRR
 from pkm_env.envs.vector import Redundant3PRRRVectorEnv
 from pkm_env.errors import InvalidInputError
 
+from .helpers import episode_record
+
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 DT = 0.01
 
@@ -156,23 +158,13 @@ def test_forces_at_the_sub_samples_by_inverse_dynamics():
     rng = np.random.default_rng(5)
     checked = 0
     for ep in range(6):
-        _, info = env.reset(seed=ep)
+        info, r = episode_record(env, lambda: rng.uniform(-1, 1, 3), ep)
         assert info["action_mode"] == "acceleration"
-        flags = []
-        while True:
-            *_, te, tr, info = env.step(rng.uniform(-1, 1, 3))
-            flags.append(info["action_infeasible"])
-            if te or tr:
-                break
-        t, zeta, zd, zdd = env.motion()
-        step = np.clip(np.ceil(t / env.dt - 1e-9).astype(int) - 1, 0, None)
-        keep = (step < len(flags)) & ~np.asarray(flags)[np.minimum(step, len(flags) - 1)]
-        X, Xd, Xdd = env.task.pose(t)
-        assert np.all(robot.is_reachable(X[keep], zeta[keep]))
-        F = robot.inverse_dynamics(X[keep], Xd[keep], Xdd[keep], zeta[keep], zd[keep], zdd[keep])[:, 3:]
+        keep = r["keep"]
+        assert np.all(robot.is_reachable(r["X"][keep], r["zeta"][keep]))
+        F = robot.inverse_dynamics(*(r[k][keep] for k in ("X", "Xd", "Xdd", "zeta", "zd", "zdd")))[:, 3:]
         assert np.all(np.abs(F) <= limit)
-        done = step < len(flags)                             # past a termination the record is extrapolated
-        assert np.all(np.abs(zd[done]) <= robot.params.zeta_speed_limit * (1 + 1e-9))
+        assert np.all(np.abs(r["zd"][r["done"]]) <= robot.params.zeta_speed_limit * (1 + 1e-9))
         checked += keep.sum()
     assert checked > 3000
 

@@ -10,6 +10,8 @@ from pkm_env.envs.redundant_3prrr import Redundant3PRRR
 from pkm_env.envs.vector import Redundant3PRRRVectorEnv
 from pkm_env.errors import InvalidInputError
 
+from .helpers import episode_record
+
 
 @pytest.mark.parametrize("bad", [-0.01, 0.51, float("nan"), "0.1", True, [0.1]])
 def test_bad_margin_names_the_argument_and_the_range(bad):
@@ -47,19 +49,10 @@ def test_executed_forces_keep_the_margin():
     robot, limit = env.robot, env.robot.params.effort_limit_array[3:]
     rng = np.random.default_rng(7)
     peak, checked = 0.0, 0
-    for ep in range(4):
-        env.reset(seed=ep)
-        flags = []
-        while True:
-            *_, te, tr, info = env.step(rng.choice([-1.0, 1.0], 3))       # the interval's bounds: the extremes
-            flags.append(info["action_infeasible"])
-            if te or tr:
-                break
-        t, zeta, zd, zdd = env.motion()
-        step = np.clip(np.ceil(t / env.dt - 1e-9).astype(int) - 1, 0, None)
-        keep = (step < len(flags)) & ~np.asarray(flags)[np.minimum(step, len(flags) - 1)]
-        X, Xd, Xdd = env.task.pose(t)
-        F = robot.inverse_dynamics(X[keep], Xd[keep], Xdd[keep], zeta[keep], zd[keep], zdd[keep])[:, 3:]
+    for ep in range(4):         # the actions at the interval's bounds: the extremes
+        _, r = episode_record(env, lambda: rng.choice([-1.0, 1.0], 3), ep)
+        keep = r["keep"]
+        F = robot.inverse_dynamics(*(r[k][keep] for k in ("X", "Xd", "Xdd", "zeta", "zd", "zdd")))[:, 3:]
         ratio = np.abs(F) / limit
         assert np.all(ratio <= 1.0 - margin + FORCE_MARGIN)
         peak, checked = max(peak, float(ratio.max())), checked + int(keep.sum())
