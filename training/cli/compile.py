@@ -17,6 +17,7 @@ import numpy as np
 
 import pkm_env
 import planners
+from baselines.parallel import fan_out
 from baselines.policies import load_policy
 from baselines.shield import HoldPolicy, LookaheadShield
 from pkm_env.envs import ENV_ID, numba_available
@@ -87,16 +88,8 @@ def run(args) -> int:
         return 0
     start = time.perf_counter()
     names = [what for what, _ in kernels()]
-    names.sort(key=lambda w: w != "lookahead shield")          # the longest group first
-    if args.workers == 1:
-        for what, seconds in map(compile_group, names):
-            print(f"{what}: {seconds:.1f} s", flush=True)
-    else:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor
-
-        with ProcessPoolExecutor(args.workers, mp_context=mp.get_context("spawn")) as pool:
-            for what, seconds in pool.map(compile_group, names):
-                print(f"{what}: {seconds:.1f} s", flush=True)
+    for what, seconds in fan_out(compile_group, names, workers=args.workers, desc="kernel groups",
+                                 cost=lambda w: w == "lookahead shield"):         # the longest group first
+        print(f"{what}: {seconds:.1f} s", flush=True)
     print(f"compiled (or loaded from numba's cache) in {time.perf_counter() - start:.1f} s")
     return 0
