@@ -90,11 +90,6 @@ def _ramp(t, ramp_s):
     return 0.5 * (1.0 - np.cos(np.pi * t / ramp_s))
 
 
-def _compiled() -> bool:
-    """True where the compiled flow (:mod:`planners._ikr_nb`, extra ``fast``) is used."""
-    return _nb is not None
-
-
 def _flow(p, Xs, z, n, substeps, h, gain, ramp_s, fd_step, max_rate, opts) -> np.ndarray:
     """The reference flow (numpy): zeta (n, 3) [m] at the n samples (see :func:`plan_ikr`)."""
     zmax = p.zeta_max
@@ -159,10 +154,10 @@ def plan_ikr(robot, task, *, gain: float = DEFAULTS["gain"], w_stroke: float = D
     h = (t[1] - t[0]) / int(substeps)
     z = np.array(task.start_zeta if zeta0 is None else zeta0, dtype=float)
     Xs = task.pose(t[0] + np.arange((n - 1) * int(substeps) + 1) * h)[0]
-    if _compiled():        # one compiled call; `_flow` (numpy) is the reference and the fallback
-        zs = _nb.flow_nb(_nb.constants(p), np.ascontiguousarray(Xs, dtype=float), z, n, int(substeps), h, float(gain),
-                     float(ramp_s), float(fd_step), float(max_rate),
-                     np.array([w_stroke, d_stroke, w_reach, d_reach], dtype=float))
+    if _nb is not None:    # one compiled call; `_flow` (numpy) is the reference and the fallback
+        zs = _nb.flow_nb(_nb.constants(p), np.ascontiguousarray(Xs, dtype=float), z, n, int(substeps), h,
+                         float(gain), float(ramp_s), float(fd_step), float(max_rate),
+                         np.array([w_stroke, d_stroke, w_reach, d_reach], dtype=float))
     else:
         zs = _flow(p, Xs, z, n, int(substeps), h, gain, ramp_s, fd_step, max_rate, opts)
     # the plan: the integrated positions, their rates and accelerations by central differences

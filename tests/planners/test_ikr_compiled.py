@@ -26,15 +26,17 @@ def test_compiled_phi_equals_the_reference():
     assert 50 < reachable.sum() < 350
 
 
-def _plans(robot, task, **options):
-    compiled = ikr.plan_ikr(robot, task, **options)
-    saved = ikr._compiled
-    ikr._compiled = lambda: False
+def _reference(robot, task, **options):
+    """The plan of the numpy flow (the module's compiled flow switched off for the call)."""
+    saved, ikr._nb = ikr._nb, None
     try:
-        reference = ikr.plan_ikr(robot, task, **options)
+        return ikr.plan_ikr(robot, task, **options)
     finally:
-        ikr._compiled = saved
-    return compiled, reference
+        ikr._nb = saved
+
+
+def _plans(robot, task, **options):
+    return ikr.plan_ikr(robot, task, **options), _reference(robot, task, **options)
 
 
 @pytest.mark.parametrize("task_id", ["line-singular", "rotate-singular", 30001, 30006])
@@ -55,12 +57,7 @@ def test_compiled_flow_is_as_close_as_the_reference_to_itself():
     for seed in (30000, 30004):
         task = pkm_env.make_task("random", seed=seed)
         compiled, reference = _plans(robot, task)
-        saved = ikr._compiled
-        ikr._compiled = lambda: False
-        try:
-            moved = ikr.plan_ikr(robot, task, zeta0=np.asarray(task.start_zeta) + 1e-13)
-        finally:
-            ikr._compiled = saved
+        moved = _reference(robot, task, zeta0=np.asarray(task.start_zeta) + 1e-13)
         gap = np.abs(compiled["zeta"] - reference["zeta"]).max()
         own = np.abs(moved["zeta"] - reference["zeta"]).max()
         assert own > 1e-5                                   # the reference is sensitive here
