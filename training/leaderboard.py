@@ -26,8 +26,8 @@ from .report.groups import GROUP_TITLES, GROUPS
 from .report.readme import replace_block
 from .test_set import _Z, TEST_DIR, load_results, wilson_interval
 
-__all__ = ["BEGIN", "END", "DOC", "README", "RETIRED", "best_planner", "leaderboard", "retired_table", "page", "write",
-           "main"]
+__all__ = ["BEGIN", "END", "DOC", "README", "RETIRED", "best_planner", "leaderboard", "retired_folders",
+           "retired_table", "page", "write", "main"]
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "leaderboard.md"
@@ -80,9 +80,14 @@ def leaderboard(results: dict | None = None) -> str:
     return "\n".join(out).rstrip() + "\n"
 
 
+def retired_folders(path=RETIRED) -> list:
+    """The retired zoo folders of :data:`RETIRED`: dicts of ``name``, ``commit``, ``group``, ``algo``, figures."""
+    return json.loads(Path(path).read_text())["folders"]
+
+
 def retired_table(path=RETIRED) -> str:
     """The table of the retired zoo folders (:data:`RETIRED`): their last figures and the commit that holds each."""
-    rows = json.loads(Path(path).read_text())["folders"]
+    rows = retired_folders(path)
     out = ["| policy | group | algo, action mode | held-out success / mean min rigidity | test set | in commit |",
            "|---|---|---|---|---|---|"]
     for r in sorted(rows, key=lambda r: (GROUPS.index(r["group"]), -r["heldout"]["success_rate"], r["name"])):

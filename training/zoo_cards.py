@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .generated import check_main, sync
+from .leaderboard import retired_folders
 from .report.groups import GROUP_TITLES, policy_group
 from .test_set import TEST_DIR, load_results, wilson_interval
 
@@ -35,9 +36,8 @@ def _as_list(value) -> list:
 
 
 def _retired() -> dict:
-    """``{folder name: commit}`` of the retired zoo folders (``training/evaluations/retired.json``)."""
-    path = ZOO.parent / "evaluations" / "retired.json"
-    return {r["name"]: r["commit"] for r in json.loads(path.read_text())["folders"]} if path.is_file() else {}
+    """``{folder name: commit}`` of the retired zoo folders (:func:`training.leaderboard.retired_folders`)."""
+    return {r["name"]: r["commit"] for r in retired_folders()}
 
 
 def _source(value, retired: dict) -> str:
@@ -48,15 +48,19 @@ def _source(value, retired: dict) -> str:
     return f"`{value}`"
 
 
-def card(folder: Path, results: dict | None = None) -> str:
-    """The Markdown card of the policy folder ``folder`` (``results``: :func:`training.test_set.load_results`)."""
+def card(folder: Path, results: dict | None = None, retired: dict | None = None) -> str:
+    """The Markdown card of the policy folder ``folder``.
+
+    ``results``: :func:`training.test_set.load_results`; ``retired``: ``{name: commit}`` of the retired folders
+    (default: read from :func:`training.leaderboard.retired_folders`).
+    """
     folder = Path(folder)
     meta = json.loads((folder / "meta.json").read_text())
     name = folder.name
     group = policy_group(meta)
     lines = [f"# `{name}`", "", f"Group: **{GROUP_TITLES[group]}**. Env settings: `{meta.get('env_kwargs') or {}}`.",
              "", "## What it learned from", ""]
-    retired = _retired()
+    retired = _retired() if retired is None else retired
     for key, label in _SOURCES:
         if meta.get(key) not in (None, "", [], {}):
             lines.append(f"- {label}: {', '.join(_source(v, retired) for v in _as_list(meta[key]))}")
@@ -91,7 +95,8 @@ def write(check: bool = False, zoo: Path = ZOO) -> list[str]:
     """Write (or with ``check`` compare) every zoo folder's ``README.md``; returns the stale ones."""
     results = load_results(TEST_DIR)
     folders = sorted(p for p in Path(zoo).iterdir() if (p / "meta.json").is_file())
-    return [str(f / "README.md") for f in folders if sync(f / "README.md", card(f, results), check)]
+    retired = _retired()
+    return [str(f / "README.md") for f in folders if sync(f / "README.md", card(f, results, retired), check)]
 
 
 def main(argv=None) -> int:
