@@ -1,6 +1,6 @@
 """Does the ensemble fail by averaging two modes? Its members alone, and a branch-keeping choice between them.
 
-``python -m training.experiments.mode_averaging [--out training/evaluations/mode-averaging.json] [--workers 2]``
+``python -m training.experiments.mode_averaging [--out training/evaluations/mode-averaging.json] [--tol 0.1]``
 
 Issue 27, item 2. ``ensemble-accel-optimal-horizon`` acts with the mean of its two members' actions. Where
 the expert is set-valued (two motions both nearly optimal, one per branch of the redundant joints) the
