@@ -79,9 +79,10 @@ def _judge(robot, env, plan, task, seed):
 def test_plan_scores_are_the_env_scores(group, part):
     robot = pkm_env.Robot()
     env = make_eval_env({})
-    disagreements = []
+    disagreements, steps = [], []
     for seed in PARTS[part]:
         task = pkm_env.make_task("random", seed=seed, robot=robot)
+        steps.append(round(task.duration / env.unwrapped.dt))
         for planner in group:
             options = dict(CHEAP[planner])
             if planner in ("ddp", "ddp-effort"):
@@ -94,5 +95,4 @@ def test_plan_scores_are_the_env_scores(group, part):
     assert disagreements == [], disagreements
     assert len(SEEDS) == 200 and len(set(SEEDS)) == 200 and sum(map(len, PARTS)) == 200
     if "mpc" in group:                                  # the closed loop re-planned at least once on every task
-        assert all(round(pkm_env.make_task("random", seed=s).duration / 0.01) > CHEAP["mpc"]["replan_every"]
-                   for s in PARTS[part])
+        assert min(steps) > CHEAP["mpc"]["replan_every"]
