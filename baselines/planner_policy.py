@@ -72,7 +72,6 @@ def planner_spec(spec) -> tuple[str, dict] | None:
     return name, options
 
 
-
 class PlannerPolicy:
     """A planner (``truncated``, ``ikr``, ``ddp``, ``ddp-effort``) as a policy.
 
