@@ -7,7 +7,8 @@ plan only if it is certified (feasible to the end of the path from that state) a
 previous plan's remaining minimum rigidity; otherwise the previous plan, certified to the end, goes on.
 So the executed motion keeps every limit whenever the first plan did, and its minimum rigidity is at
 least the first plan's. With fewer than ``min_steps`` steps left it stops re-planning (the certified plan
-runs out). A failed first plan is replaced by the first certified re-plan.
+runs out). A failed first plan is replaced by the first certified re-plan. Where an uncertified plan has
+left the stroke or the reach (the env ends the episode there) no re-plan starts, and the plan goes on.
 
 :func:`plan_mpc` (``PLANNERS["mpc"]``) runs the controller against the env's own model of the motion
 (:mod:`pkm_env.execution`): in the nominal env the states it re-plans from are the states the env
@@ -21,6 +22,7 @@ import time
 
 import numpy as np
 
+from pkm_env.errors import InvalidInputError, UnreachableError
 from pkm_env.execution import State, check_state, execute, n_steps, step_ends
 from pkm_env.scores import score_motion
 
@@ -83,13 +85,28 @@ class RecedingHorizon:
         self.nit += int(out["nit"])
         return out
 
+    def _can_start(self, state: State) -> bool:
+        """Whether a re-plan can start from ``state`` (else it is logged as skipped).
+
+        An uncertified plan may leave the stroke or the reach (where the env ends the episode); from there
+        no plan can start, and the current plan goes on.
+        """
+        try:
+            check_state(self.robot, self.task, state, self.dt)
+        except (InvalidInputError, UnreachableError) as err:
+            self.log.append(dict(step=int(round(state.t / self.dt)), accepted=False, success=False, nit=0,
+                                 skipped=str(err)))
+            return False
+        return True
+
     def action(self, k: int, state: State) -> np.ndarray:
         """The float32 action (3,) of step ``k`` from ``state`` (the env's state at ``k dt``)."""
         if self.current is None:
             out = self._plan(k, state, True)
             self.current = (k, out, out["diagnostics"]["min_rigidity_1ms"] if out["success"] else -1.0)
             self.log.append(dict(step=k, accepted=True, success=bool(out["success"]), nit=int(out["nit"])))
-        elif (k - self.current[0]) % self.replan_every == 0 and self.steps - k >= self.min_steps:
+        elif (k - self.current[0]) % self.replan_every == 0 and self.steps - k >= self.min_steps \
+                and self._can_start(state):
             out = self._plan(k, state, False)
             k0, prev, prev_kmin = self.current
             rest = _rest_min_rigidity(self.robot, self.task, prev, k - k0, self.dt) if prev["success"] else -1.0
@@ -124,7 +141,7 @@ def _rest_min_rigidity(robot, task, plan: dict, k: int, dt: float) -> float:
 
 def plan_mpc(robot, task, *, start=None, dt: float = 0.01, replan_every: int = MPC_DEFAULTS["replan_every"],
              min_steps: int = MPC_DEFAULTS["min_steps"], replan_iter: int = MPC_DEFAULTS["replan_iter"],
-             max_total_iter: int = OPTIMAL_DEFAULTS["max_total_iter"]):
+             max_total_iter: int = OPTIMAL_DEFAULTS["max_total_iter"], guesses=OPTIMAL_DEFAULTS["guesses"]):
     """Run :class:`RecedingHorizon` on the env's model of the motion from ``start``; returns its actions.
 
     Parameters
@@ -135,12 +152,14 @@ def plan_mpc(robot, task, *, start=None, dt: float = 0.01, replan_every: int = M
         See :class:`RecedingHorizon`.
     max_total_iter : int
         IPOPT iterations of the first plan (``optimal``'s budget).
+    guesses : tuple of str
+        ``optimal``'s starts of every plan (after the warm start of a re-plan).
 
     """
     t0 = time.perf_counter()
     state = start_state = check_state(robot, task, start, dt)
     ctrl = RecedingHorizon(robot, task, dt, replan_every=replan_every, min_steps=min_steps, replan_iter=replan_iter,
-                           max_total_iter=max_total_iter)
+                           max_total_iter=max_total_iter, guesses=tuple(guesses))
     k_start = int(round(state.t / dt))
     v_max = robot.params.zeta_speed_limit
     actions = []
@@ -155,7 +174,7 @@ def plan_mpc(robot, task, *, start=None, dt: float = 0.01, replan_every: int = M
                      zetadot0=start_state.zetadot)
     ok = bool(score_motion(robot, task, *motion, disturbance=False, start_time=float(k_start * dt)).feasible)
     settings = dict(replan_every=replan_every, min_steps=min_steps, replan_iter=replan_iter,
-                    max_total_iter=max_total_iter, dt=float(dt))
+                    max_total_iter=max_total_iter, guesses=list(guesses), dt=float(dt))
     diagnostics = dict(plans=ctrl.plans, replans_accepted=ctrl.replans_accepted, log=ctrl.log,
                        first_plan_success=bool(first["success"]), optimal_time_s=ctrl.planning_time_s)
     msg = "limits respected at 1 ms" if ok else "no feasible motion found by any plan"

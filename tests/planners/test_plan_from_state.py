@@ -82,3 +82,25 @@ def test_mpc_closes_the_loop_and_keeps_the_first_plan(planned):
     np.testing.assert_array_equal(ep.actions, res.actions)
     assert policy.controller.plans == d["plans"]
     env.close()
+
+
+def test_mpc_starts_no_replan_where_its_plan_has_left_the_reach():
+    """A first plan that fails and leaves the reach (a two-iteration plan from the held start on task seed
+    30122): the env ends the episode there, and ``plan("mpc")``, which runs on past it on its model, starts
+    no re-plan from the unreachable state (which ``start=`` refuses) but logs it as skipped."""
+    robot = pkm_env.Robot()
+    task = pkm_env.make_task("random", seed=30122, robot=robot)
+    cheap = dict(max_total_iter=4, replan_iter=2, replan_every=95, guesses=("hold",))
+    res = planners.plan("mpc", robot, task, **cheap)
+    s = score_motion(robot, task, res.t, res.zeta, res.zetadot, res.zetaddot, disturbance=False)
+    assert not res.success and not s.reachable
+    (skipped,) = [e for e in res.diagnostics["log"] if "skipped" in e]
+    assert skipped["step"] == 95 and "cannot close" in skipped["skipped"] and not skipped["accepted"]
+    state = State(0.95, res.zeta[950], res.zetadot[950])
+    with pytest.raises(pkm_env.UnreachableError, match="start.zeta"):
+        planners.plan("optimal", robot, task, start=state)
+    env = gym.make("pkm_env/Redundant3PRRR-v0", task="random", episode_scores="exact")
+    ep = run_episode(env, PlannerPolicy("mpc", **cheap), "random", 30122)
+    assert ep.terminations[-1] and len(ep.actions) < 95
+    np.testing.assert_array_equal(ep.actions, res.actions[:len(ep.actions)])
+    env.close()
