@@ -36,10 +36,16 @@ def test_shipped_config_runs_unchanged_under_rl_zoo3(tmp_path, algo):
     assert "task: random" in config and "ValidationCallback" in config
 
 
+#: the sampler's seed (``--seed``): the same trials every run, and cheap ones (seed 2's random sampler draws
+#: n_steps 32 with 1 and 10 epochs; an unseeded run drew up to n_steps 4096, batch 4, 20 epochs: minutes)
+SWEEP_SEED = "2"
+
+
 def test_optimize_two_trials_into_a_journal_file(tmp_path):
     journal = tmp_path / "sweep.log"
     conf = ROOT / "training" / "configs" / "ppo.yaml"
-    _zoo(["--algo", "ppo", "-conf", str(conf), "-optimize", "--n-trials", "2", "--n-jobs", "1", "-n", "256",
+    _zoo(["--algo", "ppo", "-conf", str(conf), "-optimize", "--seed", SWEEP_SEED, "--n-trials", "2", "--n-jobs", "1",
+          "-n", "256",
           "--sampler", "random", "--pruner", "none", "--n-evaluations", "1", "--eval-episodes", "1",
           "--storage", str(journal), "--study-name", "pkm-test", "--no-optim-plots", "--hyperparams", "n_envs:2"],
          tmp_path)
@@ -47,6 +53,7 @@ def test_optimize_two_trials_into_a_journal_file(tmp_path):
     study = optuna.load_study(study_name="pkm-test", storage=storage)
     done = [t for t in study.trials if t.state == optuna.trial.TrialState.COMPLETE]
     assert len(done) == 2 and all("learning_rate" in t.params for t in done)
+    assert [t.user_attrs["n_steps"] for t in done] == [32, 32]          # the seeded sampler's draws
 
 
 def test_optimize_can_rank_the_trials_by_the_validation_success(tmp_path):
@@ -60,7 +67,8 @@ def test_optimize_can_rank_the_trials_by_the_validation_success(tmp_path):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (str(ROOT), os.environ.get("PYTHONPATH")) if p))
     res = subprocess.run([sys.executable, "-m", "training.rl_zoo", "optimize", "--env", ENV, "--gym-packages",
                           "pkm_env", "--num-threads", "1", "-f", str(tmp_path / "logs"), "--algo", "ppo", "-conf",
-                          str(conf), "-optimize", "--n-trials", "1", "--n-jobs", "1", "-n", "256", "--sampler",
+                          str(conf), "-optimize", "--seed", SWEEP_SEED, "--n-trials", "1", "--n-jobs", "1", "-n", "256",
+                          "--sampler",
                           "random", "--pruner", "none", "--n-evaluations", "1", "--eval-episodes", "2", "--storage",
                           str(journal), "--study-name", "pkm-val", "--no-optim-plots", "--hyperparams", "n_envs:2"],
                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
