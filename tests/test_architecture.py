@@ -15,6 +15,7 @@ Each failure names ``file:line`` and the import.
 from __future__ import annotations
 
 import ast
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -99,8 +100,12 @@ def _edges_of(module: str, is_pkg: bool, source: str, rel: str) -> list[Edge]:
     return edges
 
 
-EDGES = [e for module, (path, is_pkg) in MODULES.items()
-         for e in _edges_of(module, is_pkg, path.read_text(encoding="utf-8"), path.relative_to(ROOT).as_posix())]
+@functools.cache
+def _edges() -> tuple[Edge, ...]:
+    """Every project import of every module (parsed once per process, when a test first asks)."""
+    return tuple(e for module, (path, is_pkg) in MODULES.items()
+                 for e in _edges_of(module, is_pkg, path.read_text(encoding="utf-8"),
+                                    path.relative_to(ROOT).as_posix()))
 
 
 def _report(problems: list[str], what: str) -> str:
@@ -109,20 +114,20 @@ def _report(problems: list[str], what: str) -> str:
 
 def test_the_walk_sees_the_project():
     assert {"pkm_env.kinematics", "planners.ddp", "baselines.rollout", "training.cli.main"} <= set(MODULES)
-    assert len(EDGES) > 100
+    assert len(_edges()) > 100
 
 
 def test_no_upward_import():
     """A module imports only its own layer and the layers below it."""
     bad = [f"{e.where}: {e.text}  ({e.source.split('.')[0]} may not import {e.target.split('.')[0]}, a layer above)"
-           for e in EDGES if RANK[e.target.split(".")[0]] > RANK[e.source.split(".")[0]]]
+           for e in _edges() if RANK[e.target.split(".")[0]] > RANK[e.source.split(".")[0]]]
     assert not bad, _report(bad, "upward imports (order: " + " <- ".join(LAYERS) + ")")
 
 
 def test_project_imports_at_module_top():
     """The project's own modules are imported at module level; only optional extras may be imported lazily."""
     bad = [f"{e.where}: {e.text}  (inside a function: move it to the top of the module)"
-           for e in EDGES if e.in_function]
+           for e in _edges() if e.in_function]
     assert not bad, _report(bad, "function-level imports of project modules")
 
 
@@ -137,7 +142,7 @@ def _private_part(e: Edge) -> str | None:
 def test_no_cross_package_private_import():
     """``_name`` modules and objects are private to their top-level package."""
     bad = []
-    for e in EDGES:
+    for e in _edges():
         private = _private_part(e)
         if private and e.source.split(".")[0] != e.target.split(".")[0]:
             bad.append(f"{e.where}: {e.text}  ({private!r} is private to {e.target.split('.')[0]}: export it)")
@@ -181,7 +186,7 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 def test_no_import_circle():
     """The imports between the project's modules form no circle (a lazy import does not break one)."""
-    runtime = [e for e in EDGES if not e.type_checking and e.target in MODULES]
+    runtime = [e for e in _edges() if not e.type_checking and e.target in MODULES]
     graph: dict[str, set[str]] = {}
     for e in runtime:
         graph.setdefault(e.source, set()).add(e.target)

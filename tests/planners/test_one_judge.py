@@ -12,6 +12,8 @@ settings (``training.evaluate --suite test`` files). Each planner's tasks are sp
 ``pytest -n 2`` balances them over its workers.
 """
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -24,19 +26,22 @@ from training.evaluate import episode_scores, make_eval_env
 
 pytest.importorskip("casadi")
 
-def _shortest(pool, n=200):
+@functools.cache
+def _shortest(pool=range(30000, 31000), n=200):
     robot = pkm_env.Robot()
     durations = np.array([pkm_env.make_task("random", seed=s, robot=robot).duration for s in pool])
-    return sorted(int(pool[i]) for i in np.argsort(durations, kind="stable")[:n])
+    return tuple(sorted(int(pool[i]) for i in np.argsort(durations, kind="stable")[:n]))
 
 
-SEEDS = _shortest(range(30000, 31000))
-PARTS = tuple(SEEDS[i:i + 50] for i in range(0, 200, 50))
+def _part(i: int) -> tuple:
+    """The seeds of part ``i`` (0-3) of the 200 (made when a test first asks, not at collection)."""
+    return _shortest()[50 * i:50 * i + 50]
 #: cheap settings of each planner (the judge does not depend on the plan's quality)
-CHEAP = {"truncated": dict(maxiter=3, n_samples=12), "ikr": dict(substeps=1),
+CHEAP = {"truncated": dict(maxiter=3, n_samples=12, starts=np.zeros((1, 6))), "ikr": dict(substeps=1),
          "ddp": dict(max_iter=2, keep_stroke=False), "ddp-effort": dict(max_iter=2, max_outer=1, inner_max_iter=2),
          "optimal": dict(max_total_iter=6, guesses=("hold",)),
-         "mpc": dict(max_total_iter=4, replan_iter=2, replan_every=95)}     # one re-plan on every task (>= 1.0 s)
+         "mpc": dict(max_total_iter=4, replan_iter=2, replan_every=95,      # one re-plan on every task (>= 1.0 s)
+                     guesses=("hold",))}
 
 
 #: the planners checked together in one test (ddp and ddp-effort track the same reference)
@@ -80,7 +85,7 @@ def test_plan_scores_are_the_env_scores(group, part):
     robot = pkm_env.Robot()
     env = make_eval_env({})
     disagreements, steps = [], []
-    for seed in PARTS[part]:
+    for seed in _part(part):
         task = pkm_env.make_task("random", seed=seed, robot=robot)
         steps.append(round(task.duration / env.unwrapped.dt))
         for planner in group:
@@ -93,6 +98,7 @@ def test_plan_scores_are_the_env_scores(group, part):
                 disagreements.append(bad)
     env.close()
     assert disagreements == [], disagreements
-    assert len(SEEDS) == 200 and len(set(SEEDS)) == 200 and sum(map(len, PARTS)) == 200
+    seeds = _shortest()
+    assert len(seeds) == 200 and len(set(seeds)) == 200 and sum(len(_part(i)) for i in range(4)) == 200
     if "mpc" in group:                                  # the closed loop re-planned at least once on every task
         assert min(steps) > CHEAP["mpc"]["replan_every"]
