@@ -57,30 +57,47 @@ def test_two_processes_give_the_serial_dataset(serial, tmp_path):
     assert not (tmp_path / PARTIAL_DIR).exists()
 
 
-def _kill_one_ray_worker_when(predicate, stop, killed):
-    """Kill one Ray worker process that is running a task, once ``predicate()`` holds; its pid into ``killed``."""
+def _parent(pid: int) -> int:
+    stat = Path(f"/proc/{pid}/stat").read_text()
+    return int(stat[stat.rindex(")") + 2:].split()[1])
+
+
+def _ours(pid: int) -> bool:
+    """Whether ``pid`` descends from this process (this test's Ray, not another test process's)."""
+    me = os.getpid()
+    try:
+        while pid > 1:
+            pid = _parent(pid)
+            if pid == me:
+                return True
+    except (OSError, ValueError, IndexError):
+        return False
+    return False
+
+
+def _kill_one_ray_worker(stop, killed):
+    """Kill one of this process's Ray workers while it runs a task (polled every 5 ms); its pid into ``killed``."""
     while not stop.is_set():
-        if predicate():
-            for proc in Path("/proc").glob("[0-9]*"):
+        for proc in Path("/proc").glob("[0-9]*"):
+            try:
+                cmd = (proc / "cmdline").read_bytes()
+            except OSError:
+                continue
+            if cmd.startswith(b"ray::_call") and _ours(int(proc.name)):   # Ray's title of a worker in fan_out's task
                 try:
-                    cmd = (proc / "cmdline").read_bytes()
-                except OSError:
-                    continue
-                if cmd.startswith(b"ray::_call"):       # Ray's title of a worker running fan_out's task
                     os.kill(int(proc.name), signal.SIGKILL)
-                    killed.append(int(proc.name))
-                    return
-        stop.wait(0.05)
+                except ProcessLookupError:                 # it finished its task and went in between
+                    continue
+                killed.append(int(proc.name))
+                return
+        stop.wait(0.005)
 
 
 def test_ray_gives_the_serial_dataset_even_when_a_worker_is_killed(serial, tmp_path, ray_local):
     if not Path("/proc").is_dir():
         pytest.skip("finds the Ray worker through /proc (Linux)")
-    partial = tmp_path / PARTIAL_DIR
     stop, killed = threading.Event(), []
-    killer = threading.Thread(target=_kill_one_ray_worker_when,
-                              args=(lambda: partial.is_dir() and any(partial.glob("*.pkl")), stop, killed),
-                              daemon=True)
+    killer = threading.Thread(target=_kill_one_ray_worker, args=(stop, killed), daemon=True)
     killer.start()
     try:
         assert main(ARGS + ["--out", str(tmp_path), "--ray"]) == 0
