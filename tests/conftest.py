@@ -49,3 +49,23 @@ def _pkm_cache_dir(tmp_path_factory):
 def _isolated_pkm_cache(_pkm_cache_dir, monkeypatch):
     """The task bank (and any other pkm-env cache) in a folder of this test session, never the user's cache."""
     monkeypatch.setenv("PKM_ENV_CACHE_DIR", str(_pkm_cache_dir))
+
+
+#: the modules whose tests take longest (``pytest --durations``: 10-130 s each), run first: ``pytest -n 2 --dist
+#: worksteal`` splits the tests in collection order and a worker whose half runs out takes from the other's,
+#: so what is left at the end is short tests and the two workers end together. Only the order changes.
+LONGEST_FIRST = ("planners/test_one_judge.py", "training/test_rl_zoo.py", "planners/test_determinism.py",
+                 "training/test_readme_block.py", "pkm_env/test_start_search.py", "training/test_zoo_evals.py",
+                 "pkm_env/test_evaluator.py", "baselines/test_demonstrations_fan_out.py", "training/test_report.py",
+                 "planners/test_plan_from_state.py", "training/test_robust_suite.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Tests of :data:`LONGEST_FIRST` ahead of the rest (stable: each group keeps its collection order)."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+
+    def key(item):
+        rel = item.nodeid.split("::")[0].removeprefix("tests/")
+        return rank.get(rel, len(rank))
+
+    items.sort(key=key)
