@@ -51,13 +51,16 @@ def _isolated_pkm_cache(_pkm_cache_dir, monkeypatch):
     monkeypatch.setenv("PKM_ENV_CACHE_DIR", str(_pkm_cache_dir))
 
 
-#: the modules whose tests take longest (``pytest --durations``: 10-130 s each), run first: ``pytest -n 2 --dist
-#: worksteal`` splits the tests in collection order and a worker whose half runs out takes from the other's,
-#: so what is left at the end is short tests and the two workers end together. Only the order changes.
-LONGEST_FIRST = ("planners/test_one_judge.py", "training/test_rl_zoo.py", "planners/test_determinism.py",
-                 "training/test_readme_block.py", "pkm_env/test_start_search.py", "training/test_zoo_evals.py",
-                 "pkm_env/test_evaluator.py", "baselines/test_demonstrations_fan_out.py", "training/test_report.py",
-                 "planners/test_plan_from_state.py", "training/test_robust_suite.py")
+#: the modules run first, in this order: those on Ray (one worker's share of ``pytest -n 2 --dist worksteal``
+#: begins with them, so one worker starts Ray, not both: a local Ray costs ~5 s to start and ~6 % of a core
+#: while it lives), then the longest (``pytest --durations``: 10-130 s each). worksteal splits the tests in
+#: collection order and a worker whose share runs out takes from the other's, so what is left at the end is
+#: short tests and the two workers end together. Only the order changes, never what runs.
+LONGEST_FIRST = ("planners/test_determinism.py", "baselines/test_demonstrations_fan_out.py",
+                 "baselines/test_parallel.py", "training/test_evaluate_fan_out.py", "training/test_report_fan_out.py",
+                 "planners/test_one_judge.py", "training/test_rl_zoo.py", "training/test_readme_block.py",
+                 "pkm_env/test_start_search.py", "training/test_zoo_evals.py", "pkm_env/test_evaluator.py",
+                 "training/test_report.py", "planners/test_plan_from_state.py", "training/test_robust_suite.py")
 
 
 def pytest_collection_modifyitems(config, items):
