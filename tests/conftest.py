@@ -56,7 +56,7 @@ def _isolated_pkm_cache(_pkm_cache_dir, monkeypatch):
 #: while it lives), then the longest (``pytest --durations``: 10-130 s each). worksteal splits the tests in
 #: collection order and a worker whose share runs out takes from the other's, so what is left at the end is
 #: short tests and the two workers end together. Only the order changes, never what runs.
-LONGEST_FIRST = ("planners/test_determinism.py", "baselines/test_demonstrations_fan_out.py",
+RUN_FIRST = ("planners/test_determinism.py", "baselines/test_demonstrations_fan_out.py",
                  "baselines/test_parallel.py", "training/test_evaluate_fan_out.py", "training/test_report_fan_out.py",
                  "planners/test_one_judge.py", "training/test_rl_zoo.py", "training/test_readme_block.py",
                  "pkm_env/test_start_search.py", "training/test_zoo_evals.py", "pkm_env/test_evaluator.py",
@@ -64,8 +64,8 @@ LONGEST_FIRST = ("planners/test_determinism.py", "baselines/test_demonstrations_
 
 
 def pytest_collection_modifyitems(config, items):
-    """Tests of :data:`LONGEST_FIRST` ahead of the rest (stable: each group keeps its collection order)."""
-    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    """Tests of :data:`RUN_FIRST` ahead of the rest (stable: each group keeps its collection order)."""
+    rank = {name: i for i, name in enumerate(RUN_FIRST)}
 
     def key(item):
         rel = item.nodeid.split("::")[0].removeprefix("tests/")
