@@ -1,5 +1,6 @@
 """The evaluator (issue 11): numpy backend against independent computations, numba backend against numpy."""
 
+import functools
 import importlib
 import os
 import sys
@@ -62,8 +63,9 @@ def test_numpy_backend_marks_unreachable_and_singular_samples():
     assert k[1] == 0 and s[1] == 0 and k[0] == pytest.approx(e.kappa[0], abs=1e-15)
 
 
-def _numba_samples(kc, X, Xd, Xdd, zeta, zd, zdd):
-    """The numba per-sample function over a batch (compiled here, the kernel that inlines it)."""
+@functools.cache
+def _numba_kernel():
+    """The kernel that runs the numba per-sample function over a batch (compiled once per process)."""
     from numba import njit
 
     from pkm_env.evaluator.numba_backend import sample, unpack_robot
@@ -80,8 +82,13 @@ def _numba_samples(kc, X, Xd, Xdd, zeta, zd, zdd):
             out[i, 4], out[i, 5], out[i, 6], out[i, 7], out[i, 8], out[i, 9] = e0, e1, e2, e3, e4, e5
             out[i, 10], out[i, 11], out[i, 12], out[i, 13], out[i, 14], out[i, 15] = t0, t1, t2, q0, q1, q2
 
+    return run
+
+
+def _numba_samples(kc, X, Xd, Xdd, zeta, zd, zdd):
+    """The numba per-sample function over a batch: (n, 16) reach, kappa, det, singular, efforts, theta_dot, d^2."""
     out = np.empty((len(X), 16))
-    run(np.array(kc), X, Xd, Xdd, zeta, zd, zdd, out)
+    _numba_kernel()(np.array(kc), X, Xd, Xdd, zeta, zd, zdd, out)
     return out
 
 
