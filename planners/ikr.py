@@ -31,12 +31,9 @@ from pkm_env.evaluator import a_hat_columns, chain_angles
 from . import _require_positive
 from ._common import PLAN_DT
 
-try:  # the compiled flow (extra "fast"); PKM_ENV_BACKEND=numpy forces the numpy loop here as in the env
-    if not numba_available():
-        raise ImportError
+_nb = None            # the compiled flow (extra "fast"); PKM_ENV_BACKEND=numpy forces the numpy loop, as in the env
+if numba_available():
     from . import _ikr_nb as _nb
-except ImportError:
-    _nb = None
 
 __all__ = ["plan_ikr", "phi", "DEFAULTS"]
 
