@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["ACTIVATION_CODES", "forward_one", "fast_tanh"]
+__all__ = ["ACTIVATION_CODES", "forward_one", "fast_tanh", "pack_policy", "policy_packed"]
 
 #: activation name -> code understood by :func:`forward_one`
 ACTIVATION_CODES = {"Identity": 0, "Tanh": 1, "ReLU": 2}
@@ -71,7 +71,11 @@ def _layer(h, W, b, act):
 
 @njit(cache=True)
 def forward_one(x, W1, b1, a1, W2, b2, a2, W3, b3, a3, low, high):
-    """Mean over the K members of ``clip(MLP_k(x), low, high)``; x (D,) float32, three dense layers."""
+    """Mean over the K members of ``clip(MLP_k(x), low, high)``; x (D,) float32, three dense layers.
+
+    W1 (K, H1, D), W2 (K, H2, H1), W3 (K, A, H2) as :func:`_layer` takes them; b1..b3 (K, 1, width);
+    a1..a3 activation codes.
+    """
     K = W1.shape[0]
     h = np.empty((K, x.shape[0]), np.float32)
     for k in range(K):
@@ -84,13 +88,59 @@ def forward_one(x, W1, b1, a1, W2, b2, a2, W3, b3, a3, low, high):
     return out / np.float32(K)
 
 
-@njit(cache=True)
-def policy_one(obs, mean, std, clip, W1, b1, a1, W2, b2, a2, W3, b3, a3, low, high):
-    """:func:`forward_one` of the normalised raw observation ``obs`` (D,): ``clip((obs - mean) / std)``.
+@njit(cache=True, inline="always")
+def _normalised(obs, mean, std, clip):
+    """``clip((obs - mean) / std)`` of a raw observation (D,) float32 -> (D,) float32.
 
-    The normalisation is float64 and cast to float32, as :meth:`baselines.normalization.ObsNormalizer.normalize`.
+    The arithmetic is float64, cast to float32, as :meth:`baselines.normalization.ObsNormalizer.normalize`.
     """
     x = np.empty(obs.shape[0], np.float32)
     for i in range(obs.shape[0]):
         x[i] = np.float32(min(max((np.float64(obs[i]) - mean[i]) / std[i], -clip), clip))
-    return forward_one(x, W1, b1, a1, W2, b2, a2, W3, b3, a3, low, high)
+    return x
+
+
+@njit(cache=True)
+def policy_one(obs, mean, std, clip, W1, b1, a1, W2, b2, a2, W3, b3, a3, low, high):
+    """:func:`forward_one` of the normalised raw observation ``obs`` (D,): ``clip((obs - mean) / std)``."""
+    return forward_one(_normalised(obs, mean, std, clip), W1, b1, a1, W2, b2, a2, W3, b3, a3, low, high)
+
+
+def pack_policy(mean, std, clip, W1, b1, a1, W2, b2, a2, W3, b3, a3, low, high):
+    """The arguments of :func:`policy_one` (after ``obs``) as the three arrays of :func:`policy_packed`.
+
+    Returns ``(weights, stats, layout)``: ``weights`` float32, W1, b1, W2, b2, W3, b3, low, high raveled
+    one after the other; ``stats`` float64, mean (D,), std (D,), clip; ``layout`` int64, ``(K, D, H1, H2,
+    A, a1, a2, a3)``: members, input, hidden and action widths, activation codes. One call then checks and
+    unboxes 4 arguments instead of 15 (numba's dispatch: ~0.5 us against ~1 us a step).
+    """
+    K, H1, D = W1.shape
+    H2, A = W2.shape[1], W3.shape[1]
+    if W2.shape != (K, H2, H1) or W3.shape != (K, A, H2) or np.shape(mean) != (D,) or np.shape(std) != (D,):
+        raise ValueError(f"pack_policy: inconsistent layer shapes {W1.shape}, {W2.shape}, {W3.shape} for "
+                         f"observations of {np.shape(mean)}")
+    weights = np.concatenate([np.asarray(a, np.float32).ravel() for a in (W1, b1, W2, b2, W3, b3, low, high)])
+    stats = np.concatenate([np.asarray(mean, np.float64), np.asarray(std, np.float64), [float(clip)]])
+    return weights, stats, np.array([K, D, H1, H2, A, a1, a2, a3], np.int64)
+
+
+@njit(cache=True)
+def policy_packed(obs, weights, stats, layout):
+    """:func:`policy_one` with its arguments packed by :func:`pack_policy`: the same arithmetic, the same bits."""
+    K, D, H1, H2, A = layout[0], layout[1], layout[2], layout[3], layout[4]
+    o = 0
+    W1 = weights[o:o + K * H1 * D].reshape((K, H1, D))
+    o += K * H1 * D
+    b1 = weights[o:o + K * H1].reshape((K, 1, H1))
+    o += K * H1
+    W2 = weights[o:o + K * H2 * H1].reshape((K, H2, H1))
+    o += K * H2 * H1
+    b2 = weights[o:o + K * H2].reshape((K, 1, H2))
+    o += K * H2
+    W3 = weights[o:o + K * A * H2].reshape((K, A, H2))
+    o += K * A * H2
+    b3 = weights[o:o + K * A].reshape((K, 1, A))
+    o += K * A
+    x = _normalised(obs, stats[:D], stats[D:2 * D], stats[2 * D])
+    return forward_one(x, W1, b1, layout[5], W2, b2, layout[6], W3, b3, layout[7], weights[o:o + A],
+                       weights[o + A:o + 2 * A])

@@ -191,7 +191,9 @@ def compiled_single_call(actors: list, stacked, normalizer: ObsNormalizer):
     """``(policy_one, args)``: the compiled pass :func:`mean_actor_action` takes for one raw observation, or None.
 
     ``policy_one(obs, *args)`` for ``obs`` (D,) float32 is then what :func:`mean_actor_action` returns for it
-    (the same call with the same arguments, bound once: a policy's ``predict`` skips the lookups per step).
+    (the same arithmetic on the same weights, bound once and packed into three arrays by
+    :func:`baselines._mlp_nb.pack_policy`: a policy's ``predict`` skips the lookups and most of numba's
+    argument checks per step).
     None where that rule takes numpy (no numba, members of other architectures, a SAC actor, ...).
     """
     if any(a is None for a in actors):
@@ -199,8 +201,8 @@ def compiled_single_call(actors: list, stacked, normalizer: ObsNormalizer):
     one = getattr(_rule_actor(actors, stacked), "_one", None)
     if one is None:
         return None
-    _, policy_one, args = one
-    return policy_one, tuple(normalizer.float64_stats) + tuple(args)
+    _, _, args = one
+    return _mlp_nb.policy_packed, _mlp_nb.pack_policy(*normalizer.float64_stats, *args)
 
 
 def bound_single_action(single, obs_shape: tuple, obs):

@@ -98,3 +98,24 @@ def test_layer_gives_the_bits_of_the_fused_scalar_kernel_it_replaced():
             h = rng.normal(0, 2.0, (K, n_in)).astype(np.float32)
             for act in (0, 1, 2):
                 np.testing.assert_array_equal(_layer(h, W, b, act), fused(h, W, b, act))
+
+
+@pytest.mark.parametrize("members", [1, 3])
+def test_packed_call_gives_the_bits_of_the_unpacked_one(members):
+    """What a policy's ``predict`` binds (:func:`compiled_single_call`, packed) = :func:`single_action`, bit for bit."""
+    from baselines._mlp_nb import pack_policy
+    from baselines.actors import compiled_single_call
+
+    rng = np.random.default_rng(3)
+    actors = [_actor(rng, widths=(49, 96, 80, 3)) for _ in range(members)]
+    stacked = StackedActors.build(actors) if members > 1 else None
+    norm = ObsNormalizer(rng.normal(size=49), rng.uniform(0.5, 2.0, size=49), clip=4.0)
+    fn, args = compiled_single_call(actors, stacked, norm)
+    assert len(args) == 3 and fn.__name__ == "policy_packed"
+    model = stacked if members > 1 else actors[0]
+    for _ in range(50):
+        raw = (rng.normal(0, 3.0, 49) * rng.choice([1.0, 10.0], 49)).astype(np.float32)   # some clipped inputs
+        np.testing.assert_array_equal(fn(raw, *args), single_action(model, norm, raw))
+    W1, b1, a1, W2, *rest = model._one[2]                  # the unpacked arguments (after the stats)
+    with pytest.raises(ValueError, match="inconsistent layer shapes"):
+        pack_policy(*norm.float64_stats, W1, b1, a1, W2[:, :, :-1], *rest)
