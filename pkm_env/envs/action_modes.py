@@ -46,7 +46,8 @@ from ..params import RobotParams
 __all__ = ["ACTION_MODES", "DEFAULT_ACTION_MODE", "check_action_mode", "AccelerationMode", "Interval",
            "ForceMap", "without_friction", "stroke_interval", "speed_interval", "combine", "zeta_force_map",
            "force_interval", "map_action", "FORCE_MARGIN", "BRAKE_FRACTION", "ACCEL_BOX_FACTOR", "REACH_GUARD",
-           "KAPPA_GUARD", "TURN_FACTOR", "check_force_margin"]
+           "KAPPA_GUARD", "TURN_FACTOR", "TURN_GAP", "TURN_FLOOR",
+           "check_force_margin"]
 
 ACTION_MODES = ("velocity", "acceleration")
 DEFAULT_ACTION_MODE = "velocity"
@@ -63,6 +64,11 @@ REACH_GUARD = 1e-3
 KAPPA_GUARD = 1e-3
 #: the strongest braking the stroke rule asks for, in units of its deceleration D: the acceleration box
 TURN_FACTOR = ACCEL_BOX_FACTOR / BRAKE_FRACTION
+#: where the stroke rule's turning bound puts the turning point, beyond its zmax (relative): a carriage that
+#: round-off left at the end with a tiny outward speed turns there (see :func:`stroke_interval`) ...
+TURN_GAP = 0.5e-9
+#: ... and the least gap to it the bound assumes (relative to zmax: ~5 ulps of a 0.3 m stroke)
+TURN_FLOOR = 1e-15
 
 
 def check_force_margin(force_margin, action_mode: str) -> float:
@@ -104,10 +110,13 @@ def _upper_stroke(zeta, zd, dt, zmax, decel):
         half = 0.5 * decel * dt
         u = -half + np.sqrt(half * half + 2.0 * decel * np.maximum(r, 0.0))  # largest end speed (>= 0)
         a_end = (u - zd) / dt                            # end speed u: z1 + u^2 / (2 D) = zmax
-        gap = np.maximum(zmax - zeta, 1e-300)
-        # turning within the step: peak at zmax; at most the acceleration box, since round-off can leave a
-        # carriage at zmax with a speed of ~1e-9 m/s, where the exact rule asks for ~1e280 m/s^2 (the
-        # overshoot of the box's braking is then v^2 / (8 D) ~ 1e-18 m, far inside the env's 1e-9 zmax margin)
+        # turning within the step. Round-off can leave a carriage at (or a few 1e-12 m beyond) zmax with a
+        # speed of ~1e-9 m/s outward, where a turning point at zmax asks for ~1e280 m/s^2 (and the box, its
+        # cap, for twice the force limit). So the turning point is TURN_GAP * zmax beyond zmax (within the
+        # judge's stroke: the env's zmax is 1e-9 inside it, LIMIT_FACTOR 1e-9 outside): there that asks
+        # v^2 / (2 TURN_GAP zmax) ~ 1e-7 m/s^2, and at most D wherever z + v^2 / (2 D) is within it. The gap is
+        # at least TURN_FLOOR * zmax (a few ulps), for the last bit of round-off. At most the acceleration box.
+        gap = np.maximum(zmax * (1.0 + TURN_GAP) - zeta, TURN_FLOOR * zmax)
         a_turn = np.maximum(-zd * zd / (2.0 * gap), -TURN_FACTOR * decel)
     return np.where(r >= 0.0, a_end, a_turn)
 
@@ -125,6 +134,10 @@ def stroke_interval(zeta, zd, dt: float, zmax: float, decel: float) -> Interval:
     carriage turns within the step, at the turning point (``zeta + zetadot^2 / (2 |a|) <= zmax``). Both
     conditions are monotone in ``a``, so they give an upper bound; ``a = -D`` always satisfies them when
     the invariant holds (the bound is ``>= -D``), and the end state satisfies the invariant again.
+    Round-off can break the invariant by ~1e-17 m at the end itself, where a turning point at zmax would ask
+    for any acceleration; so the turning bound puts it :data:`TURN_GAP` ``* zmax`` beyond zmax (a carriage
+    left there at ~1e-9 m/s outward then needs ~1e-7 m/s^2, not the acceleration box), still inside the
+    judge's stroke (:data:`pkm_env.limits.LIMIT_FACTOR`).
     """
     hi = _upper_stroke(zeta, zd, dt, zmax, decel)
     lo = -_upper_stroke(-zeta, -zd, dt, zmax, decel)

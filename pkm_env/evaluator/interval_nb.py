@@ -43,6 +43,9 @@ CF, UF = 29, 33
 NROWS = 42
 #: ``action_modes.TURN_FACTOR`` (the strongest braking of the stroke rule in units of its deceleration; tested equal)
 TURN_FACTOR = 4.0
+#: ``action_modes.TURN_GAP`` and ``TURN_FLOOR`` (the turning point beyond zmax, and the least gap to it; tested equal)
+TURN_GAP = 0.5e-9
+TURN_FLOOR = 1e-15
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy", inline="always")
@@ -52,7 +55,7 @@ def _upper_stroke(z, v, dt, zmax, decel):
     if r >= 0.0:
         half = 0.5 * decel * dt
         return (-half + math.sqrt(half * half + 2.0 * decel * r) - v) / dt
-    return max(-v * v / (2.0 * max(zmax - z, 1e-300)), -TURN_FACTOR * decel)
+    return max(-v * v / (2.0 * max(zmax * (1.0 + TURN_GAP) - z, TURN_FLOOR * zmax)), -TURN_FACTOR * decel)
 
 
 @njit(cache=True, fastmath=FM, error_model="numpy", inline="always")

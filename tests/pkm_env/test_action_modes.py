@@ -71,13 +71,14 @@ def test_stroke_interval_keeps_the_stroke_and_the_stop():
     lo, hi = am.stroke_interval(z, v, DT, zmax, D)
     assert np.all(hi >= -D - 1e-12) and np.all(lo <= D + 1e-12) and np.all(lo <= hi)
     s = np.linspace(0.0, DT, 401)[:, None]
+    edge = zmax * (1 + am.TURN_GAP) + 1e-12                   # a turn within the step peaks at most here
     for a in (lo, hi, rng.uniform(lo, hi)):
         zs = z + v * s + 0.5 * a * s * s                      # the whole step, finely
-        assert np.all(np.abs(zs) <= zmax + 1e-12)
+        assert np.all(np.abs(zs) <= edge)
         z1, v1 = zs[-1], v + a * DT
         # the end state can stop at D before either end (so the invariant holds again)
-        assert np.all(z1 + np.maximum(v1, 0) ** 2 / (2 * D) <= zmax + 1e-12)
-        assert np.all(-z1 + np.maximum(-v1, 0) ** 2 / (2 * D) <= zmax + 1e-12)
+        assert np.all(z1 + np.maximum(v1, 0) ** 2 / (2 * D) <= edge)
+        assert np.all(-z1 + np.maximum(-v1, 0) ** 2 / (2 * D) <= edge)
     # tight: a little more than the upper bound breaks the rule where the bound is active
     a = hi + 1e-3
     zs = z + v * s + 0.5 * a * s * s
@@ -288,10 +289,57 @@ def test_stroke_rule_at_the_stroke_end_stays_finite():
     del numba
     from pkm_env.evaluator import interval_nb
 
-    assert interval_nb.TURN_FACTOR == am.TURN_FACTOR
+    assert interval_nb.TURN_FACTOR == am.TURN_FACTOR and interval_nb.TURN_GAP == am.TURN_GAP
     for zi, vi, hii, loi in zip(z, v, hi, lo):
         assert interval_nb._upper_stroke.py_func(zi, vi, DT, zmax, D) == pytest.approx(hii, rel=1e-12, abs=1e-12)
         assert -interval_nb._upper_stroke.py_func(-zi, -vi, DT, zmax, D) == pytest.approx(loi, rel=1e-12, abs=1e-12)
+
+
+def test_stroke_rule_at_the_stroke_end_asks_only_what_the_tiny_speed_needs():
+    """A carriage that round-off left on the rule's zmax with ~1e-9 m/s outward turns TURN_GAP * zmax beyond it.
+
+    Before, the turning bound (turning point at zmax) asked for the acceleration box there, twice the force
+    limit's acceleration: test task 20351 of `distil-accel-ensemble` became infeasible, peak effort ratio
+    2.0, from a carriage at rest on its stroke end. Now the bound is v^2 / (2 gap) to zmax (1 + TURN_GAP)
+    (~1e-7 m/s^2), inside the judge's stroke (LIMIT_FACTOR); the compiled rule is the same.
+    """
+    zmax_judge, D = 0.3, 0.58
+    zmax = zmax_judge * (1 - 1e-9)                                  # the env's rule (AccelerationMode.zmax)
+    z = np.array([zmax, zmax - 1e-11, zmax + 5e-12, -zmax, -zmax + 1e-12])
+    v = np.array([3.2e-9, 1e-9, 6e-9, -3.2e-9, -1e-8])
+    lo, hi = am.stroke_interval(z, v, DT, zmax, D)
+    turn = [0, 2]                                                   # the others end the step at rest first
+    np.testing.assert_allclose(hi[turn], -v[turn] ** 2 / (2.0 * (zmax * (1 + am.TURN_GAP) - z[turn])), rtol=1e-12)
+    assert np.all(np.abs(hi[:3]) < 1e-5) and np.all(np.abs(lo[3:]) < 1e-5)  # nothing near the box (2.3 m/s^2)
+    pytest.importorskip("numba")
+    from pkm_env.evaluator import interval_nb
+
+    assert (interval_nb.TURN_GAP, interval_nb.TURN_FLOOR) == (am.TURN_GAP, am.TURN_FLOOR)
+    for zi, vi, hii, loi in zip(z, v, hi, lo):                        # the compiled rule is the same
+        assert interval_nb._upper_stroke.py_func(zi, vi, DT, zmax, D) == pytest.approx(hii, rel=1e-12, abs=1e-15)
+        assert -interval_nb._upper_stroke.py_func(-zi, -vi, DT, zmax, D) == pytest.approx(loi, rel=1e-12, abs=1e-15)
+
+
+@pytest.mark.parametrize("v0", [3.2e-9, 1e-7, 1e-5, 1e-3])
+def test_a_carriage_pushed_into_its_stroke_end_stays_inside_without_the_box(v0):
+    """Ten seconds of steps at the rule's upper bound (a policy pushing outward), from the end with speed v0:
+    every step's acceleration is >= -D (the invariant's braking, far from the 4 D box) and the carriage
+    stays inside the judge's stroke, the positions sampled every 0.1 ms (exact kinematics of each step)."""
+    from pkm_env.limits import LIMIT_FACTOR
+
+    zmax_judge, D = 0.3, 0.58
+    zmax = zmax_judge * (1 - 1e-9)
+    z, vz = zmax - v0 * v0 / (2 * D), v0                     # on the invariant's curve E = zmax
+    s = np.linspace(0.0, DT, 101)
+    worst_a, worst_z = 0.0, -np.inf
+    for _ in range(1000):
+        a = float(am.stroke_interval(np.array([z]), np.array([vz]), DT, zmax, D).hi[0])
+        a = min(a, 2.0)                                      # the policy's push, capped by the rule
+        worst_a = min(worst_a, a)
+        worst_z = max(worst_z, float(np.max(z + vz * s + 0.5 * a * s * s)))
+        z, vz = z + vz * DT + 0.5 * a * DT * DT, vz + a * DT
+    assert worst_a >= -D * (1 + 1e-9)
+    assert worst_z <= zmax_judge * LIMIT_FACTOR
 
 
 def test_env_step_from_the_stroke_end_stays_finite():
