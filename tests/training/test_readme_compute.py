@@ -26,3 +26,16 @@ def test_readme_compute_ratios_are_the_named_benchmark_runs():
     for name, *quoted in quotes:
         assert name in ratios, f"{name} is not in {files[0]}"
         assert tuple(quoted) == ratios[name], f"docs/results.md: {name} {quoted} != {files[0]} {ratios[name]}"
+
+
+def test_the_onnx_latency_quoted_is_that_of_the_named_file():
+    """docs/results.md's per-observation latency of the distilled network: the medians of the JSON it names."""
+    import json
+
+    para = results_paragraph("Compute per task against planning")
+    files = re.findall(r"(benchmarks/results/onnx_latency_[\w-]+\.json)", para)
+    assert len(files) == 1, "the paragraph names exactly one latency file"
+    row = {r["policy"]: r for r in json.loads((ROOT / files[0]).read_text())}["distil-accel-ensemble"]
+    quoted = f"{row['compiled']['median_us']:.1f} us in the project's compiled pass and " \
+             f"{row['onnxruntime']['median_us']:.1f} us in onnxruntime"
+    assert quoted in para, f"docs/results.md does not quote {quoted!r} from {files[0]}"

@@ -1,0 +1,73 @@
+"""One observation through a shipped network: the packed compiled call against the unpacked one (same bits).
+
+python benchmarks/bench_compiled_call.py [POLICY ...] [--n 20000]      (run by hand)
+
+``policy.predict(obs)`` runs :func:`baselines._mlp_nb.policy_packed` on the three arrays of
+:func:`baselines._mlp_nb.pack_policy`; before, it called :func:`baselines._mlp_nb.policy_one` with the 14
+arrays and codes one by one, each checked and unboxed by numba's dispatcher per call. On the observations of
+20 validation episodes (cycled to ``n`` calls), interleaved per observation so that both see the same load:
+the wall time of ``policy_one(obs, *unpacked)``, of ``policy_packed(obs, *packed)`` and of the whole
+``policy.predict(obs)``, median and mean in microseconds; and that the two calls give the same bits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from baselines import _mlp_nb
+from baselines.actors import _rule_actor
+from baselines.numpy_policy import load_numpy_policy
+from baselines.rollout import run_episode
+from training.evaluate import make_eval_env, policy_env_kwargs
+
+DEFAULT = ["distil-accel-ensemble", "ensemble-accel-optimal-horizon"]
+
+
+def bench(name: str, n: int) -> dict:
+    folder = f"training/zoo/{name}"
+    policy = load_numpy_policy(folder)
+    env = make_eval_env(policy_env_kwargs(folder) | {"episode_scores": None})
+    obs = np.concatenate([run_episode(env, policy, "random", s).observations for s in range(9000, 9020)])
+    env.close()
+    obs = obs.astype(np.float32)
+    unpacked = tuple(policy.normalizer.float64_stats) + tuple(_rule_actor(policy.actors, policy.stacked)._one[2])
+    packed_fn, packed = policy._single
+    assert packed_fn is _mlp_nb.policy_packed
+    same = all(np.array_equal(_mlp_nb.policy_one(o, *unpacked), packed_fn(o, *packed)) for o in obs)
+    t = np.empty((3, n))
+    for i in range(200):                                           # warm-up
+        _mlp_nb.policy_one(obs[i % len(obs)], *unpacked)
+        packed_fn(obs[i % len(obs)], *packed)
+        policy.predict(obs[i % len(obs)])
+    for i in range(n):
+        o = obs[i % len(obs)]
+        t0 = time.perf_counter()
+        _mlp_nb.policy_one(o, *unpacked)
+        t1 = time.perf_counter()
+        packed_fn(o, *packed)
+        t2 = time.perf_counter()
+        policy.predict(o)
+        t[:, i] = t1 - t0, t2 - t1, time.perf_counter() - t2
+    keys = ("unpacked_call", "packed_call", "predict")
+    return {"policy": name, "calls": n, "same_bits": bool(same),
+            **{k: {"median_us": float(np.median(r) * 1e6), "mean_us": float(r.mean() * 1e6)} for k, r in zip(keys, t)}}
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("policies", nargs="*", default=DEFAULT)
+    ap.add_argument("--n", type=int, default=20_000)
+    args = ap.parse_args(argv)
+    for name in args.policies:
+        r = bench(name, args.n)
+        print(f"{name}: unpacked call median {r['unpacked_call']['median_us']:.2f} us, packed call "
+              f"{r['packed_call']['median_us']:.2f} us, predict {r['predict']['median_us']:.2f} us "
+              f"(means {r['unpacked_call']['mean_us']:.2f} / {r['packed_call']['mean_us']:.2f} / "
+              f"{r['predict']['mean_us']:.2f}); same bits: {r['same_bits']}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
