@@ -147,8 +147,8 @@ class Redundant3PRRR(gym.Env):
     give, or braking for the stroke needs more force), or the step comes within 1 mm of the reach limit or
     below kappa_inv = 0.001, where the prediction is not reliable. The acceleration then still keeps the
     stroke and the speed limits and violates the force limit least. Uniform random actions on `random` tasks
-    get it in 0.93 % of their steps (925 of 99,693 with the default robot, 938 with friction), and a
-    zeta force over its limit only in such steps (164 of them; the largest peak on an unflagged step is
+    get it in 0.93 % of their steps (925 of 99,693 with the default robot, 944 with friction), and a
+    zeta force over its limit only in such steps (163 of them; the largest peak on an unflagged step is
     0.980 of the limit): `python benchmarks/check_action_limits.py [--preset with_friction]`, asserted
     by `tests/pkm_env/test_action_modes.py` for both presets. The force bound
     relies on the reflected drive inertia: without it (`links_only`) the state moves too far within a
