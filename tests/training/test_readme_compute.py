@@ -39,3 +39,21 @@ def test_the_onnx_latency_quoted_is_that_of_the_named_file():
     quoted = f"{row['compiled']['median_us']:.1f} us in the project's compiled pass and " \
              f"{row['onnxruntime']['median_us']:.1f} us in onnxruntime"
     assert quoted in para, f"docs/results.md does not quote {quoted!r} from {files[0]}"
+
+
+def test_the_history_quotes_the_compiled_call_benchmark():
+    """docs/history.md's figures of the packed compiled call: the lines of the benchmark output it names."""
+    doc = " ".join((ROOT / "docs" / "history.md").read_text().split())
+    start = doc.index("The compiled pass of one observation took")
+    para = doc[start:doc.index("short of the 200x", start)]
+    name = re.search(r"`(benchmarks/results/bench_compiled_call_[\w-]+\.txt)`", para).group(1)
+    rows = {}
+    for line in (ROOT / name).read_text().splitlines():
+        m = re.match(r"([\w-]+): unpacked call median ([\d.]+) us, packed call ([\d.]+) us, predict ([\d.]+) us"
+                     r".*same bits: True; predict after writing 4 MB: median ([\d.]+) us", line)
+        if m:
+            rows[m.group(1)] = m.groups()[1:]
+    d, e = rows["distil-accel-ensemble"], rows["ensemble-accel-optimal-horizon"]
+    for quote in (f"takes {d[0]} us (median), the packed one {d[1]} us, the whole `predict` {d[2]} us",
+                  f"{e[0]}, {e[1]} and {e[2]} us", f"`predict` then takes {d[3]} us"):
+        assert quote in para, f"docs/history.md does not quote {quote!r} from {name}"
