@@ -18,23 +18,14 @@ import argparse
 import time
 
 import numpy as np
+from bench_onnx_latency import DEFAULT, _observations  # the sibling script's policies and observations
 
 from baselines import _mlp_nb
 from baselines.actors import _rule_actor
-from baselines.numpy_policy import load_numpy_policy
-from baselines.rollout import run_episode
-from training.evaluate import make_eval_env, policy_env_kwargs
-
-DEFAULT = ["distil-accel-ensemble", "ensemble-accel-optimal-horizon"]
 
 
 def bench(name: str, n: int, evict_mb: float = 0.0) -> dict:
-    folder = f"training/zoo/{name}"
-    policy = load_numpy_policy(folder)
-    env = make_eval_env(policy_env_kwargs(folder) | {"episode_scores": None})
-    obs = np.concatenate([run_episode(env, policy, "random", s).observations for s in range(9000, 9020)])
-    env.close()
-    obs = obs.astype(np.float32)
+    obs, policy = _observations(f"training/zoo/{name}")
     unpacked = tuple(policy.normalizer.float64_stats) + tuple(_rule_actor(policy.actors, policy.stacked)._one[2])
     packed_fn, packed = policy._single
     assert packed_fn is _mlp_nb.policy_packed
