@@ -270,9 +270,9 @@ def test_docs_page_repeats_the_acceleration_section():
 
 def test_stroke_rule_at_the_stroke_end_stays_finite():
     """Round-off can leave a carriage at (or 1e-12 m beyond) the rule's zmax with a speed of ~1e-9 m/s
-    outward: the exact turning bound -v^2 / (2 gap) is then ~1e280 m/s^2 (it drove a training run's
-    reward to NaN). The bound is capped at the acceleration box, and a step at it keeps the stroke to
-    the env's 1e-9 margin; the compiled rule equals it."""
+    outward: a turning bound with the turning point at zmax is then ~1e280 m/s^2 (it drove a training run's
+    reward to NaN). The bound stays finite, brakes within the acceleration box, and a step at it keeps the
+    stroke to the env's 1e-9 margin; the compiled rule equals it."""
     zmax, D = 0.3, 0.58
     z = np.array([zmax, zmax + 1e-12, zmax - 1e-15, -zmax, -zmax - 1e-12])
     v = np.array([6e-9, 1e-8, 3e-9, -6e-9, -1e-8])
@@ -285,14 +285,19 @@ def test_stroke_rule_at_the_stroke_end_stays_finite():
         zs = z[sel] + v[sel] * s + 0.5 * a * s * s
         assert np.all(np.abs(zs) <= zmax * (1 + 1e-9))
     assert am.TURN_FACTOR == am.ACCEL_BOX_FACTOR / am.BRAKE_FRACTION
-    numba = pytest.importorskip("numba")
-    del numba
+    _assert_the_compiled_stroke_rule_equals(z, v, lo, hi, zmax, D, abs_tol=1e-12)
+
+
+def _assert_the_compiled_stroke_rule_equals(z, v, lo, hi, zmax, D, abs_tol):
+    """The compiled rule's constants are the numpy rule's, and its bounds are ``lo``, ``hi`` (..., per axis)."""
+    pytest.importorskip("numba")
     from pkm_env.evaluator import interval_nb
 
-    assert interval_nb.TURN_FACTOR == am.TURN_FACTOR and interval_nb.TURN_GAP == am.TURN_GAP
+    assert (interval_nb.TURN_FACTOR, interval_nb.TURN_GAP, interval_nb.TURN_FLOOR) == \
+        (am.TURN_FACTOR, am.TURN_GAP, am.TURN_FLOOR)
     for zi, vi, hii, loi in zip(z, v, hi, lo):
-        assert interval_nb._upper_stroke.py_func(zi, vi, DT, zmax, D) == pytest.approx(hii, rel=1e-12, abs=1e-12)
-        assert -interval_nb._upper_stroke.py_func(-zi, -vi, DT, zmax, D) == pytest.approx(loi, rel=1e-12, abs=1e-12)
+        assert interval_nb._upper_stroke.py_func(zi, vi, DT, zmax, D) == pytest.approx(hii, rel=1e-12, abs=abs_tol)
+        assert -interval_nb._upper_stroke.py_func(-zi, -vi, DT, zmax, D) == pytest.approx(loi, rel=1e-12, abs=abs_tol)
 
 
 def test_stroke_rule_at_the_stroke_end_asks_only_what_the_tiny_speed_needs():
@@ -311,13 +316,7 @@ def test_stroke_rule_at_the_stroke_end_asks_only_what_the_tiny_speed_needs():
     turn = [0, 2]                                                   # the others end the step at rest first
     np.testing.assert_allclose(hi[turn], -v[turn] ** 2 / (2.0 * (zmax * (1 + am.TURN_GAP) - z[turn])), rtol=1e-12)
     assert np.all(np.abs(hi[:3]) < 1e-5) and np.all(np.abs(lo[3:]) < 1e-5)  # nothing near the box (2.3 m/s^2)
-    pytest.importorskip("numba")
-    from pkm_env.evaluator import interval_nb
-
-    assert (interval_nb.TURN_GAP, interval_nb.TURN_FLOOR) == (am.TURN_GAP, am.TURN_FLOOR)
-    for zi, vi, hii, loi in zip(z, v, hi, lo):                        # the compiled rule is the same
-        assert interval_nb._upper_stroke.py_func(zi, vi, DT, zmax, D) == pytest.approx(hii, rel=1e-12, abs=1e-15)
-        assert -interval_nb._upper_stroke.py_func(-zi, -vi, DT, zmax, D) == pytest.approx(loi, rel=1e-12, abs=1e-15)
+    _assert_the_compiled_stroke_rule_equals(z, v, lo, hi, zmax, D, abs_tol=1e-15)
 
 
 @pytest.mark.parametrize("v0", [3.2e-9, 1e-7, 1e-5, 1e-3])
