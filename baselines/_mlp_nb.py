@@ -4,6 +4,9 @@
 overhead on 128-wide layers is ~25 us for a 5-member ensemble, this takes a few us. ``tanh`` is
 Eigen's rational approximation for float32 (``generic_fast_tanh_float``: |error| < 3e-7 on the real
 line, tested against ``numpy.tanh``), so actions equal the numpy forward pass to float32 round-off.
+The members of an ensemble go through their layers one at a time, into three buffers allocated once per call
+(no stacked intermediates): the same arithmetic as the stacked pass it replaced, to the bit (tested). The
+second layer of a 256x256 network reads 256 kB of weights per call, which bounds its time (~1.7 us).
 Import fails cleanly without numba.
 """
 
@@ -45,27 +48,63 @@ def fast_tanh(x):
 
 
 @njit(cache=True, fastmath=True, error_model="numpy")
+def _dense(h, W, b, act, out):
+    """``out`` (n_out,) float32 <- act(W @ h + b) for one member: W (n_out, n_in), h (n_in,), b (n_out,) float32.
+
+    The dot products first (a scalar accumulator per output: vectorised over the inputs), then the activation
+    in its own loop: without a branch in it (no zero-division check: ``error_model="numpy"``;
+    ``fmin``/``fmax``) that loop is vectorised too, with the same float64 arithmetic per element as a scalar
+    loop, so the results are the same bits. Writes into ``out`` (no allocation).
+    """
+    n_out, n_in = W.shape
+    for j in range(n_out):
+        acc = np.float32(0.0)
+        for i in range(n_in):
+            acc += W[j, i] * h[i]
+        out[j] = acc + b[j]
+    if act == 1:
+        for j in range(n_out):
+            out[j] = np.float32(_tanh(np.float64(out[j])))
+    elif act == 2:
+        for j in range(n_out):
+            out[j] = np.fmax(out[j], np.float32(0.0))
+
+
+@njit(cache=True)
 def _layer(h, W, b, act):
     """(K, n_in) -> (K, n_out) float32 for stacked weights W (K, n_out, n_in), b (K, 1, n_out).
 
-    The dot products first, then the activation in its own loop: without a branch in it (no zero-division
-    check: ``error_model="numpy"``; ``fmin``/``fmax``) that loop is vectorised too, with the same float64
-    arithmetic per element as a scalar loop, so the results are the same bits.
+    :func:`_dense` member by member.
     """
-    K, n_out, n_in = W.shape
+    K, n_out, _ = W.shape
     out = np.empty((K, n_out), np.float32)
     for k in range(K):
-        for j in range(n_out):
-            acc = np.float32(0.0)
-            for i in range(n_in):          # a dot product with a scalar accumulator: vectorised
-                acc += W[k, j, i] * h[k, i]
-            out[k, j] = acc + b[k, 0, j]
-        if act == 1:
-            for j in range(n_out):
-                out[k, j] = np.float32(_tanh(np.float64(out[k, j])))
-        elif act == 2:
-            for j in range(n_out):
-                out[k, j] = np.fmax(out[k, j], np.float32(0.0))
+        _dense(h[k], W[k], b[k, 0], act, out[k])
+    return out
+
+
+@njit(cache=True)
+def _mean_of_members(x, W1, b1, a1, W2, b2, a2, W3, b3, a3, low, high):
+    """Mean over the K members of ``clip(MLP_k(x), low, high)`` for one x (D,) float32 -> (A,) float32.
+
+    Each member's three :func:`_dense` layers into three buffers allocated once; W (K, n_out, n_in) as
+    :func:`_layer` takes them, b (K, n_out). The clipped actions are summed over the members in order and
+    divided by K in float32.
+    """
+    K, H1 = W1.shape[0], W1.shape[1]
+    H2, A = W2.shape[1], W3.shape[1]
+    h1 = np.empty(H1, np.float32)
+    h2 = np.empty(H2, np.float32)
+    y = np.empty(A, np.float32)
+    out = np.zeros(A, np.float32)
+    for k in range(K):
+        _dense(x, W1[k], b1[k], a1, h1)
+        _dense(h1, W2[k], b2[k], a2, h2)
+        _dense(h2, W3[k], b3[k], a3, y)
+        for j in range(A):
+            out[j] += min(max(y[j], low[j]), high[j])
+    for j in range(A):
+        out[j] = out[j] / np.float32(K)
     return out
 
 
@@ -76,16 +115,7 @@ def forward_one(x, W1, b1, a1, W2, b2, a2, W3, b3, a3, low, high):
     W1 (K, H1, D), W2 (K, H2, H1), W3 (K, A, H2) as :func:`_layer` takes them; b1..b3 (K, 1, width);
     a1..a3 activation codes.
     """
-    K = W1.shape[0]
-    h = np.empty((K, x.shape[0]), np.float32)
-    for k in range(K):
-        h[k] = x
-    h = _layer(_layer(_layer(h, W1, b1, a1), W2, b2, a2), W3, b3, a3)
-    out = np.zeros(h.shape[1], np.float32)
-    for k in range(K):
-        for j in range(h.shape[1]):
-            out[j] += min(max(h[k, j], low[j]), high[j])
-    return out / np.float32(K)
+    return _mean_of_members(x, W1, b1[:, 0], a1, W2, b2[:, 0], a2, W3, b3[:, 0], a3, low, high)
 
 
 @njit(cache=True, inline="always")
@@ -131,16 +161,16 @@ def policy_packed(obs, weights, stats, layout):
     o = 0
     W1 = weights[o:o + K * H1 * D].reshape((K, H1, D))
     o += K * H1 * D
-    b1 = weights[o:o + K * H1].reshape((K, 1, H1))
+    b1 = weights[o:o + K * H1].reshape((K, H1))
     o += K * H1
     W2 = weights[o:o + K * H2 * H1].reshape((K, H2, H1))
     o += K * H2 * H1
-    b2 = weights[o:o + K * H2].reshape((K, 1, H2))
+    b2 = weights[o:o + K * H2].reshape((K, H2))
     o += K * H2
     W3 = weights[o:o + K * A * H2].reshape((K, A, H2))
     o += K * A * H2
-    b3 = weights[o:o + K * A].reshape((K, 1, A))
+    b3 = weights[o:o + K * A].reshape((K, A))
     o += K * A
     x = _normalised(obs, stats[:D], stats[D:2 * D], stats[2 * D])
-    return forward_one(x, W1, b1, layout[5], W2, b2, layout[6], W3, b3, layout[7], weights[o:o + A],
-                       weights[o + A:o + 2 * A])
+    return _mean_of_members(x, W1, b1, layout[5], W2, b2, layout[6], W3, b3, layout[7], weights[o:o + A],
+                            weights[o + A:o + 2 * A])

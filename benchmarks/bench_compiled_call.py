@@ -1,4 +1,4 @@
-"""One observation through a shipped network: the packed compiled call against the unpacked one (same bits).
+"""One observation through a shipped network: the packed compiled call against the unpacked one and the earlier pass.
 
 python benchmarks/bench_compiled_call.py [POLICY ...] [--n 20000] [--evict-mb 4]      (run by hand)
 
@@ -6,8 +6,10 @@ python benchmarks/bench_compiled_call.py [POLICY ...] [--n 20000] [--evict-mb 4]
 :func:`baselines._mlp_nb.pack_policy`; before, it called :func:`baselines._mlp_nb.policy_one` with the 14
 arrays and codes one by one, each checked and unboxed by numba's dispatcher per call. On the observations of
 20 validation episodes (cycled to ``n`` calls), interleaved per observation so that both see the same load:
-the wall time of ``policy_one(obs, *unpacked)``, of ``policy_packed(obs, *packed)`` and of the whole
-``policy.predict(obs)``, median and mean in microseconds; and that the two calls give the same bits. With
+the wall time of ``policy_one(obs, *unpacked)``, of ``policy_packed(obs, *packed)``, of the whole
+``policy.predict(obs)`` and of :func:`_stacked_packed` (the packed pass of stop 34: the members stacked
+into (K, width) arrays layer by layer, a copy kept here), median and mean in microseconds; and that the four
+give the same bits. With
 ``--evict-mb M``, also ``predict`` after writing M MB of other memory before each call, as an env step between
 two calls does with its own data (the weights of a 256x256 network, ~260 kB, then come from further out).
 """
@@ -19,9 +21,60 @@ import time
 
 import numpy as np
 from bench_onnx_latency import DEFAULT, _observations  # the sibling script's policies and observations
+from numba import njit
 
 from baselines import _mlp_nb
 from baselines.actors import _rule_actor
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _stacked_layer(h, W, b, act):
+    """The earlier ``_mlp_nb._layer``: (K, n_in) -> a new (K, n_out) float32 array, W (K, n_out, n_in)."""
+    K, n_out, n_in = W.shape
+    out = np.empty((K, n_out), np.float32)
+    for k in range(K):
+        for j in range(n_out):
+            acc = np.float32(0.0)
+            for i in range(n_in):
+                acc += W[k, j, i] * h[k, i]
+            out[k, j] = acc + b[k, 0, j]
+        if act == 1:
+            for j in range(n_out):
+                out[k, j] = np.float32(_mlp_nb._tanh(np.float64(out[k, j])))
+        elif act == 2:
+            for j in range(n_out):
+                out[k, j] = np.fmax(out[k, j], np.float32(0.0))
+    return out
+
+
+@njit(cache=True)
+def _stacked_packed(obs, weights, stats, layout):
+    """The earlier ``policy_packed``: the K members stacked, each layer allocating its (K, width) output."""
+    K, D, H1, H2, A = layout[0], layout[1], layout[2], layout[3], layout[4]
+    o = 0
+    W1 = weights[o:o + K * H1 * D].reshape((K, H1, D))
+    o += K * H1 * D
+    b1 = weights[o:o + K * H1].reshape((K, 1, H1))
+    o += K * H1
+    W2 = weights[o:o + K * H2 * H1].reshape((K, H2, H1))
+    o += K * H2 * H1
+    b2 = weights[o:o + K * H2].reshape((K, 1, H2))
+    o += K * H2
+    W3 = weights[o:o + K * A * H2].reshape((K, A, H2))
+    o += K * A * H2
+    b3 = weights[o:o + K * A].reshape((K, 1, A))
+    o += K * A
+    x = _mlp_nb._normalised(obs, stats[:D], stats[D:2 * D], stats[2 * D])
+    h = np.empty((K, D), np.float32)
+    for k in range(K):
+        h[k] = x
+    h = _stacked_layer(_stacked_layer(_stacked_layer(h, W1, b1, layout[5]), W2, b2, layout[6]), W3, b3, layout[7])
+    low, high = weights[o:o + A], weights[o + A:o + 2 * A]
+    out = np.zeros(A, np.float32)
+    for k in range(K):
+        for j in range(A):
+            out[j] += min(max(h[k, j], low[j]), high[j])
+    return out / np.float32(K)
 
 
 def bench(name: str, n: int, evict_mb: float = 0.0) -> dict:
@@ -29,12 +82,15 @@ def bench(name: str, n: int, evict_mb: float = 0.0) -> dict:
     unpacked = tuple(policy.normalizer.float64_stats) + tuple(_rule_actor(policy.actors, policy.stacked)._one[2])
     packed_fn, packed = policy._single
     assert packed_fn is _mlp_nb.policy_packed
-    same = all(np.array_equal(_mlp_nb.policy_one(o, *unpacked), packed_fn(o, *packed)) for o in obs)
-    t = np.empty((3, n))
+    same = all(np.array_equal(_mlp_nb.policy_one(o, *unpacked), packed_fn(o, *packed))
+               and np.array_equal(_stacked_packed(o, *packed), packed_fn(o, *packed))
+               and np.array_equal(policy.predict(o)[0], packed_fn(o, *packed)) for o in obs)
+    t = np.empty((4, n))
     for i in range(200):                                           # warm-up
         _mlp_nb.policy_one(obs[i % len(obs)], *unpacked)
         packed_fn(obs[i % len(obs)], *packed)
         policy.predict(obs[i % len(obs)])
+        _stacked_packed(obs[i % len(obs)], *packed)
     for i in range(n):
         o = obs[i % len(obs)]
         t0 = time.perf_counter()
@@ -43,8 +99,10 @@ def bench(name: str, n: int, evict_mb: float = 0.0) -> dict:
         packed_fn(o, *packed)
         t2 = time.perf_counter()
         policy.predict(o)
-        t[:, i] = t1 - t0, t2 - t1, time.perf_counter() - t2
-    keys = ("unpacked_call", "packed_call", "predict")
+        t3 = time.perf_counter()
+        _stacked_packed(o, *packed)
+        t[:, i] = t1 - t0, t2 - t1, t3 - t2, time.perf_counter() - t3
+    keys = ("unpacked_call", "packed_call", "predict", "earlier_stacked_packed_call")
     out = {"policy": name, "calls": n, "same_bits": bool(same),
            **{k: {"median_us": float(np.median(r) * 1e6), "mean_us": float(r.mean() * 1e6)} for k, r in zip(keys, t)}}
     if evict_mb > 0:
@@ -72,7 +130,9 @@ def main(argv=None) -> None:
         print(f"{name}: unpacked call median {r['unpacked_call']['median_us']:.2f} us, packed call "
               f"{r['packed_call']['median_us']:.2f} us, predict {r['predict']['median_us']:.2f} us "
               f"(means {r['unpacked_call']['mean_us']:.2f} / {r['packed_call']['mean_us']:.2f} / "
-              f"{r['predict']['mean_us']:.2f}); same bits: {r['same_bits']}"
+              f"{r['predict']['mean_us']:.2f}); the earlier stacked packed call "
+              f"{r['earlier_stacked_packed_call']['median_us']:.2f} us (mean "
+              f"{r['earlier_stacked_packed_call']['mean_us']:.2f}); same bits: {r['same_bits']}"
               + (f"; predict after writing {args.evict_mb:g} MB: median {r['predict_after_evict']['median_us']:.2f} us"
                  if args.evict_mb > 0 else ""), flush=True)
 

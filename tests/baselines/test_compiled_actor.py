@@ -63,18 +63,15 @@ def test_activation_pass_of_a_layer_is_the_elementwise_activation_to_the_bit():
     np.testing.assert_array_equal(_layer(h, W, b, 0), pre)
 
 
-def test_layer_gives_the_bits_of_the_fused_scalar_kernel_it_replaced():
-    """The split (vectorised) activation loop = the earlier kernel, which applied it per output in the dot loop.
-
-    The reference inlines the same ``_tanh`` into a loop compiled with numba's default (checked-division)
-    error model, as the earlier kernel was: scalar, one output at a time.
-    """
+def _fused_layer():
+    """The earlier ``_layer``, compiled: activation per output inside the dot loop, numba's default
+    (checked-division) error model, scalar, one output at a time."""
     from numba import njit
 
-    from baselines._mlp_nb import _layer, _tanh
+    from baselines._mlp_nb import _tanh
 
     @njit(fastmath=True)
-    def fused(h, W, b, act):                              # the earlier _layer
+    def fused(h, W, b, act):
         K, n_out, n_in = W.shape
         out = np.empty((K, n_out), np.float32)
         for k in range(K):
@@ -90,6 +87,15 @@ def test_layer_gives_the_bits_of_the_fused_scalar_kernel_it_replaced():
                 out[k, j] = v
         return out
 
+    return fused
+
+
+def test_layer_gives_the_bits_of_the_fused_scalar_kernel_it_replaced():
+    """The split (vectorised) activation loop of ``_dense`` = the earlier kernel, which applied it per output
+    in the dot loop, for stacked members through ``_layer``."""
+    from baselines._mlp_nb import _layer
+
+    fused = _fused_layer()
     rng = np.random.default_rng(2)
     for K, n_out, n_in in [(1, 256, 49), (2, 256, 256), (5, 128, 128), (3, 3, 256)]:
         W = rng.normal(0, 1.0 / np.sqrt(n_in), (K, n_out, n_in)).astype(np.float32)
@@ -98,6 +104,35 @@ def test_layer_gives_the_bits_of_the_fused_scalar_kernel_it_replaced():
             h = rng.normal(0, 2.0, (K, n_in)).astype(np.float32)
             for act in (0, 1, 2):
                 np.testing.assert_array_equal(_layer(h, W, b, act), fused(h, W, b, act))
+
+
+@pytest.mark.parametrize("members", [1, 2, 3])
+def test_packed_pass_gives_the_bits_of_the_stacked_fused_layers(members):
+    """``policy_packed`` (members one by one into reused buffers) = the earlier pass: the stacked members
+    through the fused kernel layer by layer, clipped, summed over members in order and divided by K
+    (float32, as numpy does it), for the shipped widths (49 -> 256 -> 256 -> 3)."""
+    from baselines._mlp_nb import pack_policy, policy_packed
+
+    fused = _fused_layer()
+    rng = np.random.default_rng(4)
+    K, D, H, A = members, 49, 256, 3
+    Ws = [rng.normal(0, 1.0 / np.sqrt(n_in), (K, n_out, n_in)).astype(np.float32)
+          for n_in, n_out in ((D, H), (H, H), (H, A))]
+    bs = [rng.normal(0, 0.3, (K, 1, n)).astype(np.float32) for n in (H, H, A)]
+    low, high = -np.ones(A, np.float32), np.ones(A, np.float32)
+    mean, std = rng.normal(size=D), rng.uniform(0.5, 2.0, size=D)
+    packed = pack_policy(mean, std, 5.0, Ws[0], bs[0], 1, Ws[1], bs[1], 1, Ws[2], bs[2], 0, low, high)
+    for _ in range(30):
+        raw = (rng.normal(0, 3.0, D) * rng.choice([1.0, 10.0], D)).astype(np.float32)
+        x = np.clip((raw.astype(np.float64) - mean) / std, -5.0, 5.0).astype(np.float32)
+        h = np.repeat(x[None], K, axis=0)
+        for W, b, act in zip(Ws, bs, (1, 1, 0)):
+            h = fused(h, W, b, act)
+        want = np.zeros(A, np.float32)
+        for k in range(K):
+            want += np.clip(h[k], low, high)
+        want /= np.float32(K)
+        np.testing.assert_array_equal(policy_packed(raw, *packed), want)
 
 
 @pytest.mark.parametrize("members", [1, 3])
