@@ -13,8 +13,9 @@ RESULT = re.compile(r"^([\w:-]+): .* per task; ddp-effort [^:]*: (\d+)x / (\d+)x
 
 def test_readme_compute_ratios_are_the_named_benchmark_runs():
     para = results_paragraph("Compute per task against planning")
-    files = re.findall(r"`(benchmarks/results/bench_policies_[\w-]+\.txt)`", para)
-    assert len(files) == 1, "the paragraph names exactly one benchmark output"
+    files = [f for f in re.findall(r"`(benchmarks/results/bench_policies_[\w-]+\.txt)`", para)
+             if not f.endswith("_repeats.txt")]
+    assert len(files) == 1, "the paragraph names exactly one benchmark output (besides its repeats)"
     ratios = {}
     for line in (ROOT / files[0]).read_text().splitlines():
         m = RESULT.match(line.strip())
@@ -26,6 +27,23 @@ def test_readme_compute_ratios_are_the_named_benchmark_runs():
     for name, *quoted in quotes:
         assert name in ratios, f"{name} is not in {files[0]}"
         assert tuple(quoted) == ratios[name], f"docs/results.md: {name} {quoted} != {files[0]} {ratios[name]}"
+
+
+def test_the_repeated_runs_quoted_are_those_of_the_named_file():
+    """docs/results.md's median ratios of the repeated runs: each policy's, in order, from the file it names."""
+    para = results_paragraph("Compute per task against planning")
+    files = re.findall(r"`(benchmarks/results/bench_policies_[\w-]+_repeats\.txt)`", para)
+    assert len(files) == 1, "the paragraph names exactly one file of repeated runs"
+    medians = {}
+    for line in (ROOT / files[0]).read_text().splitlines():
+        m = re.match(r"^([\w:-]+): .* per task; optimal [^:]*: \d+x / (\d+)x$", line.strip())
+        if m:
+            medians.setdefault(m.group(1), []).append(m.group(2))
+    assert len(medians["distil-accel-ensemble"]) == 3
+    for name, runs in medians.items():
+        if f"`{name}` " in para.split(files[0])[1]:
+            quote = f"`{name}` {runs[0]}x, {runs[1]}x and {runs[2]}x"
+            assert quote in " ".join(para.split()), f"docs/results.md does not quote {quote!r} from {files[0]}"
 
 
 def test_the_onnx_latency_quoted_is_that_of_the_named_file():
