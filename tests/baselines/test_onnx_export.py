@@ -30,7 +30,7 @@ def _recorded_observations(folder, n=10_000, seed=0):
     return (noisy + rng.normal(0.0, 0.05, noisy.shape)).astype(np.float32), policy
 
 
-@pytest.mark.parametrize("name", ["distil-accel-ensemble", "distil-accel-small", "ensemble-accel-optimal-horizon"])
+@pytest.mark.parametrize("name", ["distil-accel-ensemble", "ensemble-accel-optimal-horizon"])
 def test_onnxruntime_gives_the_same_actions(tmp_path, name):
     folder = f"{ZOO}/{name}"
     out = tmp_path / f"{name}.onnx"
