@@ -154,9 +154,12 @@ def pack_policy(mean, std, clip, W1, b1, a1, W2, b2, a2, W3, b3, a3, low, high):
     return weights, stats, np.array([K, D, H1, H2, A, a1, a2, a3], np.int64)
 
 
-@njit(cache=True)
-def policy_packed(obs, weights, stats, layout):
-    """:func:`policy_one` with its arguments packed by :func:`pack_policy`: the same arithmetic, the same bits."""
+@njit(cache=True, inline="always")
+def _unpacked(weights, layout):
+    """The layers of :func:`pack_policy`'s ``weights`` as views: W1, b1, W2, b2, W3, b3, low, high.
+
+    W (K, n_out, n_in) as :func:`_layer` takes them, b (K, n_out), low and high (A,).
+    """
     K, D, H1, H2, A = layout[0], layout[1], layout[2], layout[3], layout[4]
     o = 0
     W1 = weights[o:o + K * H1 * D].reshape((K, H1, D))
@@ -171,6 +174,13 @@ def policy_packed(obs, weights, stats, layout):
     o += K * A * H2
     b3 = weights[o:o + K * A].reshape((K, A))
     o += K * A
+    return W1, b1, W2, b2, W3, b3, weights[o:o + A], weights[o + A:o + 2 * A]
+
+
+@njit(cache=True)
+def policy_packed(obs, weights, stats, layout):
+    """:func:`policy_one` with its arguments packed by :func:`pack_policy`: the same arithmetic, the same bits."""
+    D = layout[1]
+    W1, b1, W2, b2, W3, b3, low, high = _unpacked(weights, layout)
     x = _normalised(obs, stats[:D], stats[D:2 * D], stats[2 * D])
-    return _mean_of_members(x, W1, b1, layout[5], W2, b2, layout[6], W3, b3, layout[7], weights[o:o + A],
-                            weights[o + A:o + 2 * A])
+    return _mean_of_members(x, W1, b1, layout[5], W2, b2, layout[6], W3, b3, layout[7], low, high)

@@ -5,13 +5,13 @@ python benchmarks/bench_compiled_call.py [POLICY ...] [--n 20000] [--evict-mb 4]
 ``policy.predict(obs)`` runs :func:`baselines._mlp_nb.policy_packed` on the three arrays of
 :func:`baselines._mlp_nb.pack_policy`; before, it called :func:`baselines._mlp_nb.policy_one` with the 14
 arrays and codes one by one, each checked and unboxed by numba's dispatcher per call. On the observations of
-20 validation episodes (cycled to ``n`` calls), interleaved per observation so that both see the same load:
-the wall time of ``policy_one(obs, *unpacked)``, of ``policy_packed(obs, *packed)``, of the whole
-``policy.predict(obs)`` and of :func:`_stacked_packed` (the packed pass of stop 34: the members stacked
-into (K, width) arrays layer by layer, a copy kept here), median and mean in microseconds; and that the four
-give the same bits. With
-``--evict-mb M``, also ``predict`` after writing M MB of other memory before each call, as an env step between
-two calls does with its own data (the weights of a 256x256 network, ~260 kB, then come from further out).
+20 validation episodes (cycled to ``n`` calls), interleaved per observation so that both see the same load: the
+wall time of ``policy_one(obs, *unpacked)``, of ``policy_packed(obs, *packed)``, of the whole
+``policy.predict(obs)`` and of :func:`_stacked_packed` (the packed pass of stop 34: the members stacked into (K,
+width) arrays layer by layer through ``_mlp_nb._layer``), median and mean in microseconds; and that the four
+give the same bits. With ``--evict-mb M``, also ``predict`` after writing M MB of other memory before each call,
+as an env step between two calls does with its own data (the weights of a 256x256 network, ~260 kB, then come
+from further out).
 """
 
 from __future__ import annotations
@@ -27,49 +27,18 @@ from baselines import _mlp_nb
 from baselines.actors import _rule_actor
 
 
-@njit(cache=True, fastmath=True, error_model="numpy")
-def _stacked_layer(h, W, b, act):
-    """The earlier ``_mlp_nb._layer``: (K, n_in) -> a new (K, n_out) float32 array, W (K, n_out, n_in)."""
-    K, n_out, n_in = W.shape
-    out = np.empty((K, n_out), np.float32)
-    for k in range(K):
-        for j in range(n_out):
-            acc = np.float32(0.0)
-            for i in range(n_in):
-                acc += W[k, j, i] * h[k, i]
-            out[k, j] = acc + b[k, 0, j]
-        if act == 1:
-            for j in range(n_out):
-                out[k, j] = np.float32(_mlp_nb._tanh(np.float64(out[k, j])))
-        elif act == 2:
-            for j in range(n_out):
-                out[k, j] = np.fmax(out[k, j], np.float32(0.0))
-    return out
-
-
 @njit(cache=True)
 def _stacked_packed(obs, weights, stats, layout):
-    """The earlier ``policy_packed``: the K members stacked, each layer allocating its (K, width) output."""
-    K, D, H1, H2, A = layout[0], layout[1], layout[2], layout[3], layout[4]
-    o = 0
-    W1 = weights[o:o + K * H1 * D].reshape((K, H1, D))
-    o += K * H1 * D
-    b1 = weights[o:o + K * H1].reshape((K, 1, H1))
-    o += K * H1
-    W2 = weights[o:o + K * H2 * H1].reshape((K, H2, H1))
-    o += K * H2 * H1
-    b2 = weights[o:o + K * H2].reshape((K, 1, H2))
-    o += K * H2
-    W3 = weights[o:o + K * A * H2].reshape((K, A, H2))
-    o += K * A * H2
-    b3 = weights[o:o + K * A].reshape((K, 1, A))
-    o += K * A
+    """The packed pass of stop 34: the K members stacked into (K, width) arrays, each layer allocating its
+    output (:func:`baselines._mlp_nb._layer`), then clipped and averaged."""
+    K, D, A = layout[0], layout[1], layout[4]
+    W1, b1, W2, b2, W3, b3, low, high = _mlp_nb._unpacked(weights, layout)
     x = _mlp_nb._normalised(obs, stats[:D], stats[D:2 * D], stats[2 * D])
     h = np.empty((K, D), np.float32)
     for k in range(K):
         h[k] = x
-    h = _stacked_layer(_stacked_layer(_stacked_layer(h, W1, b1, layout[5]), W2, b2, layout[6]), W3, b3, layout[7])
-    low, high = weights[o:o + A], weights[o + A:o + 2 * A]
+    for W, b, act in ((W1, b1, layout[5]), (W2, b2, layout[6]), (W3, b3, layout[7])):
+        h = _mlp_nb._layer(h, W, b.reshape((K, 1, b.shape[1])), act)
     out = np.zeros(A, np.float32)
     for k in range(K):
         for j in range(A):
