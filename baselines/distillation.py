@@ -12,6 +12,15 @@ every action keeps the limits, so the noise only widens the states seen). Every 
 with the teacher's deterministic action (one batched call per episode), the labels of all rounds are
 aggregated, and the student is refitted on them as in DAgger (:func:`~baselines.dagger.refit_round`).
 The teacher is any policy object with SB3's ``predict(obs) -> (action, state)`` on raw observations.
+
+Re-planned labels where the student fails (``failure_replans`` > 0; issue 27, item 1): in rounds ``i >= 1``
+an episode that the env terminated (a pose out of reach, the stroke left) is re-planned with ``optimal``
+(:mod:`baselines.replanning_expert`) from ``failure_replans`` of its visited states, every
+``failure_replan_every`` steps before the terminating step; the steps from each re-plan on are labelled by
+tracking that fresh plan instead of by the teacher (the teacher keeps the steps where no certified plan
+exists), and those steps enter the aggregate ``failure_weight`` times. The teacher's labels are the
+student's target everywhere else, so the re-plans only correct it where it fails. The re-plans of a round
+are spread by :func:`baselines.parallel.fan_out`.
 """
 
 from __future__ import annotations
@@ -20,9 +29,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .acceleration_labels import AccelerationLabeler
 from .actors import NumpyActor
 from .dagger import refit_round
 from .normalization import ObsNormalizer
+from .parallel import fan_out
+from .replanning_expert import ReplanSpec, episode_labels, replan_task, visited_state
 from .sb3_policy import SavedPolicy
 
 __all__ = ["DistillationResult", "distil"]
@@ -45,12 +57,18 @@ class DistillationResult:
     gap_before: list = field(default_factory=list)
     train_loss: list = field(default_factory=list)
     validation_loss: list = field(default_factory=list)
+    failed: list = field(default_factory=list)
+    replans: list = field(default_factory=list)
+    replans_failed: list = field(default_factory=list)
+    replanned: list = field(default_factory=list)
     noise_std: float = 0.0
 
     def as_dict(self) -> dict:
         """JSON-friendly copy."""
         return {"beta": self.beta, "completed": self.completed, "added": self.added, "gap_before": self.gap_before,
-                "train_loss": self.train_loss, "validation_loss": self.validation_loss, "noise_std": self.noise_std}
+                "train_loss": self.train_loss, "validation_loss": self.validation_loss, "failed": self.failed,
+                "replans": self.replans, "replans_failed": self.replans_failed, "replanned": self.replanned,
+                "noise_std": self.noise_std}
 
 
 def _check(name: str, value, low: float, high: float) -> float:
@@ -62,7 +80,10 @@ def _check(name: str, value, low: float, high: float) -> float:
 
 def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations: int = 3, epochs: int = 3,
            beta: float = 0.5, noise_std: float = 0.0, batch_size: int = 1024, learning_rate: float = 3e-4,
-           weight_decay: float = 0.0, seed: int = 0, progress=None, on_iteration=None) -> DistillationResult:
+           weight_decay: float = 0.0, seed: int = 0, progress=None, on_iteration=None, failure_replans: int = 0,
+           failure_replan_every: int = 10, failure_weight: int = 1, tracking_time_s: float = 0.1,
+           planner_options=None, workers: int = 1, ray_address: str | None = None,
+           replan_progress: bool = False) -> DistillationResult:
     """Run ``iterations`` distillation rounds (see the module docstring), refitting ``model`` in place.
 
     Parameters
@@ -80,17 +101,36 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
     batch_size, learning_rate, weight_decay, seed : BC settings; ``seed`` also draws the mixing and noise.
     progress : callable, optional, ``progress(round, completed_share, n_transitions)``.
     on_iteration : callable, optional, ``on_iteration(round)`` after each refit (e.g. a validation run).
+    failure_replans, failure_replan_every, failure_weight : int
+        Re-plans per terminated episode of rounds >= 1 (0: none), the steps between them (the last one
+        that many steps before the terminating step) and the copies of the re-planned steps in the
+        aggregate (see the module docstring).
+    tracking_time_s : float
+        [s] time constant of the tracking law around a fresh plan (> the env's dt).
+    planner_options, workers, ray_address, replan_progress :
+        ``optimal``'s keyword options, and :func:`~baselines.parallel.fan_out`'s processes, Ray cluster and
+        progress bar for the re-plans.
     """
     if int(iterations) < 1 or int(epochs) < 1:
         raise ValueError(f"iterations and epochs must be >= 1, got {iterations!r} and {epochs!r}")
     beta = _check("beta", beta, 0.0, 1.0)
     noise_std = _check("noise_std", noise_std, 0.0, 1.0)
+    for name, value, least in (("failure_replans", failure_replans, 0), ("failure_weight", failure_weight, 1),
+                               ("failure_replan_every", failure_replan_every, 1)):
+        if not (isinstance(value, (int, np.integer)) and value >= least):
+            raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
     tasks = list(tasks)
     if not tasks:
         raise ValueError("tasks is empty: distillation needs training tasks [(task_id, task_seed), ...]")
     rng = np.random.default_rng(seed)
     student = SavedPolicy(model, normalizer, {"name": "student"}, ".")
     low, high = env.action_space.low, env.action_space.high
+    base = env.unwrapped
+    p = base.robot.params
+    labeler = tracking = None
+    if failure_replans:
+        labeler = AccelerationLabeler(p, base.dt, base.force_margin) if base.action_mode == "acceleration" else None
+        tracking = dict(dt=base.dt, tau=float(tracking_time_s), zeta_max=p.zeta_max, v_max=p.zeta_speed_limit)
     obs_all, lab_all = [], []
     result = DistillationResult(noise_std=noise_std)
     for it in range(int(iterations)):
@@ -98,12 +138,16 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
         p_teacher = 1.0 if it == 0 else beta ** it
         new_obs, new_lab, done = [], [], 0
         gap, n_gap = 0.0, 0
+        failures, n_terminated = [], 0                  # (index in new_obs, task, its visited re-plan states)
         for task_id, task_seed in tasks:
             options = {"task": task_id} | ({"task_seed": int(task_seed)} if task_seed is not None else {})
             obs, _ = env.reset(seed=0, options=options)
-            ep_obs = []
+            ep_obs, visited = [], []
+            replan = failure_replans > 0 and it > 0
             while True:
                 ep_obs.append(obs)
+                if replan:
+                    visited.append(visited_state(env))
                 if p_teacher >= 1.0 or (p_teacher > 0.0 and rng.random() < p_teacher):
                     act = teacher.predict(obs)[0]
                 else:
@@ -118,14 +162,42 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
             labels = np.asarray(teacher.predict(ep_obs)[0], np.float32)      # one batched call per episode
             gap += float(np.sum((np.asarray(student.predict(ep_obs)[0], np.float32) - labels) ** 2))
             n_gap += labels.size
+            if replan and terminated:
+                n_terminated += 1
+                kf = len(ep_obs) - 1
+                ks = [kf - j * failure_replan_every for j in range(failure_replans, 0, -1)
+                      if kf - j * failure_replan_every >= 0]
+                if ks:
+                    failures.append((len(new_obs), task_id, task_seed, base.task, [visited[k] for k in ks]))
             new_obs.append(ep_obs)
             new_lab.append(labels)
+        asked = lost = replanned = 0
+        if failures:
+            opts = tuple(sorted((planner_options or {}).items()))
+            specs = [ReplanSpec(tid, ts, p, base.dt, tuple((k, tuple(z), tuple(zd)) for k, z, zd in vis),
+                                options=opts) for _, tid, ts, _, vis in failures]
+            plans = fan_out(replan_task, specs, workers=workers, ray_address=ray_address, progress=replan_progress,
+                            desc=f"re-plans where the student failed, round {it}")
+            for (j, _, _, task, vis), ep_plans in zip(failures, plans):
+                starts = [v[0] for v in vis]
+                lab, _, r = episode_labels(None, starts, ep_plans, new_obs[j], labeler=labeler, task=task,
+                                           fallback=new_lab[j], tracking=tracking)
+                new_lab[j] = lab
+                asked, lost, replanned = asked + len(vis), lost + sum(x is None for x in ep_plans), replanned + r
+                first = next((k for k, pl in zip(starts, ep_plans) if pl is not None), None)
+                if first is not None:                     # the re-planned steps, weighted by repetition
+                    new_obs += [new_obs[j][first:]] * (failure_weight - 1)
+                    new_lab += [lab[first:]] * (failure_weight - 1)
         obs_all.append(np.concatenate(new_obs))
         lab_all.append(np.concatenate(new_lab))
         result.beta.append(p_teacher)
         result.completed.append(done / len(tasks))
         result.added.append(int(len(obs_all[-1])))
         result.gap_before.append(gap / n_gap)
+        result.failed.append(n_terminated)
+        result.replans.append(asked)
+        result.replans_failed.append(lost)
+        result.replanned.append(replanned)
         refit_round(model, normalizer, obs_all, lab_all, result, it, epochs=int(epochs), batch_size=batch_size,
                     learning_rate=learning_rate, weight_decay=weight_decay, seed=seed, progress=progress,
                     on_iteration=on_iteration)

@@ -78,35 +78,55 @@ def visited_state(env) -> tuple:
     return int(core.step_idx[0]), np.array(core.zeta[0], float), np.array(core.zd[0], float)
 
 
-def episode_labels(demo: TrackingExpert, starts: list, plans: list, obs, *, labeler=None, task=None):
+def episode_labels(demo: TrackingExpert | None, starts: list, plans: list, obs, *, labeler=None, task=None,
+                   fallback=None, tracking: dict | None = None):
     """The labels (n, A) float32 of one episode's ``n`` visited observations ``obs`` (n, D).
 
-    ``starts``: the step indices of the re-plans (ascending, the first 0); ``plans``: per re-plan the step
-    ends of :func:`replan_task` or None (then the demonstration ``demo`` labels those steps). In the
-    acceleration mode ``labeler`` (:class:`~baselines.acceleration_labels.AccelerationLabeler`) and the
-    episode's ``task`` make the labels. Returns ``(labels, clipped, replanned)``: the labels, the number of
-    label axes clipped to the admissible interval and the number of steps labelled by a fresh plan.
+    ``starts``: the step indices of the re-plans (ascending); ``plans``: per re-plan the step ends of
+    :func:`replan_task` or None (then the demonstration ``demo`` labels those steps; with a demonstration
+    the first re-plan is at step 0). In the acceleration mode ``labeler``
+    (:class:`~baselines.acceleration_labels.AccelerationLabeler`) and the episode's ``task`` make the labels.
+    Without a demonstration (``demo`` None, e.g. a distillation's teacher), ``fallback`` (n, A) labels the
+    steps without a fresh plan (before ``starts[0]``, and after a re-plan that found none) and ``tracking``,
+    ``dict(dt, tau, zeta_max, v_max)``, sets the tracking law around the fresh plans. Returns ``(labels,
+    clipped, replanned)``: the labels, the number of label axes clipped to the admissible interval and the
+    number of steps labelled by a fresh plan.
     """
     obs = np.asarray(obs, float)
     n = len(obs)
+    if demo is None:
+        if fallback is None or tracking is None:
+            raise ValueError("episode_labels: without a demonstration give fallback labels and tracking settings")
+        fallback = np.asarray(fallback, np.float32)
+        if fallback.shape[0] != n:
+            raise ValueError(f"episode_labels: fallback has {fallback.shape[0]} rows for {n} observations")
+    else:
+        if starts and starts[0] != 0:
+            raise ValueError(f"episode_labels: with a demonstration the first re-plan is at step 0, got {starts[0]}")
+        tracking = dict(dt=demo.dt, tau=demo.tau, zeta_max=demo.zeta_max, v_max=demo.v_max)
     bounds = list(starts) + [n]
-    labels, clipped, replanned = [], 0, 0
+    labels = [fallback[:min(starts[0], n) if starts else n]] if demo is None else []
+    clipped, replanned = 0, 0
     for j, k0 in enumerate(starts):
         k1 = min(bounds[j + 1], n)
         if k1 <= k0:
+            continue
+        if plans[j] is None and demo is None:
+            labels.append(fallback[k0:k1])
             continue
         expert = demo
         if plans[j] is not None:
             zh, vh = plans[j]
             zref = np.concatenate([np.repeat(zh[:1], k0, axis=0), zh])          # (k0 + S + 1, 3): steps < k0 unused
             vref = np.concatenate([np.repeat(vh[:1], k0, axis=0), vh])
-            expert = TrackingExpert(zref, vref, dt=demo.dt, tau=demo.tau, zeta_max=demo.zeta_max, v_max=demo.v_max)
+            expert = TrackingExpert(zref, vref, **tracking)
             replanned += k1 - k0
         ks = np.arange(k0, k1)
         if labeler is None:
-            labels.extend(expert.label(int(k), o) for k, o in zip(ks, obs[k0:k1]))
+            labels.append(np.asarray([expert.label(int(k), o) for k, o in zip(ks, obs[k0:k1])], np.float32))
         else:
             lab = expert.acceleration_label(labeler, task, ks, obs[k0:k1])
-            labels.extend(lab.action.astype(np.float32))
+            labels.append(lab.action.astype(np.float32))
             clipped += int(np.count_nonzero(lab.clipped))
-    return np.asarray(labels, np.float32).reshape(n, -1), clipped, replanned
+    width = labels[0].shape[-1] if labels and labels[0].ndim == 2 else 3
+    return np.concatenate([np.asarray(a, np.float32).reshape(-1, width) for a in labels]), clipped, replanned

@@ -286,7 +286,12 @@ def _distil_stage(model, normalizer, teacher, hp: dict, seed: int, out: Path, en
                  noise_std=float(hp.get("distil_noise_std", 0.0)), batch_size=int(hp.get("bc_batch_size", 1024)),
                  learning_rate=float(hp.get("bc_learning_rate", 3e-4)),
                  weight_decay=float(hp.get("bc_weight_decay", 0.0)), seed=seed, progress=report,
-                 on_iteration=validate)
+                 on_iteration=validate, failure_replans=int(hp.get("distil_failure_replans", 0)),
+                 failure_replan_every=int(hp.get("distil_failure_replan_every", 10)),
+                 failure_weight=int(hp.get("distil_failure_weight", 1)),
+                 tracking_time_s=float(hp.get("dagger_tracking_time_s", 0.1)),
+                 planner_options=hp.get("dagger_planner_options"), workers=int(hp.get("dagger_workers", 1)),
+                 replan_progress=progress)
     close()
     curve = res.as_dict() | {"tasks": {"first_seed": int(seeds[0]), "last_seed": int(seeds[-1]), "n": len(seeds)}}
     (out / "distil_curve.json").write_text(json.dumps(curve, indent=2) + "\n")

@@ -74,3 +74,30 @@ def test_bad_arguments_are_named(accel_env, kwargs, match):
     tasks = args.pop("tasks")
     with pytest.raises(ValueError, match=match):
         distil(model, ObsNormalizer.identity(dim), LinearTeacher(dim), accel_env, tasks, **args)
+
+
+def test_a_failing_student_is_relabelled_by_fresh_plans_before_its_failure(accel_env):
+    """A student that always pushes every carriage back (action -1) loses task 9060 to an unreachable pose
+    on its 70th step (index 69); round 1 re-plans from steps 29 and 49, and the re-planned steps enter the aggregate
+    ``failure_weight`` times with labels other than the teacher's."""
+    pytest.importorskip("casadi")
+    import torch
+
+    dim = accel_env.observation_space.shape[0]
+    teacher = LinearTeacher(dim)
+    model = PPO("MlpPolicy", accel_env, seed=0, device="cpu", policy_kwargs=dict(net_arch=[8]))
+    with torch.no_grad():
+        model.policy.action_net.weight.zero_()
+        model.policy.action_net.bias.fill_(-5.0)
+    task = ("random", 9060)
+    res = distil(model, ObsNormalizer.identity(dim), teacher, accel_env, [task], iterations=2, epochs=1, beta=0.0,
+                 batch_size=64, learning_rate=1e-12, seed=0, failure_replans=2, failure_replan_every=20,
+                 failure_weight=3)
+    assert res.beta == [1.0, 0.0]
+    assert res.failed == [0, 1] and res.replans == [0, 2] and res.replans_failed[1] < 2
+    n = 70                                        # steps 0..69 of the failing episode
+    first = 29 if res.replans_failed[1] == 0 else 49
+    assert res.replanned[1] == n - first
+    assert res.added[1] == n + 2 * (n - first)
+    with pytest.raises(ValueError, match="failure_weight"):
+        distil(model, ObsNormalizer.identity(dim), teacher, accel_env, [task], failure_weight=0)

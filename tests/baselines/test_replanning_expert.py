@@ -84,3 +84,39 @@ def test_a_dagger_round_with_the_replanning_labeller_on_two_tasks(accel_env, dem
         dagger(model, norm, tr, accel_env, iterations=1, expert="oracle")
     with pytest.raises(ValueError, match="replan_every"):
         dagger(model, norm, tr, accel_env, iterations=1, expert="replan", replan_every=0)
+
+
+def test_fallback_labels_keep_the_steps_without_a_fresh_plan(accel_env, demos):
+    """Without a demonstration (a distillation's teacher): the given labels stay before the first re-plan
+    and after one that found no plan; a fresh plan's steps get the same labels as with a demonstration."""
+    base = accel_env.unwrapped
+    p = base.robot.params
+    obs, _ = accel_env.reset(seed=0, options={"task": "random", "task_seed": TASKS[0]})
+    ep_obs = []
+    for _ in range(40):
+        ep_obs.append(obs)
+        obs, *_ = accel_env.step(np.array([0.6, -0.6, 0.3], np.float32))
+    k, zeta, zetadot = visited_state(accel_env)
+    (plan,) = replan_task(ReplanSpec("random", TASKS[0], p, base.dt, ((k, tuple(zeta), tuple(zetadot)),)))
+    assert plan is not None
+    for _ in range(10):
+        ep_obs.append(obs)
+        obs, *_ = accel_env.step(np.array([0.6, -0.6, 0.3], np.float32))
+    ep_obs = np.asarray(ep_obs)
+    fallback = np.random.default_rng(0).uniform(-1, 1, (len(ep_obs), 3)).astype(np.float32)
+    labeler = AccelerationLabeler(p, base.dt)
+    tracking = dict(dt=base.dt, tau=0.1, zeta_max=p.zeta_max, v_max=p.zeta_speed_limit)
+    labels, _, replanned = episode_labels(None, [30, k, 45], [None, plan, None], ep_obs, labeler=labeler,
+                                          task=base.task, fallback=fallback, tracking=tracking)
+    assert labels.shape == (50, 3) and replanned == 5
+    np.testing.assert_array_equal(labels[:k], fallback[:k])
+    np.testing.assert_array_equal(labels[45:], fallback[45:])
+    assert np.abs(labels[k:45] - fallback[k:45]).max() > 1e-3
+    demo = tracking_experts(_transitions(demos[:1]), dt=base.dt, tau=0.1, zeta_max=p.zeta_max,
+                            v_max=p.zeta_speed_limit, action_mode="acceleration")[("random", TASKS[0])]
+    with_demo, *_ = episode_labels(demo, [0, k], [None, plan], ep_obs[:45], labeler=labeler, task=base.task)
+    np.testing.assert_array_equal(labels[k:45], with_demo[k:45])
+    with pytest.raises(ValueError, match="fallback"):
+        episode_labels(None, [k], [plan], ep_obs, labeler=labeler, task=base.task)
+    with pytest.raises(ValueError, match="step 0"):
+        episode_labels(demo, [k], [plan], ep_obs, labeler=labeler, task=base.task)
