@@ -36,8 +36,7 @@ from .acceleration_labels import AccelerationLabeler
 from .actors import NumpyActor
 from .behaviour_cloning import behaviour_cloning
 from .normalization import ObsNormalizer
-from .parallel import fan_out
-from .replanning_expert import ReplanSpec, episode_labels, replan_task, visited_state
+from .replanning_expert import episode_labels, replan_episodes, visited_state
 from .sb3_policy import SavedPolicy
 from .tracking_expert import TrackingExpert
 
@@ -184,11 +183,9 @@ def dagger(model, normalizer: ObsNormalizer, transitions, env, *, iterations: in
             episodes.append((task_id, task_seed, demo, base.task, np.asarray(ep_obs), visited))
         plans = [[None] for _ in episodes]
         if expert == "replan":
-            opts = tuple(sorted((planner_options or {}).items()))
-            specs = [ReplanSpec(tid, ts, p, base.dt, tuple((k, tuple(z), tuple(zd)) for k, z, zd in vis),
-                                options=opts) for tid, ts, _, _, _, vis in episodes]
-            plans = fan_out(replan_task, specs, workers=workers, ray_address=ray_address, progress=replan_progress,
-                            desc=f"re-plans, round {it + 1}")
+            plans = replan_episodes([(tid, ts, vis) for tid, ts, _, _, _, vis in episodes], p, base.dt,
+                                    planner_options=planner_options, workers=workers, ray_address=ray_address,
+                                    progress=replan_progress, desc=f"re-plans, round {it + 1}")
         new_obs, new_lab, clipped, replanned, asked, failed = [], [], 0, 0, 0, 0
         for (_, _, demo, task, ep_obs, visited), ep_plans in zip(episodes, plans):
             starts = [v[0] for v in visited] if expert == "replan" else [0]

@@ -20,7 +20,7 @@ an episode that the env terminated (a pose out of reach, the stroke left) is re-
 tracking that fresh plan instead of by the teacher (the teacher keeps the steps where no certified plan
 exists), and those steps enter the aggregate ``failure_weight`` times. The teacher's labels are the
 student's target everywhere else, so the re-plans only correct it where it fails. The re-plans of a round
-are spread by :func:`baselines.parallel.fan_out`.
+are spread by :func:`~baselines.replanning_expert.replan_episodes` (``fan_out``).
 """
 
 from __future__ import annotations
@@ -33,8 +33,7 @@ from .acceleration_labels import AccelerationLabeler
 from .actors import NumpyActor
 from .dagger import refit_round
 from .normalization import ObsNormalizer
-from .parallel import fan_out
-from .replanning_expert import ReplanSpec, episode_labels, replan_task, visited_state
+from .replanning_expert import episode_labels, replan_episodes, visited_state
 from .sb3_policy import SavedPolicy
 
 __all__ = ["DistillationResult", "distil"]
@@ -173,11 +172,9 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
             new_lab.append(labels)
         asked = lost = replanned = 0
         if failures:
-            opts = tuple(sorted((planner_options or {}).items()))
-            specs = [ReplanSpec(tid, ts, p, base.dt, tuple((k, tuple(z), tuple(zd)) for k, z, zd in vis),
-                                options=opts) for _, tid, ts, _, vis in failures]
-            plans = fan_out(replan_task, specs, workers=workers, ray_address=ray_address, progress=replan_progress,
-                            desc=f"re-plans where the student failed, round {it}")
+            plans = replan_episodes([(tid, ts, vis) for _, tid, ts, _, vis in failures], p, base.dt,
+                                    planner_options=planner_options, workers=workers, ray_address=ray_address,
+                                    progress=replan_progress, desc=f"re-plans where the student failed, round {it}")
             for (j, _, _, task, vis), ep_plans in zip(failures, plans):
                 starts = [v[0] for v in vis]
                 lab, _, r = episode_labels(None, starts, ep_plans, new_obs[j], labeler=labeler, task=task,

@@ -11,7 +11,8 @@ action at that state). Where no certified plan exists from a visited state (the 
 of the path has no feasible motion) the steps keep the demonstration's label, and the round counts them.
 
 The re-plans of a round are independent: :func:`replan_task` takes one task's visited states (a picklable
-:class:`ReplanSpec`) and :func:`baselines.parallel.fan_out` spreads the tasks over processes or Ray.
+:class:`ReplanSpec`) and :func:`replan_episodes` spreads the tasks over processes or Ray
+(:func:`baselines.parallel.fan_out`).
 """
 
 from __future__ import annotations
@@ -26,9 +27,10 @@ from pkm_env.errors import InvalidInputError, UnreachableError
 from pkm_env.execution import State, step_ends
 from pkm_env.tasks import make_task
 
+from .parallel import fan_out
 from .tracking_expert import TrackingExpert
 
-__all__ = ["ReplanSpec", "replan_task", "episode_labels", "visited_state"]
+__all__ = ["ReplanSpec", "replan_task", "replan_episodes", "episode_labels", "visited_state"]
 
 
 @dataclass(frozen=True)
@@ -70,6 +72,20 @@ def replan_task(spec: ReplanSpec) -> list:
             continue
         out.append(step_ends(plan.start.zeta, plan.start.zetadot, plan.actions.astype(np.float64) * v_max, spec.dt))
     return out
+
+
+def replan_episodes(episodes, robot_params, dt: float, *, planner_options=None, workers: int = 1,
+                    ray_address: str | None = None, progress: bool = False, desc: str = "re-plans") -> list:
+    """Per episode, :func:`replan_task`'s plans from its visited states, the episodes spread by ``fan_out``.
+
+    ``episodes``: ``[(task_id, task_seed, visited), ...]`` with ``visited`` the ``(k, zeta, zetadot)`` of
+    :func:`visited_state`; ``planner_options``: ``optimal``'s keyword options (a dict or None); ``workers``,
+    ``ray_address``, ``progress``, ``desc``: :func:`baselines.parallel.fan_out`'s.
+    """
+    opts = tuple(sorted((planner_options or {}).items()))
+    specs = [ReplanSpec(tid, ts, robot_params, dt, tuple((k, tuple(z), tuple(zd)) for k, z, zd in visited),
+                        options=opts) for tid, ts, visited in episodes]
+    return fan_out(replan_task, specs, workers=workers, ray_address=ray_address, progress=progress, desc=desc)
 
 
 def visited_state(env) -> tuple:
@@ -128,5 +144,4 @@ def episode_labels(demo: TrackingExpert | None, starts: list, plans: list, obs, 
             lab = expert.acceleration_label(labeler, task, ks, obs[k0:k1])
             labels.append(lab.action.astype(np.float32))
             clipped += int(np.count_nonzero(lab.clipped))
-    width = labels[0].shape[-1] if labels and labels[0].ndim == 2 else 3
-    return np.concatenate([np.asarray(a, np.float32).reshape(-1, width) for a in labels]), clipped, replanned
+    return np.concatenate(labels), clipped, replanned
