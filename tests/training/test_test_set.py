@@ -28,6 +28,7 @@ def test_the_test_suite_is_1000_fresh_random_seeds():
     assert suite_tasks("test", 3) == [("random", 20000), ("random", 20001), ("random", 20002)]
 
 
+
 @pytest.mark.parametrize("k, n", [(0, 10), (3, 10), (934, 1000), (990, 1000), (1000, 1000)])
 def test_wilson_interval_equals_scipy(k, n):
     ci = stats.binomtest(k, n).proportion_ci(confidence_level=0.95, method="wilson")
@@ -99,7 +100,7 @@ def test_readme_test_set_paragraph_quotes_the_files():
     para = results_paragraph("On 1000 further random tasks")
     pairs = list(re.finditer(r"`(?P<name>[a-z0-9-]+)`[^`%]*?(?P<succ>\d+\.\d) % / (?P<rig>0\.\d{3})", para))
     res = test_set.load_results()
-    assert {"optimal", "distil-accel-ensemble"} <= {m["name"] for m in pairs}
+    assert {"optimal", "distil-accel-replan"} <= {m["name"] for m in pairs}
     for m in pairs:
         r = res[m["name"]]
         assert m["succ"] == f"{100 * r['success'].mean():.1f}", m["name"]
@@ -132,7 +133,7 @@ def test_a_filtered_row_shows_its_override_rate(tmp_path):
 
 @pytest.mark.parametrize("spec, group", [
     ("optimal", "planner"), ("fallback:hold", "filter"), ("shield:hold", "filter"),
-    ("fallback:training/zoo/ppo-accel-minrig", "learned+filter"), ("training/zoo/distil-accel-ensemble", "learned"),
+    ("fallback:training/zoo/ppo-accel-minrig", "learned+filter"), ("training/zoo/distil-accel-replan", "learned"),
     ("training/zoo/ppo-accel-minrig-fallback-optimal", "learned+filter")])
 def test_rows_are_grouped_as_the_report_groups_them(spec, group):
     assert test_set._group(spec) == group

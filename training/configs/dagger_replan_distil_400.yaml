@@ -7,6 +7,8 @@
 # and the steps until the next re-plan are labelled by tracking that fresh plan. best/ is chosen on all 100
 # validation tasks after each round (round 0: after the cloning).
 # pkm demos --expert optimal --task random --episodes 400 --seed 1 --only-feasible --action-mode acceleration --observation horizon --option tracking_time_s=0.1 --workers 2 --out runs/data/optimal26-accel-horizon-400
+# training/zoo/distil-accel-ensemble was retired when distil-accel-replan replaced it (2026-12-25):
+# git checkout 358ef80 -- training/zoo/distil-accel-ensemble restores it.
 # pkm train --algo bc --config training/configs/dagger_replan_distil_400.yaml --seed 0 --threads 2 --out runs/dagger-replan-distil-400
 pkm_env/Redundant3PRRR-v0:
   dataset: runs/data/optimal26-accel-horizon-400

@@ -7,6 +7,8 @@
 # same env (acceleration mode, force_margin 0.1, the "horizon" observation set), then 2 DAgger rounds in which
 # every 25th visited state is re-planned with it. About 25 minutes on the 2-core machine.
 # pkm demos --expert optimal --task random --episodes 400 --seed 1 --only-feasible --action-mode acceleration --observation horizon --force-margin 0.1 --option tracking_time_s=0.1 --option rho_effort=0.89 --workers 2 --out runs/data/optimal89-accel-horizon-m10-400
+# training/zoo/distil-accel-ensemble was retired when distil-accel-replan replaced it (2026-12-25):
+# git checkout 358ef80 -- training/zoo/distil-accel-ensemble restores it.
 # pkm train --algo bc --config training/configs/dagger_replan_margin.yaml --seed 0 --threads 2 --out runs/dagger-replan-margin
 pkm_env/Redundant3PRRR-v0:
   dataset: runs/data/optimal89-accel-horizon-m10-400

@@ -10,6 +10,8 @@
 # planner on 400 training tasks in the acceleration mode and the "horizon" observation set, then 2 DAgger rounds
 # in which every 25th visited state is re-planned with it. About 20 minutes on the 2-core machine.
 # pkm demos --expert optimal --task random --episodes 400 --seed 1 --only-feasible --action-mode acceleration --observation horizon --option tracking_time_s=0.1 --option rho_effort=0.89 --workers 2 --out runs/data/optimal89-accel-horizon-400
+# training/zoo/distil-accel-ensemble was retired when distil-accel-replan replaced it (2026-12-25):
+# git checkout 358ef80 -- training/zoo/distil-accel-ensemble restores it.
 # pkm train --algo bc --config training/configs/dagger_replan_robust.yaml --seed 0 --threads 2 --out runs/dagger-replan-robust
 pkm_env/Redundant3PRRR-v0:
   dataset: runs/data/optimal89-accel-horizon-400

@@ -6,6 +6,8 @@
 # Round 0 rolls out the teacher, rounds 1-5 the student mixed with the teacher with probability 0.5 ** round,
 # all with DART noise 0.03 on the executed actions; every visited state is labelled with the teacher's action.
 # The student starts from the ensemble's member ppo-accel-optimal-horizon-3000 (its weights and normaliser).
+# Shipped as training/zoo/distil-accel-ensemble, retired when distil-accel-replan replaced it (2026-12-25):
+# git checkout 358ef80 -- training/zoo/distil-accel-ensemble restores it.
 # pkm train --algo distil --config training/configs/distil_accel_ensemble_long.yaml --seed 0 --threads 2 --out runs/distil-accel-ensemble-long
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: training/zoo/ensemble-accel-optimal-horizon

@@ -2,6 +2,8 @@
 # distil_accel_ensemble_long.yaml's DAgger distillation with training/zoo/distil-accel-ensemble (one 256x256
 # network) as the teacher, into a 128x128 network from scratch (a quarter of the second layer's weights), on
 # the same 4800 training tasks (seeds 1-4800); 6 rounds of 5 epochs (one more a round than from a member).
+# training/zoo/distil-accel-ensemble was retired when distil-accel-replan replaced it (2026-12-25):
+# git checkout 358ef80 -- training/zoo/distil-accel-ensemble restores it.
 # pkm train --algo distil --config training/configs/distil_accel_small.yaml --seed 0 --threads 1 --out runs/distil-accel-small
 # Shipped in commit 29ed648 and retired in the next (the zoo holds at most 8 folders): docs/history.md, "A smaller network".
 pkm_env/Redundant3PRRR-v0:

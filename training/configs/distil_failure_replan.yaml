@@ -4,8 +4,10 @@
 # states, 0.15 s apart, the last 0.15 s before the terminating step, and the steps from each re-plan on are
 # labelled by tracking the fresh plan (baselines/distillation.py, `failure_replans`), 10 copies of them in the
 # aggregate. Round 0 rolls out the teacher (its states, its labels), rounds 1-2 the student alone (beta 0).
-# Shipped as distil-accel-replan in commit d2d1ce5 and retired in the next (the zoo holds at most 8 folders):
-# git checkout d2d1ce5 -- training/zoo/distil-accel-replan restores it.
+# Shipped as training/zoo/distil-accel-replan (in commit d2d1ce5, retired in the next, back in the zoo in place
+# of distil-accel-ensemble since 2026-12-25).
+# training/zoo/distil-accel-ensemble was retired when distil-accel-replan replaced it (2026-12-25):
+# git checkout 358ef80 -- training/zoo/distil-accel-ensemble restores it.
 # pkm train --algo distil --config training/configs/distil_failure_replan.yaml --seed 0 --threads 2 --out runs/distil-failure-replan
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: training/zoo/ensemble-accel-optimal-horizon

@@ -2,6 +2,8 @@
 # PPO fine-tuning of training/zoo/distil-accel-ensemble (the ensemble distilled into one network) with the reward
 # and the PPO settings of dagger_accel_optimal_horizon_4800.yaml's PPO stage (which gave the 3000-task network its
 # validation best at 0.5 M steps); best/ chosen on all 100 validation tasks, round 0 being the distilled network.
+# training/zoo/distil-accel-ensemble was retired when distil-accel-replan replaced it (2026-12-25):
+# git checkout 358ef80 -- training/zoo/distil-accel-ensemble restores it.
 # pkm train --algo ppo --config training/configs/ppo_distil_accel_ensemble.yaml --seed 0 --threads 2 --out runs/ppo-distil-accel-ensemble
 pkm_env/Redundant3PRRR-v0:
   init_policy: training/zoo/distil-accel-ensemble

@@ -3,6 +3,8 @@
 # terminations; otherwise ppo_distil_accel_ensemble.yaml. Tried on 2026-12-24, not shipped: validation fell at every
 # checkpoint (docs/learning.md, "A longer horizon"). best/ chosen on all 100 validation tasks, round 0
 # being the distilled network.
+# training/zoo/distil-accel-ensemble was retired when distil-accel-replan replaced it (2026-12-25):
+# git checkout 358ef80 -- training/zoo/distil-accel-ensemble restores it.
 # pkm train --algo ppo --config training/configs/ppo_distil_accel_reach.yaml --seed 0 --threads 2 --out runs/ppo-distil-accel-reach
 pkm_env/Redundant3PRRR-v0:
   init_policy: training/zoo/distil-accel-ensemble

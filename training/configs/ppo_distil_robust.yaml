@@ -4,6 +4,8 @@
 # pkm_env.model_error: every group +-10 %; the controller's side, i.e. the acceleration mode's interval, keeps the
 # nominal model), with the PPO settings of ppo_distil_accel_ensemble.yaml; single envs (the vector env has no model
 # error). best/ is chosen on the 100 validation tasks run on sampled robots (their seeds from the task seed).
+# training/zoo/distil-accel-ensemble was retired when distil-accel-replan replaced it (2026-12-25):
+# git checkout 358ef80 -- training/zoo/distil-accel-ensemble restores it.
 # pkm train --algo ppo --config training/configs/ppo_distil_robust.yaml --seed 0 --threads 2 --out runs/ppo-distil-robust
 pkm_env/Redundant3PRRR-v0:
   init_policy: training/zoo/distil-accel-ensemble
