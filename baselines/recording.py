@@ -16,7 +16,7 @@ import numpy as np
 from pkm_env.envs import register_envs
 from pkm_env.envs.action_modes import check_action_mode
 from pkm_env.errors import InvalidInputError
-from pkm_env.tasks import HELDOUT_SEEDS, TASK_IDS, make_task
+from pkm_env.tasks import HELDOUT_SEEDS, TASK_IDS, TEST_SEEDS, VALIDATION_EXTRA_SEEDS, VALIDATION_SEEDS, make_task
 from planners import get_planner
 
 from . import rollout  # rollout.run_episode looked up per call (a test interrupts it there)
@@ -28,10 +28,10 @@ from .policies import prepare_output_dir
 
 __all__ = ["record_demonstrations", "demonstration_task", "training_seeds", "reserved_seeds", "PARTIAL_DIR"]
 
-#: random-task seeds that demonstrations never use: the held-out and the validation tasks
+#: random-task seeds that demonstrations never use: the held-out, validation and test tasks
 def reserved_seeds() -> set:
-    """Seeds of held-out (10000-10099) and validation (9000-9099) tasks, excluded from demonstrations."""
-    return set(HELDOUT_SEEDS) | set(range(9000, 9100))
+    """The seeds demonstrations skip: held-out 10000-10099, validation 9000-9099 and 30000-30899, test 20000-20999."""
+    return set(HELDOUT_SEEDS) | set(VALIDATION_SEEDS) | set(VALIDATION_EXTRA_SEEDS) | set(TEST_SEEDS)
 
 
 def training_seeds(first: int, n: int) -> list:

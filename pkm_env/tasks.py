@@ -31,20 +31,27 @@ from .task_rule import (
     rule_constants,
 )
 
-__all__ = ["TASK_IDS", "HELDOUT_SEEDS", "VALIDATION_SEEDS", "TEST_SEEDS", "Task", "make_task", "quintic",
-           "rigidity_grid", "branch_start", "zeta_grid", "draw_random_candidate", "reference_random_task",
-           "rule_constants"]
+__all__ = ["TASK_IDS", "HELDOUT_SEEDS", "VALIDATION_SEEDS", "VALIDATION_EXTRA_SEEDS", "TEST_SEEDS", "Task",
+           "make_task", "quintic", "rigidity_grid", "branch_start", "zeta_grid", "draw_random_candidate",
+           "reference_random_task", "rule_constants"]
 
 TASK_IDS = ("rotate-singular", "line-singular", "random")
 #: seeds of the held-out ``random`` tasks; training never draws from this range
 HELDOUT_SEEDS = range(10000, 10100)
 #: seeds of the validation ``random`` tasks (evaluated during training, never trained on)
 VALIDATION_SEEDS = range(9000, 9100)
+#: 900 more validation seeds, after :data:`VALIDATION_SEEDS` in the ``validation`` suite when more than 100 tasks
+#: are asked for (``eval_episodes``, ``--n``): at 99-100 % success one task of 100 is one point, too coarse to
+#: select among the best networks. Treated as :data:`TEST_SEEDS` are: demonstrations skip them, distillation
+#: refuses them, training's uniform draw over ~2^31 seeds is not changed for them.
+VALIDATION_EXTRA_SEEDS = range(30000, 30900)
 #: seeds of the large test set (1000 ``random`` tasks, ``python -m training.evaluate POLICY --suite test``): a
 #: tighter estimate than the 100 held-out tasks, for reports only (never selection). Not excluded from
 #: training's uniform draw over ~2^31 seeds (keeping the draws of existing seeds unchanged), which reaches
-#: one of these seeds with probability ~1000 / 2^31 per episode (~0.05 tasks in 100,000 episodes); the task
-#: bank, task pools, demonstrations and DAgger / distillation seeds are all below 5000.
+#: one of these seeds with probability ~1000 / 2^31 per episode (~0.05 tasks in 100,000 episodes); the default
+#: task bank and the shipped task pools, demonstrations and DAgger / distillation seeds are all below 20000, and
+#: demonstrations (``baselines.recording.reserved_seeds``) and distillation seeds (``pkm train --algo distil``)
+#: refuse or skip these.
 TEST_SEEDS = range(20000, 21000)
 
 def rigidity_grid(params: RobotParams, X, zeta, *, mask_stroke: bool = True):

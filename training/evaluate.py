@@ -36,7 +36,7 @@ from pkm_env.envs.action_modes import check_force_margin
 from pkm_env.envs.realism import REALISM_KWARGS
 from pkm_env.errors import InvalidInputError
 from pkm_env.scores import score_motion
-from pkm_env.tasks import HELDOUT_SEEDS, TEST_SEEDS, VALIDATION_SEEDS
+from pkm_env.tasks import HELDOUT_SEEDS, TEST_SEEDS, VALIDATION_EXTRA_SEEDS, VALIDATION_SEEDS
 
 __all__ = ["SUITES", "suite_tasks", "make_eval_env", "filter_counts", "evaluate_task", "evaluate_policy",
            "evaluate_suite", "evaluation_task", "summarise", "resolve_policy", "policy_env_kwargs",
@@ -51,15 +51,20 @@ ROBUST_TASKS, ROBUST_ROBOTS, ROBUST_MODEL_ERROR = 200, 5, 0.1
 def suite_tasks(suite: str, n: int | None = None, *, robots: int = ROBUST_ROBOTS) -> list:
     """``[(task_id, seed), ...]`` of a suite (the first ``n`` random tasks if ``n`` is given).
 
-    ``robust``: ``[(task_id, seed, robot_seed), ...]``, the first ``n`` (default 200) test tasks, each with
-    the robot seeds ``0 .. robots - 1`` (task-major).
+    ``validation``: the first ``n`` (default 100, at most 1000) of the validation seeds 9000-9099 followed by
+    30000-30899 (:data:`pkm_env.tasks.VALIDATION_EXTRA_SEEDS`). ``robust``: ``[(task_id, seed, robot_seed),
+    ...]``, the first ``n`` (default 200) test tasks, each with the robot seeds ``0 .. robots - 1`` (task-major).
     """
     bench = [("rotate-singular", None), ("line-singular", None)]
     if suite == "heldout":
         seeds = list(HELDOUT_SEEDS)[:n]
         return [("random", s) for s in seeds] + bench
     if suite == "validation":
-        return [("random", s) for s in list(VALIDATION_SEEDS)[:n]]
+        seeds = list(VALIDATION_SEEDS) + list(VALIDATION_EXTRA_SEEDS)
+        if n is not None and not (isinstance(n, (int, np.integer)) and 1 <= n <= len(seeds)):
+            raise InvalidInputError(f"the validation suite has {len(seeds)} tasks: n (eval_episodes) must be an "
+                                    f"integer in [1, {len(seeds)}], got {n!r}")
+        return [("random", s) for s in seeds[:len(VALIDATION_SEEDS) if n is None else n]]
     if suite == "benchmarks":
         return bench
     if suite == "test":                 # the large test set: random tasks only (the benchmarks are in heldout)

@@ -91,10 +91,12 @@ def test_missing_corrupt_and_mismatched_datasets(tmp_path, env, episodes):
         find_dataset(tmp_path / "ds3")
 
 
-def test_training_seeds_avoid_heldout_and_validation():
+def test_training_seeds_avoid_heldout_validation_and_test():
     seeds = training_seeds(8990, 150)
     assert len(seeds) == 150 and len(set(seeds)) == 150
     assert not set(seeds) & (set(range(10000, 10100)) | set(range(9000, 9100)))
+    assert training_seeds(19998, 4) == [19998, 19999, 21000, 21001]      # the 1000 test seeds are skipped
+    assert training_seeds(29999, 2) == [29999, 30900]                     # and the extra validation seeds
 
 
 def test_pkm_demos_writes_a_dataset_and_refuses_to_overwrite(tmp_path, capsys):

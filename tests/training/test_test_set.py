@@ -28,6 +28,17 @@ def test_the_test_suite_is_1000_fresh_random_seeds():
     assert suite_tasks("test", 3) == [("random", 20000), ("random", 20001), ("random", 20002)]
 
 
+def test_the_validation_suite_is_100_tasks_unless_more_are_asked_for():
+    from pkm_env.errors import InvalidInputError
+
+    assert [s for _, s in suite_tasks("validation")] == list(VALIDATION_SEEDS)          # the default: 100
+    seeds = [s for _, s in suite_tasks("validation", 1000)]
+    assert seeds[:100] == list(VALIDATION_SEEDS) and seeds[100:] == list(range(30000, 30900))
+    assert not set(seeds) & (set(HELDOUT_SEEDS) | set(range(20000, 21000)))
+    for bad in (0, 1001, 2.5):
+        with pytest.raises(InvalidInputError, match=r"n \(eval_episodes\) must be an integer in \[1, 1000\]"):
+            suite_tasks("validation", bad)
+
 
 @pytest.mark.parametrize("k, n", [(0, 10), (3, 10), (934, 1000), (990, 1000), (1000, 1000)])
 def test_wilson_interval_equals_scipy(k, n):
