@@ -51,7 +51,7 @@ ROBUST_TASKS, ROBUST_ROBOTS, ROBUST_MODEL_ERROR = 200, 5, 0.1
 def suite_tasks(suite: str, n: int | None = None, *, robots: int = ROBUST_ROBOTS) -> list:
     """``[(task_id, seed), ...]`` of a suite (the first ``n`` random tasks if ``n`` is given).
 
-    ``validation``: the first ``n`` (default 100, at most 1000) of the validation seeds 9000-9099 followed by
+    ``validation``: the first ``n`` (default 100, 0 to 1000) of the validation seeds 9000-9099 followed by
     30000-30899 (:data:`pkm_env.tasks.VALIDATION_EXTRA_SEEDS`). ``robust``: ``[(task_id, seed, robot_seed),
     ...]``, the first ``n`` (default 200) test tasks, each with the robot seeds ``0 .. robots - 1`` (task-major).
     """
@@ -61,9 +61,9 @@ def suite_tasks(suite: str, n: int | None = None, *, robots: int = ROBUST_ROBOTS
         return [("random", s) for s in seeds] + bench
     if suite == "validation":
         seeds = list(VALIDATION_SEEDS) + list(VALIDATION_EXTRA_SEEDS)
-        if n is not None and not (isinstance(n, (int, np.integer)) and 1 <= n <= len(seeds)):
+        if n is not None and not (isinstance(n, (int, np.integer)) and 0 <= n <= len(seeds)):
             raise InvalidInputError(f"the validation suite has {len(seeds)} tasks: n (eval_episodes) must be an "
-                                    f"integer in [1, {len(seeds)}], got {n!r}")
+                                    f"integer in [0, {len(seeds)}], got {n!r}")
         return [("random", s) for s in seeds[:len(VALIDATION_SEEDS) if n is None else n]]
     if suite == "benchmarks":
         return bench
