@@ -61,7 +61,7 @@ def suite_tasks(suite: str, n: int | None = None, *, robots: int = ROBUST_ROBOTS
         return [("random", s) for s in seeds] + bench
     if suite == "validation":
         seeds = list(VALIDATION_SEEDS) + list(VALIDATION_EXTRA_SEEDS)
-        if n is not None and not (isinstance(n, (int, np.integer)) and 0 <= n <= len(seeds)):
+        if n is not None and (isinstance(n, bool) or not (isinstance(n, (int, np.integer)) and 0 <= n <= len(seeds))):
             raise InvalidInputError(f"the validation suite has {len(seeds)} tasks: n (eval_episodes) must be an "
                                     f"integer in [0, {len(seeds)}], got {n!r}")
         return [("random", s) for s in seeds[:len(VALIDATION_SEEDS) if n is None else n]]

@@ -36,7 +36,7 @@ def test_the_validation_suite_is_100_tasks_unless_more_are_asked_for():
     assert seeds[:100] == list(VALIDATION_SEEDS) and seeds[100:] == list(range(30000, 30900))
     assert not set(seeds) & (set(HELDOUT_SEEDS) | set(range(20000, 21000)))
     assert suite_tasks("validation", 0) == []                    # eval_episodes: 0, no periodic evaluation
-    for bad in (-1, 1001, 2.5):
+    for bad in (-1, 1001, 2.5, True):
         with pytest.raises(InvalidInputError, match=r"n \(eval_episodes\) must be an integer in \[0, 1000\]"):
             suite_tasks("validation", bad)
 
