@@ -138,11 +138,11 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
         new_obs, new_lab, done = [], [], 0
         gap, n_gap = 0.0, 0
         failures, n_terminated = [], 0                  # (index in new_obs, task, its visited re-plan states)
+        replan = failure_replans > 0 and it > 0
         for task_id, task_seed in tasks:
             options = {"task": task_id} | ({"task_seed": int(task_seed)} if task_seed is not None else {})
             obs, _ = env.reset(seed=0, options=options)
             ep_obs, visited = [], []
-            replan = failure_replans > 0 and it > 0
             while True:
                 ep_obs.append(obs)
                 if replan:

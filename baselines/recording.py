@@ -16,7 +16,7 @@ import numpy as np
 from pkm_env.envs import register_envs
 from pkm_env.envs.action_modes import check_action_mode
 from pkm_env.errors import InvalidInputError
-from pkm_env.tasks import HELDOUT_SEEDS, TASK_IDS, TEST_SEEDS, VALIDATION_EXTRA_SEEDS, VALIDATION_SEEDS, make_task
+from pkm_env.tasks import NEVER_TRAINED_SEEDS, TASK_IDS, make_task
 from planners import get_planner
 
 from . import rollout  # rollout.run_episode looked up per call (a test interrupts it there)
@@ -31,7 +31,7 @@ __all__ = ["record_demonstrations", "demonstration_task", "training_seeds", "res
 #: random-task seeds that demonstrations never use: the held-out, validation and test tasks
 def reserved_seeds() -> set:
     """The seeds demonstrations skip: held-out 10000-10099, validation 9000-9099 and 30000-30899, test 20000-20999."""
-    return set(HELDOUT_SEEDS) | set(VALIDATION_SEEDS) | set(VALIDATION_EXTRA_SEEDS) | set(TEST_SEEDS)
+    return set().union(*(r for _, r in NEVER_TRAINED_SEEDS))
 
 
 def training_seeds(first: int, n: int) -> list:

@@ -31,7 +31,8 @@ from .task_rule import (
     rule_constants,
 )
 
-__all__ = ["TASK_IDS", "HELDOUT_SEEDS", "VALIDATION_SEEDS", "VALIDATION_EXTRA_SEEDS", "TEST_SEEDS", "Task",
+__all__ = ["TASK_IDS", "HELDOUT_SEEDS", "VALIDATION_SEEDS", "VALIDATION_EXTRA_SEEDS", "TEST_SEEDS",
+           "NEVER_TRAINED_SEEDS", "Task",
            "make_task", "quintic", "rigidity_grid", "branch_start", "zeta_grid", "draw_random_candidate",
            "reference_random_task", "rule_constants"]
 
@@ -53,6 +54,11 @@ VALIDATION_EXTRA_SEEDS = range(30000, 30900)
 #: demonstrations (``baselines.recording.reserved_seeds``) and distillation seeds (``pkm train --algo distil``)
 #: refuse or skip these.
 TEST_SEEDS = range(20000, 21000)
+#: every seed range that training never uses, each with its name: demonstrations skip them
+#: (``baselines.recording.reserved_seeds``), distillation refuses a task range that reaches one
+#: (``training.train``); the task bank's index skips the first two (``pkm_env.task_bank.EXCLUDED_SEEDS``)
+NEVER_TRAINED_SEEDS = (("validation", VALIDATION_SEEDS), ("held-out", HELDOUT_SEEDS), ("test", TEST_SEEDS),
+                       ("validation", VALIDATION_EXTRA_SEEDS))
 
 def rigidity_grid(params: RobotParams, X, zeta, *, mask_stroke: bool = True):
     """kappa_inv and the sign of det(A_hat) for every pair of poses and zeta, unreachable ones masked.

@@ -32,7 +32,7 @@ from pkm_env.envs.action_modes import check_force_margin
 from pkm_env.envs.realism import REALISM_KWARGS
 from pkm_env.errors import InvalidInputError
 from pkm_env.task_bank import training_index, training_seeds
-from pkm_env.tasks import TEST_SEEDS, VALIDATION_EXTRA_SEEDS
+from pkm_env.tasks import NEVER_TRAINED_SEEDS
 
 from .config import ENV_ID, OUR_KEYS, load_config
 from .init_policy import load_init_policy, load_teacher
@@ -265,15 +265,16 @@ def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwa
 def _distil_seeds(hp: dict) -> np.ndarray:
     """The ``distil_tasks`` training seeds from ``distil_first_seed`` on (validation and held-out seeds skipped).
 
-    A range reaching the test seeds or the extra validation seeds is refused.
+    A range reaching a range of :data:`pkm_env.tasks.NEVER_TRAINED_SEEDS` (the test seeds, the extra validation
+    seeds: the bank's index skips only the others) is refused.
     """
     n_tasks, first = int(hp.get("distil_tasks", 1000)), int(hp.get("distil_first_seed", 1))
     if n_tasks < 1 or training_index(first) < 0:
         raise InvalidInputError(f"distil_tasks must be >= 1 and distil_first_seed a training seed (>= 0, outside "
                                 f"the validation and held-out ranges), got {n_tasks} and {first}")
     seeds = training_seeds(np.arange(n_tasks) + training_index(first))
-    for name, r in (("test", TEST_SEEDS), ("validation", VALIDATION_EXTRA_SEEDS)):
-        if seeds[-1] >= r.start and seeds[0] < r.stop:
+    for name, r in NEVER_TRAINED_SEEDS:
+        if np.any((seeds >= r.start) & (seeds < r.stop)):
             raise InvalidInputError(f"distil_first_seed {first} and distil_tasks {n_tasks} reach seed "
                                     f"{int(seeds[-1])}: the {name} seeds {r.start}-{r.stop - 1} are never trained "
                                     f"on; end below {r.start} or start above {r.stop - 1}")
