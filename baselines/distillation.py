@@ -18,8 +18,10 @@ an episode that the env terminated (a pose out of reach, the stroke left) is re-
 (:mod:`baselines.replanning_expert`) from ``failure_replans`` of its visited states, every
 ``failure_replan_every`` steps before the terminating step; the steps from each re-plan on are labelled by
 tracking that fresh plan instead of by the teacher (the teacher keeps the steps where no certified plan
-exists), and those steps enter the aggregate ``failure_weight`` times. The teacher's labels are the
-student's target everywhere else, so the re-plans only correct it where it fails. The re-plans of a round
+exists), and those steps enter the aggregate ``failure_weight`` times. With ``failure_effort`` an episode that
+reaches the end of the path but exceeds an effort limit on the way (a step's peak effort ratio above
+:data:`~pkm_env.limits.LIMIT_FACTOR`) is re-planned the same way, before its first such step. The teacher's
+labels are the student's target everywhere else, so the re-plans only correct it where it fails. The re-plans of a round
 are spread by :func:`~baselines.replanning_expert.replan_episodes` (``fan_out``).
 """
 
@@ -28,6 +30,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from pkm_env.limits import LIMIT_FACTOR
 
 from .acceleration_labels import AccelerationLabeler
 from .actors import NumpyActor
@@ -47,7 +51,9 @@ class DistillationResult:
     of the path; ``added``: transitions; ``train_loss``, ``validation_loss``: the refit's mean squared action
     errors (actions in [-1, 1]); ``gap_before``: the mean squared gap between the student's and the teacher's
     actions on the round's new states before the refit (how far the student acted from its teacher where it
-    went).
+    went). With failure re-plans: ``failed``, the episodes the env terminated; ``effort_failed``, the completed
+    ones over an effort limit that were re-planned (``failure_effort``); ``replans``, ``replans_failed``: the
+    re-plans asked and those without a certified plan; ``replanned``: the steps labelled by a fresh plan.
     """
 
     beta: list = field(default_factory=list)
@@ -58,6 +64,7 @@ class DistillationResult:
     validation_loss: list = field(default_factory=list)
     failed: list = field(default_factory=list)
     replans: list = field(default_factory=list)
+    effort_failed: list = field(default_factory=list)
     replans_failed: list = field(default_factory=list)
     replanned: list = field(default_factory=list)
     noise_std: float = 0.0
@@ -66,8 +73,8 @@ class DistillationResult:
         """JSON-friendly copy."""
         return {"beta": self.beta, "completed": self.completed, "added": self.added, "gap_before": self.gap_before,
                 "train_loss": self.train_loss, "validation_loss": self.validation_loss, "failed": self.failed,
-                "replans": self.replans, "replans_failed": self.replans_failed, "replanned": self.replanned,
-                "noise_std": self.noise_std}
+                "effort_failed": self.effort_failed, "replans": self.replans, "replans_failed": self.replans_failed,
+                "replanned": self.replanned, "noise_std": self.noise_std}
 
 
 def _check(name: str, value, low: float, high: float) -> float:
@@ -82,7 +89,7 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
            weight_decay: float = 0.0, seed: int = 0, progress=None, on_iteration=None, failure_replans: int = 0,
            failure_replan_every: int = 10, failure_weight: int = 1, tracking_time_s: float = 0.1,
            planner_options=None, workers: int = 1, ray_address: str | None = None,
-           replan_progress: bool = False) -> DistillationResult:
+           replan_progress: bool = False, failure_effort: bool = False) -> DistillationResult:
     """Run ``iterations`` distillation rounds (see the module docstring), refitting ``model`` in place.
 
     Parameters
@@ -104,6 +111,9 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
         Re-plans per terminated episode of rounds >= 1 (0: none), the steps between them (the last one
         that many steps before the terminating step) and the copies of the re-planned steps in the
         aggregate (see the module docstring).
+    failure_effort : bool
+        Also re-plan (``failure_replans`` > 0) the completed episodes that exceed an effort limit, from
+        before their first step over it.
     tracking_time_s : float
         [s] time constant of the tracking law around a fresh plan (> the env's dt).
     planner_options, workers, ray_address, replan_progress :
@@ -118,6 +128,8 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
                                ("failure_replan_every", failure_replan_every, 1)):
         if not (isinstance(value, (int, np.integer)) and value >= least):
             raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+    if not isinstance(failure_effort, (bool, np.bool_)):
+        raise ValueError(f"failure_effort must be True or False, got {failure_effort!r}")
     tasks = list(tasks)
     if not tasks:
         raise ValueError("tasks is empty: distillation needs training tasks [(task_id, task_seed), ...]")
@@ -137,12 +149,12 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
         p_teacher = 1.0 if it == 0 else beta ** it
         new_obs, new_lab, done = [], [], 0
         gap, n_gap = 0.0, 0
-        failures, n_terminated = [], 0                  # (index in new_obs, task, its visited re-plan states)
+        failures, n_terminated, n_effort = [], 0, 0     # (index in new_obs, task, its visited re-plan states)
         replan = failure_replans > 0 and it > 0
         for task_id, task_seed in tasks:
             options = {"task": task_id} | ({"task_seed": int(task_seed)} if task_seed is not None else {})
             obs, _ = env.reset(seed=0, options=options)
-            ep_obs, visited = [], []
+            ep_obs, visited, first_over = [], [], None
             while True:
                 ep_obs.append(obs)
                 if replan:
@@ -153,7 +165,10 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
                     act = student.predict(obs)[0]
                 if noise_std > 0:
                     act = np.clip(act + rng.normal(0.0, noise_std, size=act.shape), low, high).astype(np.float32)
-                obs, _, terminated, truncated, _ = env.step(act)
+                obs, _, terminated, truncated, info = env.step(act)
+                if (replan and failure_effort and first_over is None
+                        and info["peak_effort_ratio"] > LIMIT_FACTOR):
+                    first_over = len(ep_obs) - 1         # the first step over an effort limit
                 if terminated or truncated:
                     done += int(truncated and not terminated)
                     break
@@ -161,9 +176,14 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
             labels = np.asarray(teacher.predict(ep_obs)[0], np.float32)      # one batched call per episode
             gap += float(np.sum((np.asarray(student.predict(ep_obs)[0], np.float32) - labels) ** 2))
             n_gap += labels.size
+            kf = None
             if replan and terminated:
                 n_terminated += 1
                 kf = len(ep_obs) - 1
+            elif replan and first_over is not None:
+                n_effort += 1
+                kf = first_over
+            if kf is not None:
                 ks = [kf - j * failure_replan_every for j in range(failure_replans, 0, -1)
                       if kf - j * failure_replan_every >= 0]
                 if ks:
@@ -192,6 +212,7 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
         result.added.append(int(len(obs_all[-1])))
         result.gap_before.append(gap / n_gap)
         result.failed.append(n_terminated)
+        result.effort_failed.append(n_effort)
         result.replans.append(asked)
         result.replans_failed.append(lost)
         result.replanned.append(replanned)

@@ -262,6 +262,14 @@ def _dagger_stage(model, normalizer, tr, hp: dict, seed: int, out: Path, env_kwa
     return res.as_dict()
 
 
+def _distil_failure_effort(hp: dict) -> bool:
+    """The config's ``distil_failure_effort`` (default false): re-plan the episodes over an effort limit too."""
+    value = hp.get("distil_failure_effort", False)
+    if not isinstance(value, bool):
+        raise InvalidInputError(f"distil_failure_effort must be true or false, got {value!r}")
+    return value
+
+
 def _distil_seeds(hp: dict) -> np.ndarray:
     """The ``distil_tasks`` training seeds from ``distil_first_seed`` on (validation and held-out seeds skipped).
 
@@ -300,6 +308,7 @@ def _distil_stage(model, normalizer, teacher, hp: dict, seed: int, out: Path, en
                  on_iteration=validate, failure_replans=int(hp.get("distil_failure_replans", 0)),
                  failure_replan_every=int(hp.get("distil_failure_replan_every", 10)),
                  failure_weight=int(hp.get("distil_failure_weight", 1)),
+                 failure_effort=_distil_failure_effort(hp),
                  tracking_time_s=float(hp.get("dagger_tracking_time_s", 0.1)),
                  planner_options=hp.get("dagger_planner_options"), workers=int(hp.get("dagger_workers", 1)),
                  replan_progress=progress)
@@ -367,6 +376,7 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
     if algo == "distil":                         # fail before creating anything
         teacher = load_teacher(hp.get("distil_teacher"), dict(hp.get("env_kwargs") or {}))
         _distil_seeds(hp)
+        _distil_failure_effort(hp)
     out = prepare_output_dir(out, force=force)
     th.set_num_threads(threads)
     th.manual_seed(seed)

@@ -101,3 +101,48 @@ def test_a_failing_student_is_relabelled_by_fresh_plans_before_its_failure(accel
     assert res.added[1] == n + 2 * (n - first)
     with pytest.raises(ValueError, match="failure_weight"):
         distil(model, ObsNormalizer.identity(dim), teacher, accel_env, [task], failure_weight=0)
+
+
+def test_a_student_over_an_effort_limit_is_relabelled_only_with_failure_effort(accel_env):
+    """A student that always pushes every carriage back completes task 9032 (122 steps) but exceeds an effort
+    limit first on step 67 (index 66). Without ``failure_effort`` nothing is re-planned; with it round 1
+    re-plans from steps 26 and 46, and the re-planned steps enter the aggregate ``failure_weight`` times."""
+    pytest.importorskip("casadi")
+    import torch
+
+    from pkm_env.limits import LIMIT_FACTOR
+
+    dim = accel_env.observation_space.shape[0]
+    task = ("random", 9032)
+    obs, _ = accel_env.reset(seed=0, options={"task": task[0], "task_seed": task[1]})
+    peaks = []
+    while True:                                   # the env's own account of the motion, independent of distil
+        obs, _, terminated, truncated, info = accel_env.step(-np.ones(3, np.float32))
+        peaks.append(info["peak_effort_ratio"])
+        if terminated or truncated:
+            break
+    assert truncated and not terminated and len(peaks) == 122
+    assert int(np.argmax(np.asarray(peaks) > LIMIT_FACTOR)) == 66
+
+    def pushing_back():
+        model = PPO("MlpPolicy", accel_env, seed=0, device="cpu", policy_kwargs=dict(net_arch=[8]))
+        with torch.no_grad():
+            model.policy.action_net.weight.zero_()
+            model.policy.action_net.bias.fill_(-5.0)
+        return model
+
+    kw = dict(iterations=2, epochs=1, beta=0.0, batch_size=64, learning_rate=1e-12, seed=0, failure_replans=2,
+              failure_replan_every=20, failure_weight=3)
+    off = distil(pushing_back(), ObsNormalizer.identity(dim), LinearTeacher(dim), accel_env, [task], **kw)
+    assert off.failed == [0, 0] and off.effort_failed == [0, 0] and off.replans == [0, 0]
+    assert off.added == [122, 122]
+    res = distil(pushing_back(), ObsNormalizer.identity(dim), LinearTeacher(dim), accel_env, [task],
+                 failure_effort=True, **kw)
+    assert res.failed == [0, 0] and res.effort_failed == [0, 1] and res.replans == [0, 2]
+    assert res.replans_failed[1] < 2
+    n = 122
+    first = 26 if res.replans_failed[1] == 0 else 46
+    assert res.replanned[1] == n - first
+    assert res.added[1] == n + 2 * (n - first)
+    with pytest.raises(ValueError, match="failure_effort"):
+        distil(pushing_back(), ObsNormalizer.identity(dim), LinearTeacher(dim), accel_env, [task], failure_effort=1)

@@ -264,7 +264,8 @@ def test_pkm_train_distil_from_a_shipped_teacher(tmp_path):
     for bad, match in (({"env_kwargs": meta["env_kwargs"] | {"action_mode": "velocity"}}, "action_mode"),
                        ({"distil_first_seed": 10000}, "distil_first_seed"),
                        ({"distil_first_seed": 19999}, "test seeds 20000-20999"),
-                       ({"distil_first_seed": 30899}, "validation seeds 30000-30899")):
+                       ({"distil_first_seed": 30899}, "validation seeds 30000-30899"),
+                       ({"distil_failure_effort": "yes"}, "distil_failure_effort")):
         cfg.write_text(yaml.safe_dump({ENV: hp | bad}))
         with pytest.raises(Exception, match=match):
             train("distil", str(cfg), out=tmp_path / "bad", progress=False)
