@@ -5,9 +5,11 @@
 # labelled by tracking the fresh plan (baselines/distillation.py, `failure_replans`), 10 copies of them in the
 # aggregate. Round 0 rolls out the teacher (its states, its labels), rounds 1-2 the student alone (beta 0).
 # Shipped as training/zoo/distil-accel-replan (in commit d2d1ce5, retired in the next, back in the zoo in place
-# of distil-accel-ensemble since 2026-12-25).
+# of distil-accel-ensemble at stop 37, retired again when distil-accel-replan-effort replaced it).
 # training/zoo/distil-accel-ensemble was retired when distil-accel-replan replaced it (2026-12-25):
 # git checkout 358ef80 -- training/zoo/distil-accel-ensemble restores it.
+# training/zoo/distil-accel-replan was retired when distil-accel-replan-effort replaced it (2026-12-25):
+# git checkout bce062f -- training/zoo/distil-accel-replan restores it.
 # pkm train --algo distil --config training/configs/distil_failure_replan.yaml --seed 0 --threads 2 --out runs/distil-failure-replan
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: training/zoo/ensemble-accel-optimal-horizon

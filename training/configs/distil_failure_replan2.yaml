@@ -9,6 +9,8 @@
 # start, distil-accel-replan itself. On the 1000-task validation suite (python -m training.evaluate POLICY --suite
 # validation --n 1000 --workers 2) the start and the final round both solve 95.6 % (8 tasks gained, 8 lost):
 # nothing shipped, and no round run on the test set (docs/history.md, stop 37).
+# training/zoo/distil-accel-replan was retired when distil-accel-replan-effort replaced it (2026-12-25):
+# git checkout bce062f -- training/zoo/distil-accel-replan restores it.
 # pkm train --algo distil --config training/configs/distil_failure_replan2.yaml --seed 0 --threads 2 --out runs/distil-failure-replan2
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: training/zoo/ensemble-accel-optimal-horizon

@@ -6,6 +6,8 @@
 # Run once (18 min): 465 / 453 re-plans, 100 / 99 without a certified plan (21 %, against 34 % from 0.15-0.6 s
 # back); validation (1000 tasks) 95.6 % at the start, 95.0, 95.7, 95.8 % after rounds 0-2 (best/: round 2);
 # test set 94.3 % against distil-accel-replan's 94.5 % (9 gained, 11 lost): a tie, not shipped (docs/history.md).
+# training/zoo/distil-accel-replan was retired when distil-accel-replan-effort replaced it (2026-12-25):
+# git checkout bce062f -- training/zoo/distil-accel-replan restores it.
 # pkm train --algo distil --config training/configs/distil_failure_replan_early.yaml --seed 0 --threads 2 --out runs/distil-failure-replan-early
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: training/zoo/ensemble-accel-optimal-horizon

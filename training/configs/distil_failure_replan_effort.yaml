@@ -4,6 +4,13 @@
 # episodes over an effort limit are re-planned too, from before their first step over it
 # (distil_failure_effort). The fresh training tasks of distil_failure_replan2.yaml (seeds 9701-19400); best/
 # chosen on the 1000 validation tasks.
+# Run once (44 min): 216 / 210 terminated and 303 / 309 completed over an effort limit of the 9600 student
+# episodes in rounds 1-2, 1719 / 1713 re-plans, 929 / 921 of them without a certified plan; validation (1000
+# tasks) 95.6 % at the start, 95.8, 96.0, 96.0 % after rounds 0-2 (best/: round 1); test set 95.0 % against
+# distil-accel-replan's 94.5 % (11 gained, 6 lost). Shipped as training/zoo/distil-accel-replan-effort
+# (python -m training.ship runs/distil-failure-replan-effort/best --name distil-accel-replan-effort).
+# training/zoo/distil-accel-replan was retired when distil-accel-replan-effort replaced it (2026-12-25):
+# git checkout bce062f -- training/zoo/distil-accel-replan restores it.
 # pkm train --algo distil --config training/configs/distil_failure_replan_effort.yaml --seed 0 --threads 2 --out runs/distil-failure-replan-effort
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: training/zoo/distil-accel-replan

@@ -6,6 +6,8 @@
 # training tasks of distil_failure_replan2.yaml (seeds 9701-19400); best/ chosen on the 1000 validation tasks.
 # Run once (22 min): validation (1000 tasks) 95.6 % at the start, 95.8, 96.0, 96.1 % after rounds 0-2 (best/:
 # round 2); test set 94.3 % against distil-accel-replan's 94.5 % (7 gained, 9 lost): a tie, not shipped.
+# training/zoo/distil-accel-replan was retired when distil-accel-replan-effort replaced it (2026-12-25):
+# git checkout bce062f -- training/zoo/distil-accel-replan restores it.
 # pkm train --algo distil --config training/configs/distil_failure_replan_self.yaml --seed 0 --threads 2 --out runs/distil-failure-replan-self
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: training/zoo/distil-accel-replan
