@@ -2,6 +2,12 @@
 # `distil-accel-replan-effort` (as its own teacher), on the training seeds 1-9700 (the validation seeds skipped;
 # the first failure re-plan pass's tasks, new to this network's re-plans): the terminated episodes and those
 # over an effort limit re-planned with `optimal` from 4 states 0.15 s apart; best/ on the 1000 validation tasks.
+# Run once (53 min): 184 / 182 terminated and 245 / 247 over an effort limit of the 9600 student episodes in
+# rounds 1-2, 1436 / 1435 re-plans, 932 / 925 without a certified plan; validation (1000 tasks) 96.0 % at the
+# start, 95.9, 96.3, 96.2 % after rounds 0-2 (best/: round 1); test set (python -m training.evaluate
+# runs/distil-failure-replan-effort2/best --suite test --workers 2) 95.7 % against distil-accel-replan-effort's
+# 95.0 % (10 gained, 3 lost; 17 terminated against 24). Not shipped yet: the candidate for the next stop
+# (docs/history.md, stop 38).
 # pkm train --algo distil --config training/configs/distil_failure_replan_effort2.yaml --seed 0 --threads 2 --out runs/distil-failure-replan-effort2
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: training/zoo/distil-accel-replan-effort
