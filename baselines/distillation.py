@@ -151,6 +151,7 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
         gap, n_gap = 0.0, 0
         failures, n_terminated, n_effort = [], 0, 0     # (index in new_obs, task, its visited re-plan states)
         replan = failure_replans > 0 and it > 0
+        watch_effort = replan and failure_effort        # look for the first step over an effort limit
         for task_id, task_seed in tasks:
             options = {"task": task_id} | ({"task_seed": int(task_seed)} if task_seed is not None else {})
             obs, _ = env.reset(seed=0, options=options)
@@ -166,9 +167,8 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
                 if noise_std > 0:
                     act = np.clip(act + rng.normal(0.0, noise_std, size=act.shape), low, high).astype(np.float32)
                 obs, _, terminated, truncated, info = env.step(act)
-                if (replan and failure_effort and first_over is None
-                        and info["peak_effort_ratio"] > LIMIT_FACTOR):
-                    first_over = len(ep_obs) - 1         # the first step over an effort limit
+                if watch_effort and first_over is None and info["peak_effort_ratio"] > LIMIT_FACTOR:
+                    first_over = len(ep_obs) - 1
                 if terminated or truncated:
                     done += int(truncated and not terminated)
                     break
