@@ -1,12 +1,14 @@
 """``optimal`` from a learned warm start against its default starts, on test tasks (run by hand, never a test).
 
     python benchmarks/bench_warm_start.py [--policy training/zoo/distil-accel-replan-effort] [--n 100] [--json OUT]
-        [--warm-solver-option ipopt.mu_init=1e-3 ...]
+        [--warm-iter 250 | --warm-iter 0] [--warm-solver-option ipopt.mu_init=1e-3 ...]
 
 For each test task (seeds 20000 .. 20000 + n - 1): the policy's episode in its own env settings (recorded at
 1 ms, ``episode_scores="exact"``), then ``planners.plan("optimal", robot, task)`` with the default starts and
-``planners.plan("optimal", robot, task, warm=<the rollout's motion>)``, which tries the rollout first and keeps
-the default starts after it (so it is never worse than the default where the budget allows). Both plans are
+``planners.plan("optimal", robot, task, warm=<the rollout's motion>, warm_iter=250)``, which tries the rollout
+first, with its own 250 IPOPT iterations outside the call's budget, and keeps the default starts after it with
+their whole budget (so it solves every task the default starts solve; ``--warm-iter 0``: the warm start shares
+the budget, as before). Both plans are
 scored by ``pkm_env.scores.score_motion`` (the executed motion). Prints per task and, at the end, the median
 and mean planning time of each, the rollout's own compute, the tasks each solves, and the min rigidity on the
 tasks both solve, and the median IPOPT iterations of each. ``--warm-solver-option KEY=VALUE`` (repeatable) adds
@@ -38,6 +40,8 @@ def main(argv=None) -> None:
     ap.add_argument("--policy", default="training/zoo/distil-accel-replan-effort")
     ap.add_argument("--n", type=int, default=100)
     ap.add_argument("--json", type=Path, default=None, help="write the rows and summary here (kept if it exists)")
+    ap.add_argument("--warm-iter", type=int, default=OPTIMAL_DEFAULTS["start_iter"],
+                    help="IPOPT iterations of the warm start outside the call's budget (0: shared)")
     ap.add_argument("--warm-solver-option", action="append", default=[], metavar="KEY=VALUE",
                     help="an IPOPT option of the warm-started plan (float value), e.g. ipopt.mu_init=1e-3")
     args = ap.parse_args(argv)
@@ -48,14 +52,18 @@ def main(argv=None) -> None:
             raise SystemExit(f"--warm-solver-option must be KEY=VALUE, got {item!r}")
         extra.append((key, float(value)))
     warm_options = {"solver_options": OPTIMAL_DEFAULTS["solver_options"] + tuple(extra)} if extra else {}
+    if args.warm_iter < 0:
+        raise SystemExit(f"--warm-iter must be >= 0 (0: the warm start shares the budget), got {args.warm_iter}")
+    if args.warm_iter:
+        warm_options["warm_iter"] = args.warm_iter
     if args.json is not None and args.json.exists():
         raise SystemExit(f"{args.json} exists; not overwritten")
     robot = pkm_env.Robot()
     policy = resolve_policy(args.policy)
     env = make_eval_env(policy_env_kwargs(args.policy) | {"episode_scores": "exact"})
     planners.plan("optimal", robot, make_task("rotate-singular"))          # the solvers' one-time builds
-    if warm_options:
-        planners.plan("optimal", robot, make_task("rotate-singular"), **warm_options)
+    if extra:
+        planners.plan("optimal", robot, make_task("rotate-singular"), solver_options=warm_options["solver_options"])
     rows = []
     for seed in list(TEST_SEEDS)[:args.n]:
         task = make_task("random", seed=seed)
@@ -76,6 +84,7 @@ def main(argv=None) -> None:
     both = [r for r in rows if r["default"]["success"] and r["warm"]["success"]]
     summary = {
         "n": len(rows), "policy": args.policy, "warm_solver_options": dict(extra),
+        "warm_iter": args.warm_iter or None,
         "default_median_nit": float(np.median([r["default"]["nit"] for r in rows])),
         "warm_median_nit": float(np.median([r["warm"]["nit"] for r in rows])),
         "default_median_s": float(np.median(d)), "default_mean_s": float(d.mean()),

@@ -27,7 +27,8 @@ Method (:mod:`planners.optimal_sqp` has the pieces, :mod:`planners.optimal_nlp` 
    (``"hold"``). A start whose check points leave a chain's reach is first projected into reach (chain by
    chain, exactly, then refitted); one that cannot be is skipped. The most rigid certified attempt wins.
 5. A bounded time: all solves of a call share ``max_total_iter`` IPOPT iterations, each start at most
-   ``start_iter`` of them (a deterministic budget: the same plan on any machine, at any load); a running
+   ``start_iter`` of them (a deterministic budget: the same plan on any machine, at any load; a ``warm``
+   start may be given its own ``warm_iter`` outside it, so that it costs the other starts nothing); a running
    solve stops when they are spent, and IPOPT gives up steps that need a Hessian regularisation above 1e6
    (they cost up to 20 factorisations each). Without a certified plan the result says "no feasible motion
    found" with its evidence in ``diagnostics["starts_tried"]``: every start with its iterations, its 1 ms
@@ -92,7 +93,8 @@ def plan_optimal(robot, task, *, start=None, dt: float = 0.01, n_intervals: int 
                  max_repair: int = OPTIMAL_DEFAULTS["max_repair"],
                  repair_margin: float = OPTIMAL_DEFAULTS["repair_margin"], w_acc: float = OPTIMAL_DEFAULTS["w_acc"],
                  tol: float = OPTIMAL_DEFAULTS["tol"], max_iter: int = OPTIMAL_DEFAULTS["max_iter"],
-                 guesses=OPTIMAL_DEFAULTS["guesses"], warm=None, penalty: float = OPTIMAL_DEFAULTS["penalty"],
+                 guesses=OPTIMAL_DEFAULTS["guesses"], warm=None, warm_iter=None,
+                 penalty: float = OPTIMAL_DEFAULTS["penalty"],
                  trust_radius=OPTIMAL_DEFAULTS["trust_radius"], elastic: bool = OPTIMAL_DEFAULTS["elastic"],
                  start_iter: int = OPTIMAL_DEFAULTS["start_iter"],
                  accept_fraction: float = OPTIMAL_DEFAULTS["accept_fraction"], fallback: bool = False,
@@ -133,6 +135,12 @@ def plan_optimal(robot, task, *, start=None, dt: float = 0.01, n_intervals: int 
     warm : tuple or Motion, optional
         A first start: ``(xs (N + 1, 6), us (N, 3))`` on this grid, or a motion with ``t, zeta, zetadot``
         (resampled at the nodes), e.g. a policy's rollout or the previous MPC plan.
+    warm_iter : int, optional
+        IPOPT iterations the ``warm`` start may spend outside ``max_total_iter`` (at most ``start_iter``):
+        the starts after it then have the whole budget and find what they find without it (the same
+        attempts, to the bit), so a warm start costs no task that the default starts solve; the call may
+        then spend ``max_total_iter + warm_iter`` iterations. None (default, and MPC's re-plans): the warm
+        start shares ``max_total_iter`` with the starts after it.
     elastic, penalty : bool, float
         Elastic effort limits, and the price of a unit of slack in the NLP's objective (against
         kappa_inv^2 <= 1).
@@ -164,6 +172,10 @@ def plan_optimal(robot, task, *, start=None, dt: float = 0.01, n_intervals: int 
         _require_positive(trust_radius=trust_radius)
     if time_limit_s is not None:
         _require_positive(time_limit_s=time_limit_s)
+    if warm_iter is not None and (isinstance(warm_iter, bool) or not isinstance(warm_iter, (int, np.integer))
+                                  or warm_iter < 1 or warm is None):
+        raise ValueError(f"warm_iter must be None or an integer >= 1 with warm= given, got {warm_iter!r}"
+                         f"{'' if warm is not None else ' without warm'}")
     if time_limit_clock not in ("wall", "cpu"):
         raise ValueError(f"time_limit_clock must be 'wall' or 'cpu', got {time_limit_clock!r}")
     if int(max_outer) < 1 or int(max_iter) < 1 or int(max_repair) < 0 or int(n_intervals) < 1 \
@@ -200,7 +212,10 @@ def plan_optimal(robot, task, *, start=None, dt: float = 0.01, n_intervals: int 
         starts.append(("ddp-effort", None))
     tries, skipped = [], []
     bound = float(task.branch_bound) if start is None else 0.0      # the bound is of the path from its start
+    warm_spent = 0                         # with warm_iter: the warm start's iterations, outside the budget
     for name, value in starts:
+        if warm_iter is not None:
+            budget.limit = int(max_total_iter) + (int(warm_iter) if name == "warm" else warm_spent)
         budget.start_limit = budget.limit
         if budget.out():
             break
@@ -218,9 +233,12 @@ def plan_optimal(robot, task, *, start=None, dt: float = 0.01, n_intervals: int 
         if not reachable:
             skipped.append(name)              # IPOPT cannot start where a chain cannot close (NaN): the next one
             continue
-        budget.start_limit = budget.spent + int(start_iter)      # one start may use at most start_iter of it
+        budget.start_limit = budget.spent + (int(start_iter) if name != "warm" or warm_iter is None
+                                             else min(int(start_iter), int(warm_iter)))   # one start's share
         attempt = sqp_attempt(robot, task, nlp, grid, x0, xs, us, rho=rho, budget=budget, options=options)
         tries.append((name, attempt))
+        if name == "warm":
+            warm_spent = budget.spent
         # a converged certified plan ends the search when it is near the path-wise bound; a poorer one lets
         # the next start try for more with the iterations left (the best certified attempt is kept)
         if attempt["scores"].feasible and attempt["solved"] and \
@@ -246,6 +264,7 @@ def plan_optimal(robot, task, *, start=None, dt: float = 0.01, n_intervals: int 
                     rho_stroke=rho_stroke, margin=margin, terminal_rest=bool(terminal_rest), max_outer=int(max_outer),
                     linear_tol=linear_tol, max_repair=int(max_repair), repair_margin=repair_margin, w_acc=w_acc,
                     tol=tol, max_iter=int(max_iter), guesses=list(guesses), warm=warm is not None,
+                    warm_iter=None if warm_iter is None else int(warm_iter),
                     penalty=float(penalty), elastic=bool(elastic), trust_radius=trust_radius,
                     start_iter=int(start_iter), accept_fraction=float(accept_fraction), fallback=bool(fallback),
                     max_total_iter=int(max_total_iter),

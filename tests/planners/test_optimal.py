@@ -300,3 +300,34 @@ def test_reach_projection_against_a_scan(robot, rng):
                 assert robot.reachability_margin(X[j], P[j])[i] >= 1e-3 - 1e-12
     kept = np.all(robot.reachability_margin(X, Z) >= 1e-3, axis=-1)
     np.testing.assert_array_equal(P[kept], Z[kept])             # already reachable: unchanged
+
+
+def test_a_warm_start_with_its_own_iterations_costs_the_default_starts_nothing(robot):
+    """``warm_iter``: the warm start spends its iterations outside ``max_total_iter``, so the starts after it
+    make the very attempts of a call without it (same evidence, same actions, to the bit); shared (None),
+    its iterations come off theirs."""
+    import planners
+    from pkm_env.execution import Motion
+
+    task = pkm_env.make_task("random", seed=20003)
+    default = planners.plan("optimal", robot, task)
+    n = 151
+    t = np.linspace(0.0, task.duration, n)
+    hold = Motion(t, np.repeat(task.start_zeta[None], n, 0), np.zeros((n, 3)), np.zeros((n, 3)))
+    warm = planners.plan("optimal", robot, task, warm=hold, warm_iter=1)
+    tried = warm.diagnostics["starts_tried"]
+    assert tried[0]["start"] == "warm" and tried[0]["iterations"] == 1 and not tried[0]["solved"]
+    assert tried[1:] == default.diagnostics["starts_tried"]
+    assert warm.nit == default.nit + 1 and warm.diagnostics["used"] == default.diagnostics["used"]
+    np.testing.assert_array_equal(warm.actions, default.actions)
+    assert warm.settings["warm_iter"] == 1 and default.settings["warm_iter"] is None
+    # shared, in a budget the default starts need whole: the warm start's iterations cut theirs short
+    shared = planners.plan("optimal", robot, task, warm=hold, max_total_iter=default.nit)
+    after = shared.diagnostics["starts_tried"]
+    assert after[0]["start"] == "warm" and after[0]["iterations"] >= 1 and shared.nit <= default.nit
+    assert sum(e["iterations"] for e in after[1:]) <= default.nit - after[0]["iterations"] and after[1:] != tried[1:]
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match="warm_iter"):
+            planners.plan("optimal", robot, task, warm=hold, warm_iter=bad)
+    with pytest.raises(ValueError, match="without warm"):
+        planners.plan("optimal", robot, task, warm_iter=10)

@@ -42,7 +42,8 @@ def test_the_planner_reproduces_the_first_row():
     run_episode(env, resolve_policy(folder), "random", row["seed"])
     rollout = Motion(*env.unwrapped.motion())
     env.close()
-    for key, kw in (("default", {}), ("warm", {"warm": rollout})):
+    own = {"warm_iter": DATA["summary"]["warm_iter"]} if DATA["summary"].get("warm_iter") else {}
+    for key, kw in (("default", {}), ("warm", {"warm": rollout, **own})):
         p = planners.plan("optimal", robot, task, **kw)
         s = score_motion(robot, task, p.t, p.zeta, p.zetadot, p.zetaddot, disturbance=False)
         assert (bool(s.feasible), int(p.nit)) == (row[key]["success"], row[key]["nit"]), key
