@@ -26,7 +26,7 @@ from pkm_env.tasks import HELDOUT_SEEDS, TEST_SEEDS, make_task
 from training.evaluate import make_eval_env, policy_env_kwargs, resolve_policy
 
 PLANNERS = ["ddp-effort", "optimal"]
-POLICIES = ["ppo-accel-minrig", "ensemble-accel-optimal-horizon", "distil-accel-replan-effort",
+POLICIES = ["ppo-accel-minrig", "ensemble-accel-optimal-horizon", "distil-accel-replan-effort2",
             "dagger-replan-robust", "ppo-accel-minrig-fallback-optimal",
             "bc-ensemble128-ddp-effort-mix-shield", "shield:hold", "bc-ensemble128-ddp-effort-mix"]
 

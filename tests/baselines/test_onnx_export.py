@@ -30,7 +30,7 @@ def _recorded_observations(folder, n=10_000, seed=0):
     return (noisy + rng.normal(0.0, 0.05, noisy.shape)).astype(np.float32), policy
 
 
-@pytest.mark.parametrize("name", ["distil-accel-replan-effort", "ensemble-accel-optimal-horizon"])
+@pytest.mark.parametrize("name", ["distil-accel-replan-effort2", "ensemble-accel-optimal-horizon"])
 def test_onnxruntime_gives_the_same_actions(tmp_path, name):
     folder = f"{ZOO}/{name}"
     out = tmp_path / f"{name}.onnx"
@@ -51,13 +51,13 @@ def test_onnxruntime_gives_the_same_actions(tmp_path, name):
 def test_an_existing_file_is_kept_and_filters_are_refused(tmp_path):
     out = tmp_path / "p.onnx"
     out.write_bytes(b"mine")
-    assert pkm(["export", f"{ZOO}/distil-accel-replan-effort", "--onnx", str(out)]) == 2
+    assert pkm(["export", f"{ZOO}/distil-accel-replan-effort2", "--onnx", str(out)]) == 2
     assert out.read_bytes() == b"mine"
     from baselines.onnx_export import export_onnx
 
     with pytest.raises(OutputExistsError, match="exists"):
-        export_onnx(f"{ZOO}/distil-accel-replan-effort", out)
-    export_onnx(f"{ZOO}/distil-accel-replan-effort", out, force=True)
+        export_onnx(f"{ZOO}/distil-accel-replan-effort2", out)
+    export_onnx(f"{ZOO}/distil-accel-replan-effort2", out, force=True)
     assert out.read_bytes() != b"mine"
     with pytest.raises(CheckpointError):
         export_onnx(f"{ZOO}/shield-hold", tmp_path / "s.onnx")         # a filter alone: no network

@@ -29,7 +29,7 @@ def test_groups_ranks_and_the_paired_gap(tmp_path):
     _file(tmp_path, "optimal", best, np.full(1000, 0.7), compute=0.25)
     _file(tmp_path, "ddp-effort", best & (rng.random(1000) < 0.97), np.full(1000, 0.6))
     net = best & (rng.random(1000) < 0.95)
-    _file(tmp_path, "net", net, np.where(net, 0.65, 0.0), policy="training/zoo/distil-accel-replan-effort",
+    _file(tmp_path, "net", net, np.where(net, 0.65, 0.0), policy="training/zoo/distil-accel-replan-effort2",
           compute=0.004)
     res = test_set.load_results(tmp_path)
     assert leaderboard.best_planner(res) == "optimal"

@@ -233,9 +233,9 @@ def test_pkm_train_distil_from_a_shipped_teacher(tmp_path):
     saved student round-trips; a teacher of other action settings and a held-out start seed are refused."""
     import yaml
 
-    meta = json.loads(open("training/zoo/distil-accel-replan-effort/meta.json").read())
+    meta = json.loads(open("training/zoo/distil-accel-replan-effort2/meta.json").read())
     hp = {"distil_teacher": "training/zoo/ensemble-accel-optimal-horizon",
-          "init_policy": "training/zoo/distil-accel-replan-effort", "policy": "MlpPolicy",
+          "init_policy": "training/zoo/distil-accel-replan-effort2", "policy": "MlpPolicy",
           "policy_kwargs": "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-1.5)",
           "env_kwargs": meta["env_kwargs"], "distil_tasks": 2, "distil_first_seed": 8999, "distil_iterations": 2,
           "distil_epochs": 1, "distil_noise_std": 0.03, "bc_batch_size": 256, "eval_episodes": 1, "n_timesteps": 0}
@@ -250,7 +250,7 @@ def test_pkm_train_distil_from_a_shipped_teacher(tmp_path):
     assert curve["beta"] == [1.0, 0.5] and all(a > 0 for a in curve["added"])
     history = json.loads((out / "validation.json").read_text())
     assert [h["step"] for h in history] == [0, 1, 2]
-    init = load_policy("training/zoo/distil-accel-replan-effort")
+    init = load_policy("training/zoo/distil-accel-replan-effort2")
     from training.evaluate import evaluate_policy
 
     ref = evaluate_policy(init, [("random", 9000)])["summary"]["random"]
@@ -277,8 +277,8 @@ def test_pkm_train_distil_from_scratch_then_ppo(tmp_path):
     PPO follows and the curve counts its env steps (step 0: the distilled network)."""
     import yaml
 
-    meta = json.loads(open("training/zoo/distil-accel-replan-effort/meta.json").read())
-    hp = {"distil_teacher": "training/zoo/distil-accel-replan-effort", "policy": "MlpPolicy",
+    meta = json.loads(open("training/zoo/distil-accel-replan-effort2/meta.json").read())
+    hp = {"distil_teacher": "training/zoo/distil-accel-replan-effort2", "policy": "MlpPolicy",
           "policy_kwargs": "dict(net_arch=[16, 16])", "env_kwargs": meta["env_kwargs"], "distil_tasks": 1,
           "distil_iterations": 1, "distil_epochs": 1, "bc_batch_size": 256, "eval_episodes": 1, "n_timesteps": 64,
           "n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "eval_freq": 0, "checkpoint_freq": 0}

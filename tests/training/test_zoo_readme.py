@@ -25,7 +25,7 @@ def test_every_folder_has_a_fresh_model_card():
     from training import zoo_cards
 
     assert zoo_cards.write(check=True) == [], "run `python -m training.zoo_cards` and commit the cards"
-    text = (ZOO / "distil-accel-replan-effort" / "README.md").read_text()
+    text = (ZOO / "distil-accel-replan-effort2" / "README.md").read_text()
     for part in ("## What it learned from", "## How to reproduce it", "pkm train --algo distil", "test set",
                  "![learning_curve.png](learning_curve.png)"):
         assert part in text, part

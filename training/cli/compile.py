@@ -57,7 +57,7 @@ def kernels() -> list:
         policy.predict_outcome(obs, np.zeros((2, 3)))
 
     def networks():                               # the compiled forward pass of a shipped network and ensemble
-        for name in ("distil-accel-replan-effort", "ensemble-accel-optimal-horizon"):
+        for name in ("distil-accel-replan-effort2", "ensemble-accel-optimal-horizon"):
             if (ZOO / name / "meta.json").is_file():
                 policy = load_policy(ZOO / name)
                 policy.predict(np.zeros(policy.observation_space.shape, np.float32))

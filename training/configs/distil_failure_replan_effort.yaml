@@ -8,7 +8,9 @@
 # episodes in rounds 1-2, 1719 / 1713 re-plans, 929 / 921 of them without a certified plan; validation (1000
 # tasks) 95.6 % at the start, 95.8, 96.0, 96.0 % after rounds 0-2 (best/: round 1); test set 95.0 % against
 # distil-accel-replan's 94.5 % (11 gained, 6 lost). Shipped as training/zoo/distil-accel-replan-effort
-# (python -m training.ship runs/distil-failure-replan-effort/best --name distil-accel-replan-effort).
+# (python -m training.ship runs/distil-failure-replan-effort/best --name distil-accel-replan-effort), retired when
+# distil-accel-replan-effort2 replaced it (2026-12-25): git checkout 51c6d80 -- training/zoo/distil-accel-replan-effort
+# restores it.
 # training/zoo/distil-accel-replan was retired when distil-accel-replan-effort replaced it (2026-12-25):
 # git checkout bce062f -- training/zoo/distil-accel-replan restores it.
 # pkm train --algo distil --config training/configs/distil_failure_replan_effort.yaml --seed 0 --threads 2 --out runs/distil-failure-replan-effort

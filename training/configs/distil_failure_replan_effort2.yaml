@@ -6,8 +6,10 @@
 # rounds 1-2, 1436 / 1435 re-plans, 932 / 925 without a certified plan; validation (1000 tasks) 96.0 % at the
 # start, 95.9, 96.3, 96.2 % after rounds 0-2 (best/: round 1); test set (python -m training.evaluate
 # runs/distil-failure-replan-effort2/best --suite test --workers 2) 95.7 % against distil-accel-replan-effort's
-# 95.0 % (10 gained, 3 lost; 17 terminated against 24). Not shipped yet: the candidate for the next stop
-# (docs/history.md, stop 38).
+# 95.0 % (10 gained, 3 lost; 17 terminated against 24). Shipped at the next stop as
+# training/zoo/distil-accel-replan-effort2 (python -m training.ship runs/distil-failure-replan-effort2/best --name
+# distil-accel-replan-effort2), replacing its teacher: training/zoo/distil-accel-replan-effort was retired then
+# (2026-12-25); git checkout 51c6d80 -- training/zoo/distil-accel-replan-effort restores it.
 # pkm train --algo distil --config training/configs/distil_failure_replan_effort2.yaml --seed 0 --threads 2 --out runs/distil-failure-replan-effort2
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: training/zoo/distil-accel-replan-effort
