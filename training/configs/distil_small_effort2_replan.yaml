@@ -10,7 +10,8 @@
 # training/zoo/distil-accel-small-replan --suite test --workers 2): 95.1 % against distil-accel-replan-effort2's
 # 95.7 % (11 gained, 17 lost) at half its compute per task. Shipped as training/zoo/distil-accel-small-replan
 # (python -m training.ship runs/distil-small-effort2-replan/best --name distil-accel-small-replan) for the
-# benchmarks and retired in the next commit (the zoo holds at most 8 folders): docs/history.md, stop 39.
+# benchmarks in commit c8d7ff5 and retired in the next (the zoo holds at most 8 folders): git checkout c8d7ff5 --
+# training/zoo/distil-accel-small-replan restores it; docs/history.md, stop 39.
 # pkm train --algo distil --config training/configs/distil_small_effort2_replan.yaml --seed 0 --threads 2 --out runs/distil-small-effort2-replan
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: runs/distil-small-effort2/best
