@@ -213,6 +213,7 @@ def plan_optimal(robot, task, *, start=None, dt: float = 0.01, n_intervals: int 
     tries, skipped = [], []
     bound = float(task.branch_bound) if start is None else 0.0      # the bound is of the path from its start
     warm_spent = 0                         # with warm_iter: the warm start's iterations, outside the budget
+    warm_share = int(start_iter) if warm_iter is None else min(int(start_iter), int(warm_iter))
     for name, value in starts:
         if warm_iter is not None:
             budget.limit = int(max_total_iter) + (int(warm_iter) if name == "warm" else warm_spent)
@@ -233,8 +234,7 @@ def plan_optimal(robot, task, *, start=None, dt: float = 0.01, n_intervals: int 
         if not reachable:
             skipped.append(name)              # IPOPT cannot start where a chain cannot close (NaN): the next one
             continue
-        budget.start_limit = budget.spent + (int(start_iter) if name != "warm" or warm_iter is None
-                                             else min(int(start_iter), int(warm_iter)))   # one start's share
+        budget.start_limit = budget.spent + (warm_share if name == "warm" else int(start_iter))   # one start's share
         attempt = sqp_attempt(robot, task, nlp, grid, x0, xs, us, rho=rho, budget=budget, options=options)
         tries.append((name, attempt))
         if name == "warm":
