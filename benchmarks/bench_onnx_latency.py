@@ -2,7 +2,7 @@
 
 python benchmarks/bench_onnx_latency.py [POLICY ...] [--n 20000] [--json OUT]      (run by hand)
 
-For each shipped policy (default: the best single network, ``distil-accel-replan-effort2``, and the
+For each shipped policy (default: the best single network, ``training.BEST_NETWORK``, and the
 ensemble ``ensemble-accel-optimal-horizon``), :func:`baselines.onnx_export.export_onnx` writes a temporary ``.onnx``;
 then, on the observations of 20 validation episodes of the policy itself (cycled to ``n`` calls), the wall time of
 one call with one observation (1, D) is measured in onnxruntime (one intra-op thread, CPU provider) and in the
@@ -23,9 +23,10 @@ import numpy as np
 from baselines.numpy_policy import load_numpy_policy
 from baselines.onnx_export import export_onnx
 from baselines.rollout import run_episode
+from training import BEST_NETWORK
 from training.evaluate import make_eval_env, policy_env_kwargs
 
-DEFAULT = ["distil-accel-replan-effort2", "ensemble-accel-optimal-horizon"]
+DEFAULT = [BEST_NETWORK, "ensemble-accel-optimal-horizon"]
 
 
 def _observations(folder, episodes=20):

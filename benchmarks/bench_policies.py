@@ -23,10 +23,11 @@ import pkm_env
 import planners
 from baselines.rollout import run_episode
 from pkm_env.tasks import HELDOUT_SEEDS, TEST_SEEDS, make_task
+from training import BEST_NETWORK
 from training.evaluate import make_eval_env, policy_env_kwargs, resolve_policy
 
 PLANNERS = ["ddp-effort", "optimal"]
-POLICIES = ["ppo-accel-minrig", "ensemble-accel-optimal-horizon", "distil-accel-replan-effort2",
+POLICIES = ["ppo-accel-minrig", "ensemble-accel-optimal-horizon", BEST_NETWORK,
             "dagger-replan-robust", "ppo-accel-minrig-fallback-optimal",
             "bc-ensemble128-ddp-effort-mix-shield", "shield:hold", "bc-ensemble128-ddp-effort-mix"]
 

@@ -1,6 +1,6 @@
 """``optimal`` from a learned warm start against its default starts, on test tasks (run by hand, never a test).
 
-    python benchmarks/bench_warm_start.py [--policy training/zoo/distil-accel-replan-effort2] [--n 100] [--json OUT]
+    python benchmarks/bench_warm_start.py [--policy training/zoo/BEST_NETWORK] [--n 100] [--json OUT]
         [--warm-iter 250 | --warm-iter 0] [--warm-solver-option ipopt.mu_init=1e-3 ...]
 
 For each test task (seeds 20000 .. 20000 + n - 1): the policy's episode in its own env settings (recorded at
@@ -32,12 +32,13 @@ from pkm_env.execution import Motion
 from pkm_env.scores import score_motion
 from pkm_env.tasks import TEST_SEEDS, make_task
 from planners.optimal import OPTIMAL_DEFAULTS
+from training import BEST_NETWORK
 from training.evaluate import make_eval_env, policy_env_kwargs, resolve_policy
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--policy", default="training/zoo/distil-accel-replan-effort2")
+    ap.add_argument("--policy", default=f"training/zoo/{BEST_NETWORK}")
     ap.add_argument("--n", type=int, default=100)
     ap.add_argument("--json", type=Path, default=None, help="write the rows and summary here (kept if it exists)")
     ap.add_argument("--warm-iter", type=int, default=OPTIMAL_DEFAULTS["start_iter"],

@@ -1,1 +1,5 @@
 """Learning and reporting on top of the planners: training scripts, evaluation, and the comparison report."""
+
+#: the zoo folder (``training/zoo/<name>``) of the best single network: the example network of the benchmarks,
+#: the tests and ``pkm compile``; renamed here when a better network replaces it in the zoo
+BEST_NETWORK = "distil-accel-replan-effort2"

@@ -6,6 +6,7 @@ import pytest
 from baselines.errors import CheckpointError, OutputExistsError
 from baselines.numpy_policy import load_numpy_policy
 from baselines.rollout import run_episode
+from training import BEST_NETWORK
 from training.cli import main as pkm
 from training.evaluate import make_eval_env, policy_env_kwargs
 
@@ -30,7 +31,7 @@ def _recorded_observations(folder, n=10_000, seed=0):
     return (noisy + rng.normal(0.0, 0.05, noisy.shape)).astype(np.float32), policy
 
 
-@pytest.mark.parametrize("name", ["distil-accel-replan-effort2", "ensemble-accel-optimal-horizon"])
+@pytest.mark.parametrize("name", [BEST_NETWORK, "ensemble-accel-optimal-horizon"])
 def test_onnxruntime_gives_the_same_actions(tmp_path, name):
     folder = f"{ZOO}/{name}"
     out = tmp_path / f"{name}.onnx"
@@ -51,13 +52,13 @@ def test_onnxruntime_gives_the_same_actions(tmp_path, name):
 def test_an_existing_file_is_kept_and_filters_are_refused(tmp_path):
     out = tmp_path / "p.onnx"
     out.write_bytes(b"mine")
-    assert pkm(["export", f"{ZOO}/distil-accel-replan-effort2", "--onnx", str(out)]) == 2
+    assert pkm(["export", f"{ZOO}/{BEST_NETWORK}", "--onnx", str(out)]) == 2
     assert out.read_bytes() == b"mine"
     from baselines.onnx_export import export_onnx
 
     with pytest.raises(OutputExistsError, match="exists"):
-        export_onnx(f"{ZOO}/distil-accel-replan-effort2", out)
-    export_onnx(f"{ZOO}/distil-accel-replan-effort2", out, force=True)
+        export_onnx(f"{ZOO}/{BEST_NETWORK}", out)
+    export_onnx(f"{ZOO}/{BEST_NETWORK}", out, force=True)
     assert out.read_bytes() != b"mine"
     with pytest.raises(CheckpointError):
         export_onnx(f"{ZOO}/shield-hold", tmp_path / "s.onnx")         # a filter alone: no network

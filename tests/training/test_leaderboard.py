@@ -7,7 +7,7 @@ import pytest
 
 from pkm_env.errors import InvalidInputError
 from pkm_env.tasks import TEST_SEEDS
-from training import leaderboard, test_set
+from training import BEST_NETWORK, leaderboard, test_set
 from training.cli import main as pkm
 
 
@@ -29,7 +29,7 @@ def test_groups_ranks_and_the_paired_gap(tmp_path):
     _file(tmp_path, "optimal", best, np.full(1000, 0.7), compute=0.25)
     _file(tmp_path, "ddp-effort", best & (rng.random(1000) < 0.97), np.full(1000, 0.6))
     net = best & (rng.random(1000) < 0.95)
-    _file(tmp_path, "net", net, np.where(net, 0.65, 0.0), policy="training/zoo/distil-accel-replan-effort2",
+    _file(tmp_path, "net", net, np.where(net, 0.65, 0.0), policy=f"training/zoo/{BEST_NETWORK}",
           compute=0.004)
     res = test_set.load_results(tmp_path)
     assert leaderboard.best_planner(res) == "optimal"

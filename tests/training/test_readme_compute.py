@@ -2,6 +2,8 @@
 
 import re
 
+from training import BEST_NETWORK
+
 from .helpers import ROOT, results_paragraph
 
 # README: "`NAME` 127x / 69x less than `optimal` (373x / 380x less than `ddp-effort`)" or "`NAME` 195x / 107x (...)"
@@ -39,7 +41,7 @@ def test_the_repeated_runs_quoted_are_those_of_the_named_file():
         m = re.match(r"^([\w:-]+): .* per task; optimal [^:]*: \d+x / (\d+)x$", line.strip())
         if m:
             medians.setdefault(m.group(1), []).append(m.group(2))
-    assert len(medians["distil-accel-replan-effort2"]) == 3
+    assert len(medians[BEST_NETWORK]) == 3
     for name, runs in medians.items():
         if f"`{name}` " in para.split(files[0])[1]:
             quote = f"`{name}` {runs[0]}x, {runs[1]}x and {runs[2]}x"
@@ -53,7 +55,7 @@ def test_the_onnx_latency_quoted_is_that_of_the_named_file():
     para = results_paragraph("Compute per task against planning")
     files = re.findall(r"(benchmarks/results/onnx_latency_[\w-]+\.json)", para)
     assert len(files) == 1, "the paragraph names exactly one latency file"
-    row = {r["policy"]: r for r in json.loads((ROOT / files[0]).read_text())}["distil-accel-replan-effort2"]
+    row = {r["policy"]: r for r in json.loads((ROOT / files[0]).read_text())}[BEST_NETWORK]
     quoted = f"{row['compiled']['median_us']:.1f} us in the project's compiled pass and " \
              f"{row['onnxruntime']['median_us']:.1f} us in onnxruntime"
     assert quoted in para, f"docs/results.md does not quote {quoted!r} from {files[0]}"

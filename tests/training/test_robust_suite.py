@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from training import robustness
+from training import BEST_NETWORK, robustness
 
 
 def test_the_robust_suite_with_no_model_error_gives_the_nominal_scores():
@@ -10,7 +10,7 @@ def test_the_robust_suite_with_no_model_error_gives_the_nominal_scores():
 
     tasks = suite_tasks("robust", 2, robots=2)
     assert tasks == [("random", 20000, 0), ("random", 20000, 1), ("random", 20001, 0), ("random", 20001, 1)]
-    policy = "training/zoo/distil-accel-replan-effort2"
+    policy = f"training/zoo/{BEST_NETWORK}"
     kw = policy_env_kwargs(policy)
     robust = evaluate_policy(policy, tasks, env_kwargs={**kw, "model_error": 0.0, "disturbance": True})["tasks"]
     nominal = evaluate_policy(policy, [t[:2] for t in tasks[::2]], env_kwargs=kw)["tasks"]
@@ -54,11 +54,11 @@ def test_a_force_margin_override_runs_the_policy_at_that_margin_and_names_its_ro
     from pkm_env import InvalidInputError
     from training.evaluate import evaluate_suite
 
-    policy = "training/zoo/distil-accel-replan-effort2"
+    policy = f"training/zoo/{BEST_NETWORK}"
     out = evaluate_suite(policy, "robust", 1, robots=1, disturbance=False, progress=False, force_margin=0.1)
     assert out["env_kwargs"]["force_margin"] == 0.1 and out["env_overrides"] == {"force_margin": 0.1}
     (tmp_path / "m.json.gz").write_bytes(gzip.compress(json.dumps(out).encode()))
-    assert list(robustness.load_robust(tmp_path)) == [("distil-accel-replan-effort2 force_margin=0.1", 0.1)]
+    assert list(robustness.load_robust(tmp_path)) == [(f"{BEST_NETWORK} force_margin=0.1", 0.1)]
     with pytest.raises(InvalidInputError, match="a planner plans at the default margin"):
         evaluate_suite("optimal", "robust", 1, robots=1, progress=False, force_margin=0.1)
     with pytest.raises(InvalidInputError, match=r"force_margin.*\[0, 0\.5\]"):

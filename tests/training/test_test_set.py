@@ -10,7 +10,7 @@ from scipy import stats
 from pkm_env.errors import InvalidInputError
 from pkm_env.task_bank import training_index
 from pkm_env.tasks import HELDOUT_SEEDS, TEST_SEEDS, VALIDATION_SEEDS
-from training import test_set
+from training import BEST_NETWORK, test_set
 from training.evaluate import suite_tasks
 from training.report.readme import read_block
 
@@ -112,7 +112,7 @@ def test_readme_test_set_paragraph_quotes_the_files():
     para = results_paragraph("On 1000 further random tasks")
     pairs = list(re.finditer(r"`(?P<name>[a-z0-9-]+)`[^`%]*?(?P<succ>\d+\.\d) % / (?P<rig>0\.\d{3})", para))
     res = test_set.load_results()
-    assert {"optimal", "distil-accel-replan-effort2"} <= {m["name"] for m in pairs}
+    assert {"optimal", BEST_NETWORK} <= {m["name"] for m in pairs}
     for m in pairs:
         r = res[m["name"]]
         assert m["succ"] == f"{100 * r['success'].mean():.1f}", m["name"]
@@ -146,7 +146,7 @@ def test_a_filtered_row_shows_its_override_rate(tmp_path):
 @pytest.mark.parametrize("spec, group", [
     ("optimal", "planner"), ("fallback:hold", "filter"), ("shield:hold", "filter"),
     ("fallback:training/zoo/ppo-accel-minrig", "learned+filter"),
-    ("training/zoo/distil-accel-replan-effort2", "learned"),
+    (f"training/zoo/{BEST_NETWORK}", "learned"),
     ("training/zoo/ppo-accel-minrig-fallback-optimal", "learned+filter")])
 def test_rows_are_grouped_as_the_report_groups_them(spec, group):
     assert test_set._group(spec) == group

@@ -7,6 +7,7 @@ pytest.importorskip("stable_baselines3")
 pytest.importorskip("minari")
 
 from baselines.policies import load_policy  # noqa: E402
+from training import BEST_NETWORK  # noqa: E402
 from training.cli import main  # noqa: E402
 
 ENV = "pkm_env/Redundant3PRRR-v0"
@@ -233,9 +234,9 @@ def test_pkm_train_distil_from_a_shipped_teacher(tmp_path):
     saved student round-trips; a teacher of other action settings and a held-out start seed are refused."""
     import yaml
 
-    meta = json.loads(open("training/zoo/distil-accel-replan-effort2/meta.json").read())
+    meta = json.loads(open(f"training/zoo/{BEST_NETWORK}/meta.json").read())
     hp = {"distil_teacher": "training/zoo/ensemble-accel-optimal-horizon",
-          "init_policy": "training/zoo/distil-accel-replan-effort2", "policy": "MlpPolicy",
+          "init_policy": f"training/zoo/{BEST_NETWORK}", "policy": "MlpPolicy",
           "policy_kwargs": "dict(net_arch=dict(pi=[256, 256], vf=[256, 256]), log_std_init=-1.5)",
           "env_kwargs": meta["env_kwargs"], "distil_tasks": 2, "distil_first_seed": 8999, "distil_iterations": 2,
           "distil_epochs": 1, "distil_noise_std": 0.03, "bc_batch_size": 256, "eval_episodes": 1, "n_timesteps": 0}
@@ -250,7 +251,7 @@ def test_pkm_train_distil_from_a_shipped_teacher(tmp_path):
     assert curve["beta"] == [1.0, 0.5] and all(a > 0 for a in curve["added"])
     history = json.loads((out / "validation.json").read_text())
     assert [h["step"] for h in history] == [0, 1, 2]
-    init = load_policy("training/zoo/distil-accel-replan-effort2")
+    init = load_policy(f"training/zoo/{BEST_NETWORK}")
     from training.evaluate import evaluate_policy
 
     ref = evaluate_policy(init, [("random", 9000)])["summary"]["random"]
@@ -277,8 +278,8 @@ def test_pkm_train_distil_from_scratch_then_ppo(tmp_path):
     PPO follows and the curve counts its env steps (step 0: the distilled network)."""
     import yaml
 
-    meta = json.loads(open("training/zoo/distil-accel-replan-effort2/meta.json").read())
-    hp = {"distil_teacher": "training/zoo/distil-accel-replan-effort2", "policy": "MlpPolicy",
+    meta = json.loads(open(f"training/zoo/{BEST_NETWORK}/meta.json").read())
+    hp = {"distil_teacher": f"training/zoo/{BEST_NETWORK}", "policy": "MlpPolicy",
           "policy_kwargs": "dict(net_arch=[16, 16])", "env_kwargs": meta["env_kwargs"], "distil_tasks": 1,
           "distil_iterations": 1, "distil_epochs": 1, "bc_batch_size": 256, "eval_episodes": 1, "n_timesteps": 64,
           "n_envs": 1, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "eval_freq": 0, "checkpoint_freq": 0}

@@ -4,6 +4,8 @@ import json
 import re
 from pathlib import Path
 
+from training import BEST_NETWORK
+
 ZOO = Path(__file__).resolve().parents[2] / "training" / "zoo"
 ROW = re.compile(r"^\| `(?P<name>[^`]+)` \|.*\| (?P<succ>\d+) % / (?P<rig>\d\.\d{3}) \|(?: (?P<ovr>[\d.]+) % \|)?$")
 
@@ -25,7 +27,7 @@ def test_every_folder_has_a_fresh_model_card():
     from training import zoo_cards
 
     assert zoo_cards.write(check=True) == [], "run `python -m training.zoo_cards` and commit the cards"
-    text = (ZOO / "distil-accel-replan-effort2" / "README.md").read_text()
+    text = (ZOO / BEST_NETWORK / "README.md").read_text()
     for part in ("## What it learned from", "## How to reproduce it", "pkm train --algo distil", "test set",
                  "![learning_curve.png](learning_curve.png)"):
         assert part in text, part

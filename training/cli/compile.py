@@ -23,6 +23,7 @@ from baselines.shield import HoldPolicy, LookaheadShield
 from pkm_env.envs import ENV_ID, numba_available
 from pkm_env.envs.vector import Redundant3PRRRVectorEnv
 from pkm_env.errors import InvalidInputError
+from training import BEST_NETWORK
 
 #: the shipped policies, when the checkout has them (a networks' forward pass is compiled too)
 ZOO = Path(__file__).resolve().parents[1] / "zoo"
@@ -57,7 +58,7 @@ def kernels() -> list:
         policy.predict_outcome(obs, np.zeros((2, 3)))
 
     def networks():                               # the compiled forward pass of a shipped network and ensemble
-        for name in ("distil-accel-replan-effort2", "ensemble-accel-optimal-horizon"):
+        for name in (BEST_NETWORK, "ensemble-accel-optimal-horizon"):
             if (ZOO / name / "meta.json").is_file():
                 policy = load_policy(ZOO / name)
                 policy.predict(np.zeros(policy.observation_space.shape, np.float32))
