@@ -33,10 +33,11 @@ from baselines.policies import load_policy, prepare_output_dir
 from baselines.shield import save_shielded_policy
 from baselines.verified_fallback import save_fallback_policy
 
+from . import ZOO_DIR
 from .evaluate import evaluate_policy, suite_tasks, trained_env_kwargs
 from .learning_curve import find_history, plot_learning_curve, read_history, x_label_for
 
-ZOO = Path(__file__).resolve().parent / "zoo"
+ZOO = ZOO_DIR
 GUARD = {"zeta_max": 0.30, "v_max": 0.17, "dt": 0.01, "margin_m": 0.001, "brake_acc": 0.3}
 
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import ZOO_DIR
 from .generated import check_main, sync
 from .leaderboard import retired_folders
 from .report.groups import GROUP_TITLES, policy_group
@@ -24,7 +25,7 @@ from .test_set import TEST_DIR, load_results, wilson_interval
 
 __all__ = ["ZOO", "card", "write", "main"]
 
-ZOO = Path(__file__).resolve().parent / "zoo"
+ZOO = ZOO_DIR
 _SOURCES = (("algo", "algorithm"), ("teacher", "teacher (imitated)"), ("init_policy", "started from"),
             ("base_policy", "base policy (behind the filter)"), ("members_from", "ensemble members"),
             ("dataset", "demonstrations"), ("config", "config"), ("description", "what"))

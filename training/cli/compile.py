@@ -10,7 +10,6 @@ compiled and how long it took; nothing else changes (without numba it says so an
 from __future__ import annotations
 
 import time
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -23,10 +22,9 @@ from baselines.shield import HoldPolicy, LookaheadShield
 from pkm_env.envs import ENV_ID, numba_available
 from pkm_env.envs.vector import Redundant3PRRRVectorEnv
 from pkm_env.errors import InvalidInputError
-from training import BEST_NETWORK
+from training import BEST_NETWORK, ZOO_DIR
 
 #: the shipped policies, when the checkout has them (a networks' forward pass is compiled too)
-ZOO = Path(__file__).resolve().parents[1] / "zoo"
 
 
 def configure(parser) -> None:
@@ -59,8 +57,8 @@ def kernels() -> list:
 
     def networks():                               # the compiled forward pass of a shipped network and ensemble
         for name in (BEST_NETWORK, "ensemble-accel-optimal-horizon"):
-            if (ZOO / name / "meta.json").is_file():
-                policy = load_policy(ZOO / name)
+            if (ZOO_DIR / name / "meta.json").is_file():
+                policy = load_policy(ZOO_DIR / name)
                 policy.predict(np.zeros(policy.observation_space.shape, np.float32))
 
     out = [(f"env {mode}, {obs}", lambda m=mode, o=obs: vector(m, o))

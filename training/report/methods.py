@@ -31,6 +31,7 @@ import planners
 from baselines.policies import load_policy
 from pkm_env.errors import InvalidInputError
 
+from .. import ZOO_DIR
 from .groups import filter_name, policy_group, policy_label
 from .rollout import rollout_policy
 
@@ -38,7 +39,6 @@ __all__ = ["Motion", "Method", "PlannerMethod", "PolicyMethod", "FixedMethod", "
            "ZOO_DIR", "zoo_folders", "PLANNER_LABELS"]
 
 #: the folder of shipped policies (one sub-folder per policy)
-ZOO_DIR = Path(__file__).resolve().parents[1] / "zoo"
 #: display names of the planners (the paper's names)
 PLANNER_LABELS = {"truncated": "truncated (SQP)", "ikr": "IKR (high gain)", "ddp": "global (DDP)",
                   "ddp-effort": "global (DDP + effort limits)", "optimal": "max-min rigidity (hard limits)",
