@@ -21,7 +21,8 @@ Method (:mod:`planners.optimal_sqp` has the pieces, :mod:`planners.optimal_nlp` 
 3. Certification: the motion the env executes with the plan's actions, by
    :func:`pkm_env.scores.score_motion` at 1 ms. A limit that fails between the check points is repaired
    (its fraction lowered by the excess) and the NLP re-solved, at most ``max_repair`` times.
-4. Starts, in order, until one is certified from a converged solve: a ``warm`` motion if given (e.g. a
+4. Starts, in order, until one is certified from a converged solve (and, with ``accept_fraction``, within
+   that fraction of the task's path-wise bound): a ``warm`` motion if given (e.g. a
    policy's rollout or the previous MPC plan), the grid dynamic programme (``"dp"``), optionally that grid
    motion tracked inside the env's limit-aware acceleration interval (``"track"``), and the start held
    (``"hold"``). A start whose check points leave a chain's reach is first projected into reach (chain by
@@ -73,7 +74,7 @@ OPTIMAL_DEFAULTS = {"n_intervals": 30, "rho_effort": 0.995, "rho_speed": 0.999, 
                     "repair_margin": 2e-3, "w_acc": 1e-4, "tol": 1e-6, "max_iter": 300,
                     "guesses": ("dp", "track", "hold"), "max_total_iter": 400, "penalty": 100.0,
                     "trust_radius": None, "elastic": False,
-                    "start_iter": 250, "accept_fraction": 0.97,
+                    "start_iter": 250, "accept_fraction": 0.0,
                     # IPOPT may stop at "acceptable" accuracy: the efforts are re-linearised anyway, the last
                     # (warm) solve and the 1 ms check decide
                     # a restoration phase stops after 20 iterations, and a step whose Hessian needs a
@@ -151,8 +152,12 @@ def plan_optimal(robot, task, *, start=None, dt: float = 0.01, n_intervals: int 
         IPOPT iterations one start may use of ``max_total_iter``.
     accept_fraction : float
         A certified plan from a converged solve ends the search over the starts when its min kappa_inv is
-        at least this fraction of the task's path-wise bound (``task.branch_bound``); else the next start
-        tries with the iterations left.
+        at least this fraction (>= 0) of the task's path-wise bound (``task.branch_bound``; from a mid-path
+        state the bound of the rest of the path is at least it); else the next start tries with the
+        iterations left. 0 (default): the first certified plan from a converged solve ends the search.
+        Measured on the 1000-task test set (docs/planners.md): 0.97 solves the same 981 tasks, 0.0021 more
+        rigid on average (32 tasks by more than 1e-3, none less), in about twice the time (median 0.595 s
+        against 0.285 s per task).
     fallback : bool
         Also start from the ``ddp-effort`` plan when no start gave a certified plan (off by default: its own
         planning, 1-7 s, is outside the iteration budget; the planner before the third wave did this).
@@ -168,6 +173,9 @@ def plan_optimal(robot, task, *, start=None, dt: float = 0.01, n_intervals: int 
     _require_positive(rho_effort=rho_effort, rho_speed=rho_speed, rho_stroke=rho_stroke, margin=margin,
                       linear_tol=linear_tol, repair_margin=repair_margin, w_acc=w_acc, tol=tol, penalty=penalty,
                       start_iter=start_iter)
+    if not (isinstance(accept_fraction, (int, float, np.number)) and not isinstance(accept_fraction, bool)
+            and np.isfinite(accept_fraction) and accept_fraction >= 0):
+        raise ValueError(f"accept_fraction must be a finite number >= 0, got {accept_fraction!r}")
     if trust_radius is not None:
         _require_positive(trust_radius=trust_radius)
     if time_limit_s is not None:
@@ -211,7 +219,7 @@ def plan_optimal(robot, task, *, start=None, dt: float = 0.01, n_intervals: int 
     if fallback:
         starts.append(("ddp-effort", None))
     tries, skipped = [], []
-    bound = float(task.branch_bound) if start is None else 0.0      # the bound is of the path from its start
+    bound = float(task.branch_bound)      # from a mid-path state the rest of the path's bound is at least it
     warm_spent = 0                         # with warm_iter: the warm start's iterations, outside the budget
     warm_share = int(start_iter) if warm_iter is None else min(int(start_iter), int(warm_iter))
     for name, value in starts:

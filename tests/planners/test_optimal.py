@@ -331,3 +331,35 @@ def test_a_warm_start_with_its_own_iterations_costs_the_default_starts_nothing(r
             planners.plan("optimal", robot, task, warm=hold, warm_iter=bad)
     with pytest.raises(ValueError, match="without warm"):
         planners.plan("optimal", robot, task, warm_iter=10)
+
+
+def test_accept_fraction_lets_the_next_starts_try_below_the_path_bound(robot):
+    """``accept_fraction``: a certified plan far below the task's path-wise bound no longer ends the search, from
+    rest or from a mid-path state; its first attempt is the default call's, and the plan is the most rigid
+    certified attempt, so never less rigid; 0 (default) keeps the first certified plan."""
+    import planners
+    from pkm_env.execution import State
+
+    task = pkm_env.make_task("random", seed=20756)        # the DP start certifies at 0.645, the bound is higher
+    default = planners.plan("optimal", robot, task)
+    first = default.diagnostics["starts_tried"]
+    assert len(first) == 1 and first[0]["certified"] and first[0]["min_rigidity"] < 0.97 * task.branch_bound
+    assert default.settings["accept_fraction"] == 0.0
+    wider = planners.plan("optimal", robot, task, accept_fraction=0.97)
+    tried = wider.diagnostics["starts_tried"]
+    assert tried[0] == first[0] and len(tried) > 1
+    best = max(e["min_rigidity"] for e in tried if e.get("certified"))
+    got = score_motion(robot, task, wider.t, wider.zeta, wider.zetadot, wider.zetaddot, disturbance=False)
+    assert wider.success and got.min_rigidity == pytest.approx(best, abs=1e-9)
+    assert got.min_rigidity > default.diagnostics["min_rigidity_1ms"] + 1e-3
+    # from a mid-path state (on the default plan, 0.5 s in): every start tries when none can reach 10x the bound
+    i = int(np.argmin(np.abs(default.t - 0.5)))
+    assert default.t[i] == pytest.approx(0.5, abs=1e-12)
+    state = State(0.5, default.zeta[i].copy(), default.zetadot[i].copy())
+    mid = planners.plan("optimal", robot, task, start=state)
+    every = planners.plan("optimal", robot, task, start=state, accept_fraction=10.0)
+    assert len(mid.diagnostics["attempts"]) < len(every.diagnostics["attempts"])
+    assert every.diagnostics["starts_tried"][0] == mid.diagnostics["starts_tried"][0]
+    for bad in (-0.1, float("nan"), float("inf"), True, "0.9"):
+        with pytest.raises(ValueError, match="accept_fraction"):
+            planners.plan("optimal", robot, task, accept_fraction=bad)
