@@ -10,6 +10,9 @@
 # training/zoo/distil-accel-replan-effort2 (python -m training.ship runs/distil-failure-replan-effort2/best --name
 # distil-accel-replan-effort2), replacing its teacher: training/zoo/distil-accel-replan-effort was retired then
 # (2026-12-25); git checkout 51c6d80 -- training/zoo/distil-accel-replan-effort restores it.
+# Itself retired at the next stop (2026-12-25, stop 40), replaced by its third pass, distil_failure_replan_effort3.yaml:
+# git checkout dedc34d -- training/zoo/distil-accel-replan-effort2 restores it (needed to re-run this config's
+# successors, which start from it).
 # pkm train --algo distil --config training/configs/distil_failure_replan_effort2.yaml --seed 0 --threads 2 --out runs/distil-failure-replan-effort2
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: training/zoo/distil-accel-replan-effort

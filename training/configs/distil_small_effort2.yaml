@@ -1,6 +1,7 @@
 # Issue 27, the compute target (median compute per task >= 200x below optimal's): distil_accel_small.yaml's
 # DAgger distillation into a 128x128 network from scratch (a quarter of the second layer's weights), with
-# the best single network, training/zoo/distil-accel-replan-effort2, as the teacher; the same 4800 training
+# the then best single network, training/zoo/distil-accel-replan-effort2 (retired: git checkout dedc34d --
+# training/zoo/distil-accel-replan-effort2 restores it), as the teacher; the same 4800 training
 # tasks (seeds 1-4800), 6 rounds of 5 epochs, best/ on the 100 validation tasks.
 # Run once (16 min on one core): validation (100 tasks) 59 % after round 0 (the teacher's rollouts alone), then
 # 95, 98, 94, 98 (round 4, best/: 98 % / 0.682), 96, 98 %; on the 1000 validation tasks 95.6 % / 0.635 (the start
