@@ -37,7 +37,6 @@ from . import ZOO_DIR
 from .evaluate import evaluate_policy, suite_tasks, trained_env_kwargs
 from .learning_curve import find_history, plot_learning_curve, read_history, x_label_for
 
-ZOO = ZOO_DIR
 GUARD = {"zeta_max": 0.30, "v_max": 0.17, "dt": 0.01, "margin_m": 0.001, "brake_acc": 0.3}
 
 
@@ -53,7 +52,7 @@ def main(argv: list[str] | None = None) -> int:
                         "fallback")
     parser.add_argument("--fallback-config", default="{}", help="JSON of FallbackConfig fields (with --fallback)")
     parser.add_argument("--force", action="store_true", help="replace an existing zoo folder")
-    parser.add_argument("--zoo", default=str(ZOO), help="zoo root (default training/zoo)")
+    parser.add_argument("--zoo", default=str(ZOO_DIR), help="zoo root (default training/zoo)")
     args = parser.parse_args(argv)
     if args.shield and args.fallback:
         parser.error("--shield and --fallback: choose one filter")

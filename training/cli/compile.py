@@ -24,8 +24,6 @@ from pkm_env.envs.vector import Redundant3PRRRVectorEnv
 from pkm_env.errors import InvalidInputError
 from training import BEST_NETWORK, ZOO_DIR
 
-#: the shipped policies, when the checkout has them (a networks' forward pass is compiled too)
-
 
 def configure(parser) -> None:
     """Add the options of ``pkm compile``."""
