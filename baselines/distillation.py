@@ -23,6 +23,14 @@ reaches the end of the path but exceeds an effort limit on the way (a step's pea
 :data:`~pkm_env.limits.LIMIT_FACTOR`) is re-planned the same way, before its first such step. The teacher's
 labels are the student's target everywhere else, so the re-plans only correct it where it fails. The re-plans of a round
 are spread by :func:`~baselines.replanning_expert.replan_episodes` (``fan_out``).
+
+Re-planned labels where the student is not rigid (``rigidity_fraction`` > 0, with ``failure_replans`` > 0): an
+episode of a round ``i >= 1`` that is not re-planned above (it reached the end within the limits watched) but whose
+least step rigidity is below ``rigidity_fraction`` times the task's path-wise bound (``task.branch_bound``) is
+re-planned once, ``failure_replans * failure_replan_every`` steps before its least rigid step (or from its
+start). The fresh plan labels the steps from there on only if it is more rigid than the student was over them
+(its least rigidity at the step ends at least :data:`RIGIDITY_GAIN` above the student's least step rigidity
+there); those steps enter the aggregate ``rigidity_weight`` times.
 """
 
 from __future__ import annotations
@@ -31,6 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pkm_env.kinematics import rigidity
 from pkm_env.limits import LIMIT_FACTOR
 
 from .acceleration_labels import AccelerationLabeler
@@ -40,7 +49,10 @@ from .normalization import ObsNormalizer
 from .replanning_expert import episode_labels, replan_episodes, visited_state
 from .sb3_policy import SavedPolicy
 
-__all__ = ["DistillationResult", "distil"]
+__all__ = ["DistillationResult", "distil", "RIGIDITY_GAIN"]
+
+#: the least gain in min rigidity kappa_inv (over the steps it labels) for a rigidity re-plan to relabel them
+RIGIDITY_GAIN = 0.01
 
 
 @dataclass
@@ -54,6 +66,9 @@ class DistillationResult:
     went). With failure re-plans: ``failed``, the episodes the env terminated; ``effort_failed``, the completed
     ones over an effort limit that were re-planned (``failure_effort``); ``replans``, ``replans_failed``: the
     re-plans asked and those without a certified plan; ``replanned``: the steps labelled by a fresh plan.
+    With rigidity re-plans: ``rigidity_low``, the episodes re-planned for their rigidity, and
+    ``rigidity_kept``, those whose fresh plan was more rigid and relabelled them (their steps are in
+    ``replanned``, their re-plans in ``replans`` and ``replans_failed``).
     """
 
     beta: list = field(default_factory=list)
@@ -67,6 +82,8 @@ class DistillationResult:
     effort_failed: list = field(default_factory=list)
     replans_failed: list = field(default_factory=list)
     replanned: list = field(default_factory=list)
+    rigidity_low: list = field(default_factory=list)
+    rigidity_kept: list = field(default_factory=list)
     noise_std: float = 0.0
 
     def as_dict(self) -> dict:
@@ -74,7 +91,8 @@ class DistillationResult:
         return {"beta": self.beta, "completed": self.completed, "added": self.added, "gap_before": self.gap_before,
                 "train_loss": self.train_loss, "validation_loss": self.validation_loss, "failed": self.failed,
                 "effort_failed": self.effort_failed, "replans": self.replans, "replans_failed": self.replans_failed,
-                "replanned": self.replanned, "noise_std": self.noise_std}
+                "replanned": self.replanned, "rigidity_low": self.rigidity_low, "rigidity_kept": self.rigidity_kept,
+                "noise_std": self.noise_std}
 
 
 def _check(name: str, value, low: float, high: float) -> float:
@@ -89,7 +107,8 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
            weight_decay: float = 0.0, seed: int = 0, progress=None, on_iteration=None, failure_replans: int = 0,
            failure_replan_every: int = 10, failure_weight: int = 1, tracking_time_s: float = 0.1,
            planner_options=None, workers: int = 1, ray_address: str | None = None,
-           replan_progress: bool = False, failure_effort: bool = False) -> DistillationResult:
+           replan_progress: bool = False, failure_effort: bool = False, rigidity_fraction: float = 0.0,
+           rigidity_weight: int = 1) -> DistillationResult:
     """Run ``iterations`` distillation rounds (see the module docstring), refitting ``model`` in place.
 
     Parameters
@@ -124,8 +143,10 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
         raise ValueError(f"iterations and epochs must be >= 1, got {iterations!r} and {epochs!r}")
     beta = _check("beta", beta, 0.0, 1.0)
     noise_std = _check("noise_std", noise_std, 0.0, 1.0)
+    rigidity_fraction = _check("rigidity_fraction", rigidity_fraction, 0.0, 1.0)
     for name, value, least in (("failure_replans", failure_replans, 0), ("failure_weight", failure_weight, 1),
-                               ("failure_replan_every", failure_replan_every, 1)):
+                               ("failure_replan_every", failure_replan_every, 1),
+                               ("rigidity_weight", rigidity_weight, 1)):
         if not (isinstance(value, (int, np.integer)) and value >= least):
             raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
     if not isinstance(failure_effort, (bool, np.bool_)):
@@ -152,10 +173,12 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
         failures, n_terminated, n_effort = [], 0, 0     # (index in new_obs, task, its visited re-plan states)
         replan = failure_replans > 0 and it > 0
         watch_effort = replan and failure_effort        # look for the first step over an effort limit
+        watch_rigidity = replan and rigidity_fraction > 0.0
+        not_rigid = []                                  # rigidity re-plans: (index, task, its state, step rigidities)
         for task_id, task_seed in tasks:
             options = {"task": task_id} | ({"task_seed": int(task_seed)} if task_seed is not None else {})
             obs, _ = env.reset(seed=0, options=options)
-            ep_obs, visited, first_over = [], [], None
+            ep_obs, visited, first_over, step_rig = [], [], None, []
             while True:
                 ep_obs.append(obs)
                 if replan:
@@ -169,6 +192,8 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
                 obs, _, terminated, truncated, info = env.step(act)
                 if watch_effort and first_over is None and info["peak_effort_ratio"] > LIMIT_FACTOR:
                     first_over = len(ep_obs) - 1
+                if watch_rigidity:
+                    step_rig.append(float(info["min_rigidity"]))
                 if terminated or truncated:
                     done += int(truncated and not terminated)
                     break
@@ -188,13 +213,29 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
                       if kf - j * failure_replan_every >= 0]
                 if ks:
                     failures.append((len(new_obs), task_id, task_seed, base.task, [visited[k] for k in ks]))
+            elif watch_rigidity and step_rig and min(step_rig) < rigidity_fraction * float(base.task.branch_bound):
+                k0 = max(int(np.argmin(step_rig)) - failure_replans * failure_replan_every, 0)
+                not_rigid.append((len(new_obs), task_id, task_seed, base.task, visited[k0], np.asarray(step_rig)))
             new_obs.append(ep_obs)
             new_lab.append(labels)
-        asked = lost = replanned = 0
-        if failures:
-            plans = replan_episodes([(tid, ts, vis) for _, tid, ts, _, vis in failures], p, base.dt,
+        asked = lost = replanned = kept = 0
+        if failures or not_rigid:
+            plans = replan_episodes([(tid, ts, vis) for _, tid, ts, _, vis in failures]
+                                    + [(tid, ts, [v]) for _, tid, ts, _, v, _ in not_rigid], p, base.dt,
                                     planner_options=planner_options, workers=workers, ray_address=ray_address,
-                                    progress=replan_progress, desc=f"re-plans where the student failed, round {it}")
+                                    progress=replan_progress,
+                                    desc=f"re-plans where the student failed or was not rigid, round {it}")
+            plans, rigidity_plans = plans[:len(failures)], plans[len(failures):]
+            for (j, _, _, task, v, step_rig), (plan,) in zip(not_rigid, rigidity_plans):
+                asked, lost = asked + 1, lost + (plan is None)
+                k0 = int(v[0])
+                if plan is None or not _more_rigid(p, task, base.dt, k0, plan[0], step_rig[k0:]):
+                    continue
+                lab, _, r = episode_labels(None, [k0], [plan], new_obs[j], labeler=labeler, task=task,
+                                           fallback=new_lab[j], tracking=tracking)
+                new_lab[j], replanned, kept = lab, replanned + r, kept + 1
+                new_obs += [new_obs[j][k0:]] * (rigidity_weight - 1)
+                new_lab += [lab[k0:]] * (rigidity_weight - 1)
             for (j, _, _, task, vis), ep_plans in zip(failures, plans):
                 starts = [v[0] for v in vis]
                 lab, _, r = episode_labels(None, starts, ep_plans, new_obs[j], labeler=labeler, task=task,
@@ -216,7 +257,22 @@ def distil(model, normalizer: ObsNormalizer, teacher, env, tasks, *, iterations:
         result.replans.append(asked)
         result.replans_failed.append(lost)
         result.replanned.append(replanned)
+        result.rigidity_low.append(len(not_rigid))
+        result.rigidity_kept.append(kept)
         refit_round(model, normalizer, obs_all, lab_all, result, it, epochs=int(epochs), batch_size=batch_size,
                     learning_rate=learning_rate, weight_decay=weight_decay, seed=seed, progress=progress,
                     on_iteration=on_iteration)
     return result
+
+
+def _more_rigid(params, task, dt: float, k0: int, zeta_plan, student_rigidity) -> bool:
+    """Whether a plan from step ``k0`` is more rigid than the student was from there.
+
+    ``zeta_plan`` (S+1, 3) [m]: the plan's zeta at the step ends from step ``k0`` on; ``student_rigidity``
+    (n,): the student's least kappa_inv over each of its steps from ``k0`` on. True when the plan's least
+    kappa_inv at its step ends (on the task's poses there) is at least :data:`RIGIDITY_GAIN` above the
+    student's least.
+    """
+    t = (k0 + np.arange(len(zeta_plan))) * float(dt)
+    plan_rigidity = rigidity(params, task.pose(t)[0], np.asarray(zeta_plan, float))
+    return bool(np.min(plan_rigidity) >= np.min(student_rigidity) + RIGIDITY_GAIN)

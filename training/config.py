@@ -29,7 +29,8 @@ OUR_KEYS = ("n_envs", "n_timesteps", "init_policy", "policy", "normalize", "env_
             "dagger_expert", "dagger_replan_every", "dagger_workers", "dagger_planner_options",
             "bc_ensemble", "distil_teacher", "distil_tasks", "distil_first_seed", "distil_iterations",
             "distil_epochs", "distil_beta", "distil_noise_std", "distil_failure_replans",
-            "distil_failure_replan_every", "distil_failure_weight", "distil_failure_effort")
+            "distil_failure_replan_every", "distil_failure_weight", "distil_failure_effort", "distil_rigidity_fraction",
+            "distil_rigidity_weight")
 
 
 def linear_schedule(initial: float):

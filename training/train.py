@@ -270,6 +270,23 @@ def _distil_failure_effort(hp: dict) -> bool:
     return value
 
 
+def _distil_rigidity(hp: dict) -> tuple[float, int]:
+    """The config's ``distil_rigidity_fraction`` (default 0: off) and ``distil_rigidity_weight`` (default 1).
+
+    Re-plan the episodes less rigid than that fraction of the task's path-wise bound
+    (:func:`baselines.distillation.distil`'s ``rigidity_fraction``, ``rigidity_weight``).
+    """
+    fraction, weight = hp.get("distil_rigidity_fraction", 0.0), hp.get("distil_rigidity_weight", 1)
+    if isinstance(fraction, bool) or not isinstance(fraction, (int, float)) or not 0.0 <= fraction <= 1.0:
+        raise InvalidInputError(f"distil_rigidity_fraction must be a number in [0, 1], got {fraction!r}")
+    if isinstance(weight, bool) or not isinstance(weight, int) or weight < 1:
+        raise InvalidInputError(f"distil_rigidity_weight must be an integer >= 1, got {weight!r}")
+    if fraction > 0 and int(hp.get("distil_failure_replans", 0)) < 1:
+        raise InvalidInputError("distil_rigidity_fraction > 0 needs distil_failure_replans >= 1 (the re-plans' "
+                                "settings)")
+    return float(fraction), int(weight)
+
+
 def _distil_seeds(hp: dict) -> np.ndarray:
     """The ``distil_tasks`` training seeds from ``distil_first_seed`` on (validation and held-out seeds skipped).
 
@@ -309,6 +326,7 @@ def _distil_stage(model, normalizer, teacher, hp: dict, seed: int, out: Path, en
                  failure_replan_every=int(hp.get("distil_failure_replan_every", 10)),
                  failure_weight=int(hp.get("distil_failure_weight", 1)),
                  failure_effort=_distil_failure_effort(hp),
+                 rigidity_fraction=_distil_rigidity(hp)[0], rigidity_weight=_distil_rigidity(hp)[1],
                  tracking_time_s=float(hp.get("dagger_tracking_time_s", 0.1)),
                  planner_options=hp.get("dagger_planner_options"), workers=int(hp.get("dagger_workers", 1)),
                  replan_progress=progress)
@@ -377,6 +395,7 @@ def train(algo: str, config, *, seed: int = 0, out, force: bool = False, dataset
         teacher = load_teacher(hp.get("distil_teacher"), dict(hp.get("env_kwargs") or {}))
         _distil_seeds(hp)
         _distil_failure_effort(hp)
+        _distil_rigidity(hp)
     out = prepare_output_dir(out, force=force)
     th.set_num_threads(threads)
     th.manual_seed(seed)

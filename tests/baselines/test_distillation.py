@@ -146,3 +146,61 @@ def test_a_student_over_an_effort_limit_is_relabelled_only_with_failure_effort(a
     assert res.added[1] == n + 2 * (n - first)
     with pytest.raises(ValueError, match="failure_effort"):
         distil(pushing_back(), ObsNormalizer.identity(dim), LinearTeacher(dim), accel_env, [task], failure_effort=1)
+
+
+def test_a_student_below_its_rigidity_fraction_is_relabelled_by_a_more_rigid_plan(accel_env):
+    """A student that holds every carriage (action 0) completes task 9008 (183 steps) within the limits, least
+    rigid on its last step (index 182) at 0.489, below 0.8 of the path-wise bound 0.852. With
+    ``rigidity_fraction=0.8`` round 1 re-plans once, from step 182 - 2 * 20 = 142; the plan, scored
+    independently here by ``score_motion`` at 1 ms, is more rigid than the student over those steps, so they
+    are relabelled and enter the aggregate ``rigidity_weight`` times. Without the fraction nothing is re-planned."""
+    pytest.importorskip("casadi")
+    import torch
+
+    import planners
+    from pkm_env import Robot
+    from pkm_env.execution import State
+    from pkm_env.scores import score_motion
+    from pkm_env.tasks import make_task
+
+    dim = accel_env.observation_space.shape[0]
+    task = ("random", 9008)
+    obs, _ = accel_env.reset(seed=0, options={"task": task[0], "task_seed": task[1]})
+    rig, states = [], []
+    while True:                                   # the env's own account of the motion, independent of distil
+        core = accel_env.unwrapped._core
+        states.append((np.array(core.zeta[0], float), np.array(core.zd[0], float)))
+        obs, _, terminated, truncated, info = accel_env.step(np.zeros(3, np.float32))
+        rig.append(info["min_rigidity"])
+        if terminated or truncated:
+            break
+    bound = accel_env.unwrapped.task.branch_bound
+    assert truncated and not terminated and len(rig) == 183 and int(np.argmin(rig)) == 182
+    assert min(rig) < 0.8 * bound
+    robot, t9008 = Robot(), make_task(task[0], seed=task[1])
+    plan = planners.plan("optimal", robot, t9008, start=State(142 * 0.01, *states[142]))
+    assert plan.success
+    scored = score_motion(robot, t9008, plan.t, plan.zeta, plan.zetadot, plan.zetaddot, disturbance=False,
+                          start_time=1.42)
+    assert scored.min_rigidity > min(rig[142:]) + 0.01
+
+    def holding():
+        model = PPO("MlpPolicy", accel_env, seed=0, device="cpu", policy_kwargs=dict(net_arch=[8]))
+        with torch.no_grad():
+            model.policy.action_net.weight.zero_()
+            model.policy.action_net.bias.zero_()
+        return model
+
+    kw = dict(iterations=2, epochs=1, beta=0.0, batch_size=64, learning_rate=1e-12, seed=0, failure_replans=2,
+              failure_replan_every=20, failure_weight=3)
+    off = distil(holding(), ObsNormalizer.identity(dim), LinearTeacher(dim), accel_env, [task], **kw)
+    assert off.replans == [0, 0] and off.rigidity_low == [0, 0] and off.added == [183, 183]
+    res = distil(holding(), ObsNormalizer.identity(dim), LinearTeacher(dim), accel_env, [task],
+                 rigidity_fraction=0.8, rigidity_weight=2, **kw)
+    assert res.failed == [0, 0] and res.effort_failed == [0, 0]
+    assert res.rigidity_low == [0, 1] and res.replans == [0, 1] and res.replans_failed == [0, 0]
+    assert res.rigidity_kept == [0, 1] and res.replanned == [0, 183 - 142]
+    assert res.added[1] == 183 + (183 - 142)
+    for bad in ({"rigidity_fraction": 1.5}, {"rigidity_fraction": float("nan")}, {"rigidity_weight": 0}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            distil(holding(), ObsNormalizer.identity(dim), LinearTeacher(dim), accel_env, [task], **bad)

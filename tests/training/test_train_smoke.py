@@ -266,7 +266,10 @@ def test_pkm_train_distil_from_a_shipped_teacher(tmp_path):
                        ({"distil_first_seed": 10000}, "distil_first_seed"),
                        ({"distil_first_seed": 19999}, "test seeds 20000-20999"),
                        ({"distil_first_seed": 30899}, "validation seeds 30000-30899"),
-                       ({"distil_failure_effort": "yes"}, "distil_failure_effort")):
+                       ({"distil_failure_effort": "yes"}, "distil_failure_effort"),
+                       ({"distil_rigidity_fraction": 1.2, "distil_failure_replans": 2}, "distil_rigidity_fraction"),
+                       ({"distil_rigidity_fraction": 0.8}, "needs distil_failure_replans"),
+                       ({"distil_rigidity_weight": 0}, "distil_rigidity_weight")):
         cfg.write_text(yaml.safe_dump({ENV: hp | bad}))
         with pytest.raises(Exception, match=match):
             train("distil", str(cfg), out=tmp_path / "bad", progress=False)
