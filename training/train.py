@@ -317,6 +317,7 @@ def _distil_stage(model, normalizer, teacher, hp: dict, seed: int, out: Path, en
         if evaluator is not None and hp.get("eval_episodes", 10):
             evaluator(model, normalizer, it + 1, logger)
 
+    rigidity_fraction, rigidity_weight = _distil_rigidity(hp)
     res = distil(model, normalizer, teacher, env, [("random", int(s)) for s in seeds], iterations=n,
                  epochs=int(hp.get("distil_epochs", 3)), beta=float(hp.get("distil_beta", 0.5)),
                  noise_std=float(hp.get("distil_noise_std", 0.0)), batch_size=int(hp.get("bc_batch_size", 1024)),
@@ -326,7 +327,7 @@ def _distil_stage(model, normalizer, teacher, hp: dict, seed: int, out: Path, en
                  failure_replan_every=int(hp.get("distil_failure_replan_every", 10)),
                  failure_weight=int(hp.get("distil_failure_weight", 1)),
                  failure_effort=_distil_failure_effort(hp),
-                 rigidity_fraction=_distil_rigidity(hp)[0], rigidity_weight=_distil_rigidity(hp)[1],
+                 rigidity_fraction=rigidity_fraction, rigidity_weight=rigidity_weight,
                  tracking_time_s=float(hp.get("dagger_tracking_time_s", 0.1)),
                  planner_options=hp.get("dagger_planner_options"), workers=int(hp.get("dagger_workers", 1)),
                  replan_progress=progress)
