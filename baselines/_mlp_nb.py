@@ -7,6 +7,10 @@ line, tested against ``numpy.tanh``), so actions equal the numpy forward pass to
 The members of an ensemble go through their layers one at a time, into three buffers allocated once per call
 (no stacked intermediates): the same arithmetic as the stacked pass it replaced, to the bit (tested). The
 second layer of a 256x256 network reads 256 kB of weights per call, which bounds its time (~1.7 us).
+A network shipped with int16 weights (``training.ship --int16``: every weight on a grid of 65535 steps per
+output row, :func:`baselines.int16_weights.quantize_rows`) goes through :func:`policy_packed_int16`, which reads
+the int16 steps and one float32 scale per row instead of float32 weights: half the bytes, the same network to
+float32 round-off.
 Import fails cleanly without numba.
 """
 
@@ -15,7 +19,12 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["ACTIVATION_CODES", "forward_one", "fast_tanh", "pack_policy", "policy_packed"]
+from .int16_weights import quantize_rows
+
+__all__ = ["ACTIVATION_CODES", "forward_one", "fast_tanh", "pack_policy", "pack_policy_int16", "policy_packed",
+           "policy_packed_int16"]
+
+
 
 #: activation name -> code understood by :func:`forward_one`
 ACTIVATION_CODES = {"Identity": 0, "Tanh": 1, "ReLU": 2}
@@ -184,3 +193,96 @@ def policy_packed(obs, weights, stats, layout):
     W1, b1, W2, b2, W3, b3, low, high = _unpacked(weights, layout)
     x = _normalised(obs, stats[:D], stats[D:2 * D], stats[2 * D])
     return _mean_of_members(x, W1, b1, layout[5], W2, b2, layout[6], W3, b3, layout[7], low, high)
+
+
+@njit(cache=True, fastmath=True, error_model="numpy")
+def _dense_int16(h, Q, s, b, act, out):
+    """:func:`_dense` with int16 steps ``Q`` (n_out, n_in) and row scales ``s`` (n_out,): ``act((Q @ h) * s + b)``.
+
+    Each step is widened to float32 in the dot product's vectorised loop (exact: |Q| <= 32767), then the sum is
+    scaled once per output.
+    """
+    n_out, n_in = Q.shape
+    for j in range(n_out):
+        acc = np.float32(0.0)
+        for i in range(n_in):
+            acc += np.float32(Q[j, i]) * h[i]
+        out[j] = acc * s[j] + b[j]
+    if act == 1:
+        for j in range(n_out):
+            out[j] = np.float32(_tanh(np.float64(out[j])))
+    elif act == 2:
+        for j in range(n_out):
+            out[j] = np.fmax(out[j], np.float32(0.0))
+
+
+def pack_policy_int16(weights, stats, layout):
+    """The four arrays of :func:`policy_packed_int16` from :func:`pack_policy`'s three.
+
+    Returns ``(steps, scales, stats, layout)``: ``steps`` int16, Q1, Q2, Q3 of
+    :func:`~baselines.int16_weights.quantize_rows` raveled one after the other; ``scales`` float32, s1, b1, s2, b2,
+    s3, b3, low, high. Raises ValueError if a weight is not on its row's int16 grid (within 1e-6 of the row's
+    largest magnitude): such a network was not shipped with ``--int16``, and rounding it here would change it.
+    """
+    K, D, H1, H2, A = (int(v) for v in layout[:5])
+    sizes = {"W1": (K, H1, D), "b1": (K, H1), "W2": (K, H2, H1), "b2": (K, H2), "W3": (K, A, H2), "b3": (K, A),
+             "low": (A,), "high": (A,)}
+    parts, o = {}, 0
+    for key, shape in sizes.items():
+        n = int(np.prod(shape))
+        parts[key] = np.asarray(weights[o:o + n], np.float32).reshape(shape)
+        o += n
+    steps, scales = [], []
+    for i in (1, 2, 3):
+        W = parts[f"W{i}"]
+        Q, s = quantize_rows(W)
+        off = np.abs(Q.astype(np.float64) * s[..., None] - W).max(axis=-1)
+        if np.any(off > 1e-6 * np.abs(W).max(axis=-1)):
+            raise ValueError(f"pack_policy_int16: layer {i}'s weights are not on an int16 grid per row (up to "
+                             f"{float(off.max()):.3g} off); ship the network with --int16 first")
+        steps.append(Q.ravel())
+        scales += [s.ravel(), parts[f"b{i}"].ravel()]
+    scales += [parts["low"], parts["high"]]
+    return np.concatenate(steps), np.concatenate(scales).astype(np.float32), stats, layout
+
+
+@njit(cache=True)
+def policy_packed_int16(obs, steps, scales, stats, layout):
+    """:func:`policy_packed` for a network with int16 weights (:func:`pack_policy_int16`'s arrays).
+
+    The same normalisation, activations, clipping and mean over the members as :func:`policy_packed`; each layer
+    by :func:`_dense_int16`. Equal to the float32 pass on the grid weights to float32 round-off (tested).
+    """
+    K, D, H1, H2, A = layout[0], layout[1], layout[2], layout[3], layout[4]
+    Q1 = steps[:K * H1 * D].reshape((K, H1, D))
+    o = K * H1 * D
+    Q2 = steps[o:o + K * H2 * H1].reshape((K, H2, H1))
+    o += K * H2 * H1
+    Q3 = steps[o:o + K * A * H2].reshape((K, A, H2))
+    s1 = scales[:K * H1].reshape((K, H1))
+    o = K * H1
+    b1 = scales[o:o + K * H1].reshape((K, H1))
+    o += K * H1
+    s2 = scales[o:o + K * H2].reshape((K, H2))
+    o += K * H2
+    b2 = scales[o:o + K * H2].reshape((K, H2))
+    o += K * H2
+    s3 = scales[o:o + K * A].reshape((K, A))
+    o += K * A
+    b3 = scales[o:o + K * A].reshape((K, A))
+    o += K * A
+    low, high = scales[o:o + A], scales[o + A:o + 2 * A]
+    x = _normalised(obs, stats[:D], stats[D:2 * D], stats[2 * D])
+    h1 = np.empty(H1, np.float32)
+    h2 = np.empty(H2, np.float32)
+    y = np.empty(A, np.float32)
+    out = np.zeros(A, np.float32)
+    for k in range(K):
+        _dense_int16(x, Q1[k], s1[k], b1[k], layout[5], h1)
+        _dense_int16(h1, Q2[k], s2[k], b2[k], layout[6], h2)
+        _dense_int16(h2, Q3[k], s3[k], b3[k], layout[7], y)
+        for j in range(A):
+            out[j] += min(max(y[j], low[j]), high[j])
+    for j in range(A):
+        out[j] = out[j] / np.float32(K)
+    return out

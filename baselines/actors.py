@@ -13,7 +13,7 @@ import numpy as np
 
 from pkm_env.envs import compiled_backend_active
 
-from .errors import require
+from .errors import CheckpointError, require
 from .normalization import ObsNormalizer
 
 try:  # the compiled pass for one observation (extra "fast")
@@ -22,7 +22,11 @@ except ImportError:
     _mlp_nb = None
 
 __all__ = ["NumpyActor", "StackedActors", "single_action", "mean_actor_action", "compiled_single_call",
-           "bound_single_action"]
+           "bound_single_action", "WEIGHT_FORMATS"]
+
+#: the ``weight_format`` values of a policy folder's ``meta.json``: float32 weights (absent: the default) or
+#: int16 steps per output row (``training.ship --int16``)
+WEIGHT_FORMATS = ("float32", "int16-rows")
 
 
 _ACTIVATIONS = {"Tanh": np.tanh, "ReLU": lambda x: np.maximum(x, 0.0), "Identity": lambda x: x,
@@ -187,22 +191,32 @@ def _rule_actor(actors: list, stacked):
     return stacked if stacked is not None else (actors[0] if len(actors) == 1 else None)
 
 
-def compiled_single_call(actors: list, stacked, normalizer: ObsNormalizer):
+def compiled_single_call(actors: list, stacked, normalizer: ObsNormalizer, weight_format: str = "float32"):
     """``(policy_one, args)``: the compiled pass :func:`mean_actor_action` takes for one raw observation, or None.
 
     ``policy_one(obs, *args)`` for ``obs`` (D,) float32 is then what :func:`mean_actor_action` returns for it
     (the same arithmetic on the same weights, bound once and packed into three arrays by
     :func:`baselines._mlp_nb.pack_policy`: a policy's ``predict`` skips the lookups and most of numba's
-    argument checks per step).
+    argument checks per step). ``weight_format`` (a policy folder's ``meta.json`` key, :data:`WEIGHT_FORMATS`):
+    ``"int16-rows"`` for a network shipped with int16 weights, which then takes
+    :func:`baselines._mlp_nb.policy_packed_int16` (half the bytes; equal to the float32 pass to round-off).
     None where that rule takes numpy (no numba, members of other architectures, a SAC actor, ...).
     """
+    if weight_format not in WEIGHT_FORMATS:
+        raise CheckpointError(f"weight_format must be one of {', '.join(WEIGHT_FORMATS)}, got {weight_format!r}")
     if any(a is None for a in actors):
         return None
     one = getattr(_rule_actor(actors, stacked), "_one", None)
     if one is None:
         return None
     _, _, args = one
-    return _mlp_nb.policy_packed, _mlp_nb.pack_policy(*normalizer.float64_stats, *args)
+    packed = _mlp_nb.pack_policy(*normalizer.float64_stats, *args)
+    if weight_format == "int16-rows":
+        try:
+            return _mlp_nb.policy_packed_int16, _mlp_nb.pack_policy_int16(*packed)
+        except ValueError as exc:
+            raise CheckpointError(f"weight_format 'int16-rows': {exc}") from None
+    return _mlp_nb.policy_packed, packed
 
 
 def bound_single_action(single, obs_shape: tuple, obs):

@@ -6,7 +6,8 @@
 ``obs_norm.npz``    observation normalisation (:class:`~baselines.normalization.ObsNormalizer`)
 ``meta.json``       ``format``, ``algo``, ``sb3_class``, ``env_id``, ``env_kwargs``, ``observation_shape``,
                     ``action_shape``, ``action_mode`` (absent: ``"velocity"``), ``seed``, ``command``,
-                    ``training_time_s`` (and more)
+                    ``training_time_s``, ``weight_format`` (absent: ``"float32"``; ``"int16-rows"``: the
+                    actor's weights on int16 grids, ``training.ship --int16``) (and more)
 ``actor.npz``       optional torch-free copy of the actors (:mod:`baselines.numpy_policy`)
 ``eval.json``       the evaluation written by ``training/evaluate.py`` (optional for loading)
 ==================  ===========================================================================

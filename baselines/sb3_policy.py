@@ -47,7 +47,8 @@ class SavedPolicy:
         self.members_fast = [NumpyActor.build(m) for m in self.members]
         self.stacked = StackedActors.build([self.fast] + self.members_fast) if self.members else None
         self.guard = stroke_guard_from_meta(meta)
-        self._single = compiled_single_call([self.fast] + self.members_fast, self.stacked, normalizer)
+        self._single = compiled_single_call([self.fast] + self.members_fast, self.stacked, normalizer,
+                                            meta.get("weight_format", "float32"))
         self._obs_shape = tuple(self.observation_space.shape)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):

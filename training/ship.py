@@ -1,6 +1,6 @@
 """Ship a trained policy into ``training/zoo/<name>/``: its three policy files plus the held-out ``eval.json``.
 
-``python -m training.ship runs/bc --name bc-ddp-effort [--stroke-guard] [--force]``
+``python -m training.ship runs/bc --name bc-ddp-effort [--stroke-guard] [--int16] [--force]``
 ``python -m training.ship training/zoo/bc-ensemble128-ddp-effort-mix --shield --name NAME`` (a shield folder)
 
 Copies ``policy.zip``, ``obs_norm.npz``, ``validation.json`` with its ``learning_curve.png``
@@ -8,7 +8,10 @@ Copies ``policy.zip``, ``obs_norm.npz``, ``validation.json`` with its ``learning
 ``learning_curve_member<i>.png``) and ``meta.json`` (adding ``name``, the ship command and, with
 ``--stroke-guard``, the :class:`baselines.safety.StrokeGuard` settings that ``load_policy`` then applies),
 and writes ``eval.json`` by :func:`training.evaluate.evaluate_policy` on the ``heldout`` suite (100 random
-tasks, seeds 10000-10099, and both benchmark tasks).
+tasks, seeds 10000-10099, and both benchmark tasks). With ``--int16`` every actor weight of the shipped models is
+rounded to its int16 step per output row (:mod:`baselines.int16_weights`) and ``meta.json`` says
+``"weight_format": "int16-rows"``: a new network (RUN's rounded), evaluated as shipped, whose compiled pass reads
+half the bytes.
 
 With ``--shield`` the zoo folder holds only ``meta.json`` (the :class:`baselines.shield.LookaheadShield`
 settings, ``--shield-config`` JSON overriding the defaults, and the path of the base policy folder ``run``,
@@ -28,6 +31,7 @@ from pathlib import Path
 
 from baselines.demonstrations import find_dataset
 from baselines.errors import require
+from baselines.int16_weights import round_actor_weights
 from baselines.numpy_policy import export_actor
 from baselines.policies import load_policy, prepare_output_dir
 from baselines.shield import save_shielded_policy
@@ -46,6 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("run", help="policy folder written by pkm train")
     parser.add_argument("--name", required=True, help="zoo folder name")
     parser.add_argument("--stroke-guard", action="store_true", help="ship with the stroke guard on")
+    parser.add_argument("--int16", action="store_true", help="round the actor's weights to int16 steps per output "
+                        "row (meta.json weight_format int16-rows)")
     parser.add_argument("--shield", action="store_true", help="ship RUN (a policy folder) behind the lookahead shield")
     parser.add_argument("--shield-config", default="{}", help="JSON of ShieldConfig fields (with --shield)")
     parser.add_argument("--fallback", action="store_true", help="ship RUN (a policy folder) behind the verified "
@@ -56,6 +62,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.shield and args.fallback:
         parser.error("--shield and --fallback: choose one filter")
+    if args.int16 and (args.shield or args.fallback):
+        parser.error("--int16 rounds a network's weights: ship the network with it, then its filter")
     torch = require("torch", "train")
     torch.set_num_threads(1)
     src = Path(args.run)
@@ -86,6 +94,9 @@ def main(argv: list[str] | None = None) -> int:
         meta["stroke_guard"] = dict(GUARD)
     else:
         meta.pop("stroke_guard", None)
+    if args.int16:
+        _round_to_int16(out, src)
+        meta["weight_format"] = "int16-rows"
     (out / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
     history = find_history(src)
     if history is not None:                 # the learning curve of the run, next to the policy
@@ -100,6 +111,18 @@ def main(argv: list[str] | None = None) -> int:
     _write_eval(out, args.name, meta)
     export_actor(load_policy(out))                     # the torch-free copy (actor.npz) for the core install
     return 0
+
+
+def _round_to_int16(out: Path, src: Path) -> None:
+    """Round the actor weights of ``src``'s SB3 models to int16 steps per output row, saved into ``out``.
+
+    ``policy.zip`` and ``policy_<i>.zip`` of ``out`` are replaced (:func:`baselines.int16_weights.round_actor_weights`).
+    """
+    policy = load_policy(src)
+    files = ["policy.zip"] + [f"policy_{i}.zip" for i in range(1, len(policy.members) + 1)]   # load_policy's order
+    for model, f in zip([policy.model] + list(policy.members), files):
+        round_actor_weights(model)
+        model.save(out / f)
 
 
 def _member_algo(meta: dict, index: str) -> str:
