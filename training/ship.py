@@ -10,8 +10,9 @@ Copies ``policy.zip``, ``obs_norm.npz``, ``validation.json`` with its ``learning
 and writes ``eval.json`` by :func:`training.evaluate.evaluate_policy` on the ``heldout`` suite (100 random
 tasks, seeds 10000-10099, and both benchmark tasks). With ``--int16`` every actor weight of the shipped models is
 rounded to its int16 step per output row (:mod:`baselines.int16_weights`) and ``meta.json`` says
-``"weight_format": "int16-rows"``: a new network (RUN's rounded), evaluated as shipped, whose compiled pass reads
-half the bytes.
+``"weight_format": "int16-rows"`` and ``"rounded_from": RUN`` (with RUN's own ``ship_command`` before this one when
+RUN is a shipped folder): a new network (RUN's rounded), evaluated as shipped, whose compiled pass reads half the
+bytes.
 
 With ``--shield`` the zoo folder holds only ``meta.json`` (the :class:`baselines.shield.LookaheadShield`
 settings, ``--shield-config`` JSON overriding the defaults, and the path of the base policy folder ``run``,
@@ -77,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     for f in ["policy.zip", "obs_norm.npz"] + sorted(x.name for x in src.glob("policy_*.zip")):
         shutil.copy2(src / f, out / f)
     meta = json.loads((src / "meta.json").read_text())
+    earlier = meta.get("ship_command")
     meta["name"] = args.name
     meta["trained_in"] = str(src)
     meta["ship_command"] = ship_command
@@ -97,6 +99,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.int16:
         _round_to_int16(out, src)
         meta["weight_format"] = "int16-rows"
+        meta["rounded_from"] = str(src)
+        if earlier:                          # src was shipped itself: both commands reproduce this folder
+            meta["ship_command"] = [*(earlier if isinstance(earlier, list) else [earlier]), ship_command]
     (out / "meta.json").write_text(json.dumps(meta, indent=2) + "\n")
     history = find_history(src)
     if history is not None:                 # the learning curve of the run, next to the policy

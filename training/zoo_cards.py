@@ -2,11 +2,11 @@
 
 ``python -m training.zoo_cards [--check]`` writes (or, with ``--check``, compares and exits 1 when one is stale)
 each zoo folder's card: its group (SPEC section 8), what it learned from (its ``meta.json``: the algorithm, the
-teacher, the starting policy, the base policy of a filter, the members of an ensemble), the commands that
-reproduce it (``command``, ``member_commands``, ``base_command``, ``ship_command``), its figures on the held-out
-suite (``eval.json``) and on the 1000-task test set (``training/evaluations/test/<name>.json.gz``, with the
-Wilson interval and the median compute per task), and its learning curves (``learning_curve*.png``). A test
-fails when a card no longer matches its folder.
+teacher, the starting policy, the base policy of a filter, the members of an ensemble, the network an int16 copy
+was rounded from), the commands that reproduce it (``command``, ``member_commands``, ``base_command``,
+``ship_command``), its figures on the held-out suite (``eval.json``) and on the 1000-task test set
+(``training/evaluations/test/<name>.json.gz``, with the Wilson interval and the median compute per task), and its
+learning curves (``learning_curve*.png``). A test fails when a card no longer matches its folder.
 """
 
 from __future__ import annotations
@@ -28,7 +28,8 @@ __all__ = ["ZOO", "card", "write", "main"]
 ZOO = ZOO_DIR
 _SOURCES = (("algo", "algorithm"), ("teacher", "teacher (imitated)"), ("init_policy", "started from"),
             ("base_policy", "base policy (behind the filter)"), ("members_from", "ensemble members"),
-            ("dataset", "demonstrations"), ("config", "config"), ("description", "what"))
+            ("dataset", "demonstrations"), ("config", "config"), ("rounded_from", "weights rounded to int16 from"),
+            ("description", "what"))
 _COMMANDS = ("member_commands", "base_command", "demos_command", "command", "ship_command")
 
 
