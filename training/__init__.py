@@ -7,4 +7,4 @@ ZOO_DIR = Path(__file__).resolve().parent / "zoo"
 
 #: the zoo folder (``training/zoo/<name>``) of the best single network: the example network of the benchmarks,
 #: the tests and ``pkm compile``; renamed here when a better network replaces it in the zoo
-BEST_NETWORK = "distil-accel-replan-effort3"
+BEST_NETWORK = "distil-accel-replan-effort3-int16"

@@ -82,37 +82,41 @@ def test_weights_off_the_grid_and_unknown_formats_are_refused():
         compiled_single_call([actor], None, norm, "int8")
 
 
-def test_ship_int16_rounds_the_actor_of_the_saved_model_and_nothing_else(tmp_path):
+def _state(policy):
+    return [(name, w.numpy()) for name, w in policy.model.policy.state_dict().items()]
+
+
+@pytest.mark.parametrize("name", ["dagger-replan-robust", "BEST_NETWORK"])
+def test_ship_int16_rounds_the_actor_of_the_saved_model_and_nothing_else(tmp_path, name):
+    """A float32 network's actor weights move to their grid (by at most half a step); a network already shipped
+    with --int16 (the best network) is not changed by a second rounding."""
     pytest.importorskip("stable_baselines3")
+    from baselines import _mlp_nb
     from baselines.policies import load_policy
     from training import BEST_NETWORK, ship
 
+    name = BEST_NETWORK if name == "BEST_NETWORK" else name
     src = tmp_path / "src"
-    shutil.copytree(f"{ZOO}/{BEST_NETWORK}", src)
-    meta = json.loads((src / "meta.json").read_text())
-    meta.pop("weight_format", None)
-    (src / "meta.json").write_text(json.dumps(meta))
+    shutil.copytree(f"{ZOO}/{name}", src)
     out = tmp_path / "out"
     out.mkdir()
     ship._round_to_int16(out, src)
-    before, after = load_policy(src).model.policy, None
     shutil.copy2(src / "obs_norm.npz", out / "obs_norm.npz")
+    meta = json.loads((src / "meta.json").read_text())
     (out / "meta.json").write_text(json.dumps(meta | {"weight_format": "int16-rows"}))
     rounded = load_policy(out)
-    after = rounded.model.policy
+    already = meta.get("weight_format") == "int16-rows"
     moved = 0
-    for (name, w0), (_, w1) in zip(before.state_dict().items(), after.state_dict().items()):
-        w0, w1 = w0.numpy(), w1.numpy()
-        if name.startswith(("mlp_extractor.policy_net", "action_net")) and name.endswith("weight"):
+    for (key, w0), (_, w1) in zip(_state(load_policy(src)), _state(rounded)):
+        if key.startswith(("mlp_extractor.policy_net", "action_net")) and key.endswith("weight"):
             Q, s = quantize_rows(w1)
             np.testing.assert_array_equal(Q.astype(np.float32) * s[:, None], w1)        # on the grid
-            assert np.all(np.abs(w1 - w0) <= 0.502 * s[:, None]) and np.any(w1 != w0)   # + half an ulp: float32
+            assert np.all(np.abs(w1 - w0) <= 0.502 * s[:, None])         # half a step (+ half an ulp: float32)
+            assert np.array_equal(w1, w0) == already
             moved += 1
         else:                                                       # biases, the value network: untouched
             np.testing.assert_array_equal(w1, w0)
     assert moved == 3
-    from baselines import _mlp_nb
-
     assert rounded._single[0] is _mlp_nb.policy_packed_int16
     with pytest.raises(SystemExit):
         ship.main([str(src), "--name", "x", "--int16", "--shield", "--zoo", str(tmp_path / "zoo")])

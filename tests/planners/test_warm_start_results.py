@@ -1,4 +1,4 @@
-"""``benchmarks/results/warm_start_test_2026-12-25e.json`` (issue 27, item 5) against the planner and the docs.
+"""``benchmarks/results/warm_start_test_2026-12-25f.json`` (issue 27, item 5) against the planner and the docs.
 
 Written by ``taskset -c 1 python benchmarks/bench_warm_start.py --n 1000 --json FILE``; docs/planners.md
 ("A learned warm start") quotes its summary. These tests notice when either goes stale: the summary is that
@@ -15,7 +15,7 @@ import pytest
 pytest.importorskip("casadi")
 
 ROOT = Path(__file__).resolve().parents[2]
-DATA = json.loads((ROOT / "benchmarks" / "results" / "warm_start_test_2026-12-25e.json").read_text())
+DATA = json.loads((ROOT / "benchmarks" / "results" / "warm_start_test_2026-12-25f.json").read_text())
 
 
 def test_the_summary_is_that_of_the_rows():
@@ -52,7 +52,7 @@ def test_the_planner_reproduces_the_first_row():
 
 def test_the_docs_quote_the_summary():
     doc = (ROOT / "docs" / "planners.md").read_text()
-    para = " ".join(doc[doc.index("warm_start_test_2026-12-25e.json"):doc.index("The earlier runs started")].split())
+    para = " ".join(doc[doc.index("warm_start_test_2026-12-25f.json"):doc.index("The earlier runs started")].split())
     s = DATA["summary"]
     both = [r for r in DATA["rows"] if r["default"]["success"] and r["warm"]["success"]]
     quoted = [f"{s['warm_median_s']:.3f} s median against {s['default_median_s']:.3f}",

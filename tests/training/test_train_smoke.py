@@ -255,7 +255,10 @@ def test_pkm_train_distil_from_a_shipped_teacher(tmp_path):
     from training.evaluate import evaluate_policy
 
     ref = evaluate_policy(init, [("random", 9000)])["summary"]["random"]
-    assert history[0]["mean_min_rigidity"] == pytest.approx(ref["mean_min_rigidity"], rel=1e-12)
+    # the student is the init network's float32 copy; a shipped int16 network runs its own compiled pass on the
+    # same weights (baselines.int16_weights), equal to float32 round-off: the episodes agree to ~1e-8
+    tol = 1e-6 if init.meta.get("weight_format", "float32") != "float32" else 1e-12
+    assert history[0]["mean_min_rigidity"] == pytest.approx(ref["mean_min_rigidity"], rel=tol)
     student = load_policy(out)
     np.testing.assert_array_equal(student.normalizer.var, init.normalizer.var)   # the ignored inputs stay ignored
     obs = np.zeros((4, 49), np.float32)
