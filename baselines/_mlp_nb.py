@@ -24,8 +24,6 @@ from .int16_weights import quantize_rows
 __all__ = ["ACTIVATION_CODES", "forward_one", "fast_tanh", "pack_policy", "pack_policy_int16", "policy_packed",
            "policy_packed_int16"]
 
-
-
 #: activation name -> code understood by :func:`forward_one`
 ACTIVATION_CODES = {"Identity": 0, "Tanh": 1, "ReLU": 2}
 
@@ -238,8 +236,8 @@ def pack_policy_int16(weights, stats, layout):
         Q, s = quantize_rows(W)
         off = np.abs(Q.astype(np.float64) * s[..., None] - W).max(axis=-1)
         if np.any(off > 1e-6 * np.abs(W).max(axis=-1)):
-            raise ValueError(f"pack_policy_int16: layer {i}'s weights are not on an int16 grid per row (up to "
-                             f"{float(off.max()):.3g} off); ship the network with --int16 first")
+            raise ValueError(f"layer {i}'s weights are not on an int16 grid per row (up to {float(off.max()):.3g} "
+                             "off); ship the network with --int16 first")
         steps.append(Q.ravel())
         scales += [s.ravel(), parts[f"b{i}"].ravel()]
     scales += [parts["low"], parts["high"]]

@@ -191,7 +191,8 @@ def _rule_actor(actors: list, stacked):
     return stacked if stacked is not None else (actors[0] if len(actors) == 1 else None)
 
 
-def compiled_single_call(actors: list, stacked, normalizer: ObsNormalizer, weight_format: str = "float32"):
+def compiled_single_call(actors: list, stacked, normalizer: ObsNormalizer, weight_format: str = "float32",
+                         where: str = "the policy"):
     """``(policy_one, args)``: the compiled pass :func:`mean_actor_action` takes for one raw observation, or None.
 
     ``policy_one(obs, *args)`` for ``obs`` (D,) float32 is then what :func:`mean_actor_action` returns for it
@@ -199,11 +200,13 @@ def compiled_single_call(actors: list, stacked, normalizer: ObsNormalizer, weigh
     :func:`baselines._mlp_nb.pack_policy`: a policy's ``predict`` skips the lookups and most of numba's
     argument checks per step). ``weight_format`` (a policy folder's ``meta.json`` key, :data:`WEIGHT_FORMATS`):
     ``"int16-rows"`` for a network shipped with int16 weights, which then takes
-    :func:`baselines._mlp_nb.policy_packed_int16` (half the bytes; equal to the float32 pass to round-off).
+    :func:`baselines._mlp_nb.policy_packed_int16` (half the bytes; equal to the float32 pass to round-off);
+    ``where`` names the folder in the errors (CheckpointError: an unknown format, weights off the int16 grid).
     None where that rule takes numpy (no numba, members of other architectures, a SAC actor, ...).
     """
     if weight_format not in WEIGHT_FORMATS:
-        raise CheckpointError(f"weight_format must be one of {', '.join(WEIGHT_FORMATS)}, got {weight_format!r}")
+        raise CheckpointError(f"{where}: weight_format must be one of {', '.join(WEIGHT_FORMATS)}, "
+                              f"got {weight_format!r}")
     if any(a is None for a in actors):
         return None
     one = getattr(_rule_actor(actors, stacked), "_one", None)
@@ -215,7 +218,7 @@ def compiled_single_call(actors: list, stacked, normalizer: ObsNormalizer, weigh
         try:
             return _mlp_nb.policy_packed_int16, _mlp_nb.pack_policy_int16(*packed)
         except ValueError as exc:
-            raise CheckpointError(f"weight_format 'int16-rows': {exc}") from None
+            raise CheckpointError(f"{where}: meta.json says weight_format 'int16-rows', but {exc}") from None
     return _mlp_nb.policy_packed, packed
 
 

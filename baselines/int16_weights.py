@@ -22,12 +22,11 @@ INT16_STEPS = 32767
 def quantize_rows(W) -> tuple:
     """``(Q, s)``: weights ``W`` (..., n_out, n_in) as int16 steps ``Q`` and float32 row scales ``s`` (..., n_out).
 
-    ``W ~ Q * s[..., None]``, ``Q`` of ``W``'s shape, one scale per output row.
-
-    ``s`` is the row's largest magnitude over :data:`INT16_STEPS` (1 for a row of zeros), so each weight moves by
-    at most half a step, ``s / 2`` (the float32 value of ``Q * s`` a shipped network stores adds half an ulp of
-    the weight). Weights already on such a grid (``float32(Q * s)``, as a network shipped with
-    ``--int16`` stores them) give back the same ``Q``. Raises ValueError for non-finite weights.
+    ``W ~ Q * s[..., None]``, ``Q`` of ``W``'s shape, one scale per output row: ``s`` is the row's largest
+    magnitude over :data:`INT16_STEPS` (1 for a row of zeros), so each weight moves by at most half a step, ``s / 2``
+    (the float32 value of ``Q * s`` a shipped network stores adds half an ulp of the weight). Weights already on
+    such a grid (``float32(Q * s)``, as a network shipped with ``--int16`` stores them) give back the same ``Q``.
+    Raises ValueError for non-finite weights.
     """
     W = np.asarray(W, np.float32)
     if W.ndim < 2 or not np.all(np.isfinite(W)):

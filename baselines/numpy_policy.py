@@ -70,7 +70,8 @@ class NumpyPolicy:
         self.actors = actors
         self.stacked = StackedActors.build(actors) if len(actors) > 1 else None
         self.guard = stroke_guard_from_meta(meta)
-        self._single = compiled_single_call(actors, self.stacked, normalizer, meta.get("weight_format", "float32"))
+        self._single = compiled_single_call(actors, self.stacked, normalizer, meta.get("weight_format", "float32"),
+                                            where=f"policy folder {str(self.path)!r}")
         self._obs_shape = tuple(self.observation_space.shape)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):

@@ -48,7 +48,8 @@ class SavedPolicy:
         self.stacked = StackedActors.build([self.fast] + self.members_fast) if self.members else None
         self.guard = stroke_guard_from_meta(meta)
         self._single = compiled_single_call([self.fast] + self.members_fast, self.stacked, normalizer,
-                                            meta.get("weight_format", "float32"))
+                                            meta.get("weight_format", "float32"),
+                                            where=f"policy folder {str(self.path)!r}")
         self._obs_shape = tuple(self.observation_space.shape)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):

@@ -76,10 +76,28 @@ def test_weights_off_the_grid_and_unknown_formats_are_refused():
               (rng.normal(0, 0.2, (3, 8)).astype(np.float32), np.zeros(3, np.float32), "Identity")]
     actor = NumpyActor(layers, False, -np.ones(3, np.float32), np.ones(3, np.float32))
     norm = ObsNormalizer(np.zeros(6), np.ones(6))
-    with pytest.raises(CheckpointError, match="layer 1's weights are not on an int16 grid"):
-        compiled_single_call([actor], None, norm, "int16-rows")
+    with pytest.raises(CheckpointError, match="x: meta.json says weight_format 'int16-rows', but layer 1's weights are "
+                                              "not on an int16 grid"):
+        compiled_single_call([actor], None, norm, "int16-rows", where="x")
     with pytest.raises(CheckpointError, match="weight_format must be one of float32, int16-rows, got 'int8'"):
         compiled_single_call([actor], None, norm, "int8")
+
+
+@pytest.mark.parametrize("loader", ["load_policy", "load_numpy_policy"])
+def test_a_folder_that_claims_int16_weights_it_does_not_have_is_refused_by_name(tmp_path, loader):
+    pytest.importorskip("numba")
+    if loader == "load_policy":
+        pytest.importorskip("stable_baselines3")
+        from baselines.policies import load_policy as load
+    else:
+        from baselines.numpy_policy import load_numpy_policy as load
+    folder = tmp_path / "float32-net"
+    shutil.copytree(f"{ZOO}/dagger-replan-robust", folder)
+    meta = json.loads((folder / "meta.json").read_text())
+    for fmt, match in (("int16-rows", "says weight_format 'int16-rows', but layer 1"), ("bf16", "got 'bf16'")):
+        (folder / "meta.json").write_text(json.dumps(meta | {"weight_format": fmt}))
+        with pytest.raises(CheckpointError, match=f"policy folder '{folder}'.*{match}"):
+            load(folder)
 
 
 def _state(policy):
