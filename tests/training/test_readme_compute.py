@@ -77,3 +77,16 @@ def test_the_history_quotes_the_compiled_call_benchmark():
     for quote in (f"takes {d[0]} us (median), the packed one {d[1]} us, the whole `predict` {d[2]} us",
                   f"{e[0]}, {e[1]} and {e[2]} us", f"`predict` then takes {d[3]} us"):
         assert quote in para, f"docs/history.md does not quote {quote!r} from {name}"
+
+
+def test_the_int16_paragraph_quotes_the_weight_format_benchmark():
+    """docs/learning.md's int16 per-step figures: the summary of the benchmark output it names."""
+    import json
+
+    doc = " ".join((ROOT / "docs" / "learning.md").read_text().split())
+    para = doc[doc.index("**int16 weights.**"):doc.index("## Beat the leaderboard")]
+    name = re.search(r"(benchmarks/results/weight_formats_[\w-]+\.json)", para).group(1)
+    s = json.loads((ROOT / name).read_text())["summary"]
+    quote = (f"{s['int16_median_per_step_us']:.1f} us per step median against {s['float32_median_per_step_us']:.1f} "
+             f"us ({100 * s['per_step_change']:.0f} %), the same outcome on {s['same_outcome']} of the {s['n']} tasks")
+    assert quote in para, f"docs/learning.md does not quote {quote!r} from {name}"
