@@ -7,6 +7,8 @@
 # terminated 139 / 131 and completed over an effort limit 235 / 235 of the 9600 student episodes (1222 / 1206
 # re-plans, 901 / 885 without a certified plan). best/ stayed the start's network: not run on the test set, not
 # shipped (docs/history.md, stop 42).
+# Its teacher, distil-accel-replan-effort3, was retired on 2026-12-25 (stop 42, replaced by its int16 copy):
+# git checkout adfbabe -- training/zoo/distil-accel-replan-effort3 restores it before a re-run.
 # pkm train --algo distil --config training/configs/distil_failure_replan_effort4.yaml --seed 0 --threads 2 --out runs/distil-failure-replan-effort4
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: training/zoo/distil-accel-replan-effort3

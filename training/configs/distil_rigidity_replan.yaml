@@ -9,6 +9,8 @@
 # Rounds 1-2 re-planned 2278 / 2287 episodes for their rigidity and kept 1103 / 1111 of those plans (more rigid by
 # 0.01 or more; 3500 / 3493 re-plans in all, 918 / 898 without a certified plan). More rigid where it succeeds, but
 # twice the terminations: best/ stays the start's network, not shipped, not run on the test set.
+# Its teacher, distil-accel-replan-effort3, was retired on 2026-12-25 (stop 42, replaced by its int16 copy):
+# git checkout adfbabe -- training/zoo/distil-accel-replan-effort3 restores it before a re-run.
 # pkm train --algo distil --config training/configs/distil_rigidity_replan.yaml --seed 0 --threads 2 --out runs/distil-rigidity-replan
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: training/zoo/distil-accel-replan-effort3

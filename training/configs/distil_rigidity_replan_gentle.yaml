@@ -5,6 +5,8 @@
 # plans (2874 re-plans in all, 918 without a certified plan). Validation (1000 tasks) 96.6 % at the start, 96.6,
 # 96.3 %; terminated 1.4, 1.4, 1.7 %; mean min rigidity of the successes 0.663, 0.663, 0.664 (+0.2 %). Less of both
 # effects; best/ stays the start's network, not shipped, not run on the test set.
+# Its teacher, distil-accel-replan-effort3, was retired on 2026-12-25 (stop 42, replaced by its int16 copy):
+# git checkout adfbabe -- training/zoo/distil-accel-replan-effort3 restores it before a re-run.
 # pkm train --algo distil --config training/configs/distil_rigidity_replan_gentle.yaml --seed 0 --threads 2 --out runs/distil-rigidity-replan-gentle
 pkm_env/Redundant3PRRR-v0:
   distil_teacher: training/zoo/distil-accel-replan-effort3
