@@ -54,14 +54,28 @@ def fast_tanh(x):
     return out
 
 
+@njit(cache=True, fastmath=True, error_model="numpy", inline="always")
+def _activate(out, act):
+    """``out`` (n,) float32 <- act(out) in place, for an activation code of :data:`ACTIVATION_CODES` (0: none).
+
+    One branch-free loop per code (``fmin``/``fmax``, no zero-division check), vectorised, with the same float64
+    arithmetic per element as a scalar loop: the same bits.
+    """
+    if act == 1:
+        for j in range(out.shape[0]):
+            out[j] = np.float32(_tanh(np.float64(out[j])))
+    elif act == 2:
+        for j in range(out.shape[0]):
+            out[j] = np.fmax(out[j], np.float32(0.0))
+
+
 @njit(cache=True, fastmath=True, error_model="numpy")
 def _dense(h, W, b, act, out):
     """``out`` (n_out,) float32 <- act(W @ h + b) for one member: W (n_out, n_in), h (n_in,), b (n_out,) float32.
 
     The dot products first (a scalar accumulator per output: vectorised over the inputs), then the activation
-    in its own loop: without a branch in it (no zero-division check: ``error_model="numpy"``;
-    ``fmin``/``fmax``) that loop is vectorised too, with the same float64 arithmetic per element as a scalar
-    loop, so the results are the same bits. Writes into ``out`` (no allocation).
+    in its own loop (:func:`_activate`: vectorised too, the same bits as a scalar loop). Writes into ``out`` (no
+    allocation).
     """
     n_out, n_in = W.shape
     for j in range(n_out):
@@ -69,12 +83,7 @@ def _dense(h, W, b, act, out):
         for i in range(n_in):
             acc += W[j, i] * h[i]
         out[j] = acc + b[j]
-    if act == 1:
-        for j in range(n_out):
-            out[j] = np.float32(_tanh(np.float64(out[j])))
-    elif act == 2:
-        for j in range(n_out):
-            out[j] = np.fmax(out[j], np.float32(0.0))
+    _activate(out, act)
 
 
 @njit(cache=True)
@@ -198,7 +207,7 @@ def _dense_int16(h, Q, s, b, act, out):
     """:func:`_dense` with int16 steps ``Q`` (n_out, n_in) and row scales ``s`` (n_out,): ``act((Q @ h) * s + b)``.
 
     Each step is widened to float32 in the dot product's vectorised loop (exact: |Q| <= 32767), then the sum is
-    scaled once per output.
+    scaled once per output; then :func:`_activate`.
     """
     n_out, n_in = Q.shape
     for j in range(n_out):
@@ -206,12 +215,7 @@ def _dense_int16(h, Q, s, b, act, out):
         for i in range(n_in):
             acc += np.float32(Q[j, i]) * h[i]
         out[j] = acc * s[j] + b[j]
-    if act == 1:
-        for j in range(n_out):
-            out[j] = np.float32(_tanh(np.float64(out[j])))
-    elif act == 2:
-        for j in range(n_out):
-            out[j] = np.fmax(out[j], np.float32(0.0))
+    _activate(out, act)
 
 
 def pack_policy_int16(weights, stats, layout):
@@ -222,25 +226,17 @@ def pack_policy_int16(weights, stats, layout):
     s3, b3, low, high. Raises ValueError if a weight is not on its row's int16 grid (within 1e-6 of the row's
     largest magnitude): such a network was not shipped with ``--int16``, and rounding it here would change it.
     """
-    K, D, H1, H2, A = (int(v) for v in layout[:5])
-    sizes = {"W1": (K, H1, D), "b1": (K, H1), "W2": (K, H2, H1), "b2": (K, H2), "W3": (K, A, H2), "b3": (K, A),
-             "low": (A,), "high": (A,)}
-    parts, o = {}, 0
-    for key, shape in sizes.items():
-        n = int(np.prod(shape))
-        parts[key] = np.asarray(weights[o:o + n], np.float32).reshape(shape)
-        o += n
+    W1, b1, W2, b2, W3, b3, low, high = _unpacked(weights, layout)           # views of weights, as policy_packed
     steps, scales = [], []
-    for i in (1, 2, 3):
-        W = parts[f"W{i}"]
+    for i, (W, b) in enumerate(((W1, b1), (W2, b2), (W3, b3)), start=1):
         Q, s = quantize_rows(W)
         off = np.abs(Q.astype(np.float64) * s[..., None] - W).max(axis=-1)
         if np.any(off > 1e-6 * np.abs(W).max(axis=-1)):
             raise ValueError(f"layer {i}'s weights are not on an int16 grid per row (up to {float(off.max()):.3g} "
                              "off); ship the network with --int16 first")
         steps.append(Q.ravel())
-        scales += [s.ravel(), parts[f"b{i}"].ravel()]
-    scales += [parts["low"], parts["high"]]
+        scales += [s.ravel(), b.ravel()]
+    scales += [low, high]
     return np.concatenate(steps), np.concatenate(scales).astype(np.float32), stats, layout
 
 

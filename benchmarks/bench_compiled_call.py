@@ -56,13 +56,10 @@ def _int16_pack(packed):
     try:
         return _mlp_nb.pack_policy_int16(weights, stats, layout)
     except ValueError:                              # a float32 network: round a copy to time the int16 pass
-        K, D, H1, H2, A = (int(v) for v in layout[:5])
-        w, o = weights.copy(), 0
-        for n_w, n_out, n_b in ((K * H1 * D, H1, K * H1), (K * H2 * H1, H2, K * H2), (K * A * H2, A, K * A)):
-            W = w[o:o + n_w].reshape(K, n_out, -1)
+        w = weights.copy()
+        for W in _mlp_nb._unpacked(w, layout)[0:6:2]:            # W1, W2, W3: views of the copy
             Q, s = quantize_rows(W)
-            w[o:o + n_w] = (Q.astype(np.float32) * s[..., None]).ravel()
-            o += n_w + n_b
+            W[...] = Q.astype(np.float32) * s[..., None]
         return _mlp_nb.pack_policy_int16(w, stats, layout)
 
 
